@@ -1,0 +1,121 @@
+//! The static geometry that holds the liquid: an axis-aligned box and/or arbitrary
+//! half-planes, each a wall the particles cannot cross.
+
+use glam::Vec2;
+
+use crate::error::{check_finite_vec, check_range, Error};
+
+/// A wall: the liquid may occupy `{ x : normal · x ≥ offset }`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HalfPlane {
+    /// Unit normal pointing into the liquid side.
+    pub normal: Vec2,
+    /// `normal · p` for any point `p` on the wall. Unit: m.
+    pub offset: f32,
+}
+
+impl HalfPlane {
+    /// A wall through `point` whose liquid side is the one `normal` points to.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] if either vector is not finite or `normal` has zero length.
+    pub fn new(point: Vec2, normal: Vec2) -> Result<Self, Error> {
+        check_finite_vec("point", point)?;
+        check_finite_vec("normal", normal)?;
+        let n = normal.try_normalize().ok_or(Error::InvalidParameter {
+            name: "normal",
+            value: normal.length() as f64,
+            expected: "a finite, non-zero normal vector",
+        })?;
+        Ok(Self {
+            normal: n,
+            offset: n.dot(point),
+        })
+    }
+
+    /// Signed distance of `p` from the wall: positive on the liquid side.
+    #[inline]
+    pub fn distance(&self, p: Vec2) -> f32 {
+        self.normal.dot(p) - self.offset
+    }
+}
+
+/// Walls that keep the liquid in, with one friction coefficient.
+///
+/// Half-planes are intersected: a particle must be on the liquid side of all of them. An
+/// axis-aligned box is four half-planes.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Container {
+    planes: Vec<HalfPlane>,
+    friction: f32,
+}
+
+impl Container {
+    /// No walls: the liquid falls forever.
+    pub fn unbounded() -> Self {
+        Self::default()
+    }
+
+    /// An axis-aligned box from `min` to `max` with friction 0 (free slip).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless both corners are finite and `min < max` on both axes.
+    pub fn aabb(min: Vec2, max: Vec2) -> Result<Self, Error> {
+        check_finite_vec("min", min)?;
+        check_finite_vec("max", max)?;
+        for (lo, hi) in [(min.x, max.x), (min.y, max.y)] {
+            if !(hi > lo) {
+                return Err(Error::InvalidParameter {
+                    name: "max",
+                    value: hi as f64,
+                    expected: "a box corner strictly greater than `min` on both axes",
+                });
+            }
+        }
+        Ok(Self::unbounded()
+            .with_half_plane(HalfPlane::new(min, Vec2::X)?)
+            .with_half_plane(HalfPlane::new(min, Vec2::Y)?)
+            .with_half_plane(HalfPlane::new(max, Vec2::NEG_X)?)
+            .with_half_plane(HalfPlane::new(max, Vec2::NEG_Y)?))
+    }
+
+    /// Adds a wall.
+    #[must_use]
+    pub fn with_half_plane(mut self, plane: HalfPlane) -> Self {
+        self.planes.push(plane);
+        self
+    }
+
+    /// Sets the wall friction `μ` of the collision impulse (Clavet et al. 2005, §6):
+    /// `0` lets liquid slide freely, `1` stops its tangential motion at the wall.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `0 ≤ friction ≤ 1`.
+    pub fn with_friction(mut self, friction: f32) -> Result<Self, Error> {
+        check_range(
+            "friction",
+            friction,
+            0.0,
+            true,
+            1.0,
+            "a friction coefficient in [0, 1]",
+        )?;
+        self.friction = friction;
+        Ok(self)
+    }
+
+    /// The walls.
+    pub fn planes(&self) -> &[HalfPlane] {
+        &self.planes
+    }
+
+    /// The friction coefficient `μ` in `[0, 1]`.
+    pub fn friction(&self) -> f32 {
+        self.friction
+    }
+
+    /// Whether `p` is on the liquid side of every wall, allowing `tolerance` of penetration.
+    pub fn contains(&self, p: Vec2, tolerance: f32) -> bool {
+        self.planes.iter().all(|w| w.distance(p) >= -tolerance)
+    }
+}

@@ -1,0 +1,122 @@
+//! The crate's error type: every constructor, setter and [`step`](crate::FluidWorld::step)
+//! reports bad input as a value instead of panicking or spreading NaN.
+
+use std::fmt;
+
+/// Everything that can go wrong when building or stepping a fluid.
+///
+/// Each variant carries enough context for a message the user can act on;
+/// [`Display`](fmt::Display) renders it.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Error {
+    /// A parameter or argument is NaN, infinite or outside its documented range.
+    InvalidParameter {
+        /// Name of the field or argument, as spelled in the API (`"interaction_radius"`).
+        name: &'static str,
+        /// The offending value (one component for vectors).
+        value: f64,
+        /// The accepted range, in words.
+        expected: &'static str,
+    },
+    /// A particle's position or velocity is NaN or infinite at the start of a step.
+    /// The step was not run; the state is untouched.
+    NonFiniteState {
+        /// Index of the first offending particle.
+        particle: usize,
+        /// `"position"` or `"velocity"`.
+        field: &'static str,
+    },
+    /// A request would take the particle count past [`MAX_PARTICLES`](crate::MAX_PARTICLES).
+    TooManyParticles {
+        /// The particle count the request would have produced.
+        requested: u64,
+        /// The limit.
+        max: usize,
+    },
+    /// Memory for the request could not be reserved.
+    OutOfMemory {
+        /// The number of particles that could not be stored.
+        particles: usize,
+    },
+    /// An index passed to a removal is not a particle.
+    IndexOutOfRange {
+        /// The offending index.
+        index: usize,
+        /// The number of particles.
+        len: usize,
+    },
+}
+
+impl fmt::Display for Error {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Error::InvalidParameter {
+                name,
+                value,
+                expected,
+            } => write!(f, "invalid `{name}` = {value}: expected {expected}"),
+            Error::NonFiniteState { particle, field } => write!(
+                f,
+                "particle {particle} has a non-finite {field}; the step was not run. \
+                 Fix or remove that particle (e.g. `remove_indices(&[{particle}])`)"
+            ),
+            Error::TooManyParticles { requested, max } => write!(
+                f,
+                "request would make {requested} particles, more than the limit of {max}; \
+                 use a larger spacing or a smaller region"
+            ),
+            Error::OutOfMemory { particles } => {
+                write!(f, "could not reserve memory for {particles} more particles")
+            }
+            Error::IndexOutOfRange { index, len } => {
+                write!(
+                    f,
+                    "particle index {index} is out of range (there are {len} particles)"
+                )
+            }
+        }
+    }
+}
+
+impl std::error::Error for Error {}
+
+/// Returns `Ok(())` when `value` is finite and `lo < value` (or `lo <= value` with `inclusive`)
+/// and `value <= hi`; otherwise an [`Error::InvalidParameter`].
+pub(crate) fn check_range(
+    name: &'static str,
+    value: f32,
+    lo: f32,
+    lo_inclusive: bool,
+    hi: f32,
+    expected: &'static str,
+) -> Result<(), Error> {
+    let above = if lo_inclusive {
+        value >= lo
+    } else {
+        value > lo
+    };
+    if value.is_finite() && above && value <= hi {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name,
+            value: value as f64,
+            expected,
+        })
+    }
+}
+
+/// Checks that both components of `v` are finite.
+pub(crate) fn check_finite_vec(name: &'static str, v: glam::Vec2) -> Result<(), Error> {
+    for c in [v.x, v.y] {
+        if !c.is_finite() {
+            return Err(Error::InvalidParameter {
+                name,
+                value: c as f64,
+                expected: "a finite vector",
+            });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,116 @@
+//! Chunked execution shared by every stage.
+//!
+//! Every parallel stage is a *gather*: particle `i` computes its own output from read-only
+//! inputs. The work is cut into fixed chunks of [`CHUNK`] particles; each chunk is processed
+//! in index order. Because no value depends on which thread ran which chunk, results are
+//! bitwise identical for any thread count and with the `parallel` feature off.
+
+/// Particles per work item. Large enough to amortise rayon's scheduling, small enough to
+/// balance 2–16 threads at a few thousand particles.
+pub(crate) const CHUNK: usize = 1024;
+
+/// `out[i] = f(i)` for every `i`.
+#[inline]
+pub(crate) fn map_into<T, F>(out: &mut [T], f: F)
+where
+    T: Send,
+    F: Fn(usize) -> T + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if out.len() > CHUNK {
+        use rayon::prelude::*;
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let base = c * CHUNK;
+                for (k, o) in chunk.iter_mut().enumerate() {
+                    *o = f(base + k);
+                }
+            });
+        return;
+    }
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = f(i);
+    }
+}
+
+/// `(a[i], b[i], c[i]) = f(i)` for every `i`; the slices have the same length.
+#[inline]
+pub(crate) fn map_into3<A, B, C, F>(a: &mut [A], b: &mut [B], c: &mut [C], f: F)
+where
+    A: Send,
+    B: Send,
+    C: Send,
+    F: Fn(usize) -> (A, B, C) + Sync + Send,
+{
+    debug_assert!(a.len() == b.len() && b.len() == c.len());
+    #[cfg(feature = "parallel")]
+    if a.len() > CHUNK {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .zip(c.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(n, ((ca, cb), cc))| {
+                let base = n * CHUNK;
+                for (k, ((oa, ob), oc)) in ca
+                    .iter_mut()
+                    .zip(cb.iter_mut())
+                    .zip(cc.iter_mut())
+                    .enumerate()
+                {
+                    (*oa, *ob, *oc) = f(base + k);
+                }
+            });
+        return;
+    }
+    for (i, ((oa, ob), oc)) in a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()).enumerate() {
+        (*oa, *ob, *oc) = f(i);
+    }
+}
+
+/// `f(i, &mut out[i])` for every `i`.
+#[inline]
+pub(crate) fn update<T, F>(out: &mut [T], f: F)
+where
+    T: Send,
+    F: Fn(usize, &mut T) + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if out.len() > CHUNK {
+        use rayon::prelude::*;
+        out.par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let base = c * CHUNK;
+                for (k, o) in chunk.iter_mut().enumerate() {
+                    f(base + k, o);
+                }
+            });
+        return;
+    }
+    for (i, o) in out.iter_mut().enumerate() {
+        f(i, o);
+    }
+}
+
+/// `f(c, &mut items[c])` for every item, in parallel when there is more than one.
+#[inline]
+pub(crate) fn for_each_item<T, F>(items: &mut [T], f: F)
+where
+    T: Send,
+    F: Fn(usize, &mut T) + Sync + Send,
+{
+    #[cfg(feature = "parallel")]
+    if items.len() > 1 {
+        use rayon::prelude::*;
+        items
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(c, item)| f(c, item));
+        return;
+    }
+    for (c, item) in items.iter_mut().enumerate() {
+        f(c, item);
+    }
+}

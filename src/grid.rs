@@ -1,0 +1,171 @@
+//! Spatial hash over cells of size `h`, rebuilt each substep by counting sort.
+//!
+//! Cells are grouped in tiles of 8×8. Inside a tile, the 64 cells get consecutive buckets in
+//! z-order (Morton order), so particles of neighbouring cells lie close together in memory;
+//! tiles are spread over the table by Teschner et al.'s hash of the tile coordinates
+//! (`x·73856093 xor y·19349663`). Coordinates are unbounded: cell indices wrap in `i32`
+//! and the hash only ever produces candidates, which the neighbour search filters by
+//! distance. Because the low six bits of a bucket are the cell's position within its tile,
+//! the nine cells of any 3×3 neighbourhood always land in nine *different* buckets, so no
+//! candidate is visited twice.
+//!
+//! The build is a counting sort (Ihmsen et al. 2011, "compact hashing"): bucket keys,
+//! histogram, prefix sum, scatter. After warm-up it allocates nothing.
+
+use std::ops::Range;
+
+use glam::Vec2;
+
+use crate::exec;
+
+/// Cells per tile side is `1 << TILE_SHIFT`.
+const TILE_SHIFT: u32 = 3;
+/// Smallest table; guarantees the in-tile bits (6) are all kept.
+const MIN_TABLE_BITS: u32 = 6;
+/// The cell size is `h · (1 + CELL_SLACK)`. Two particles the neighbour test accepts are at
+/// most `h` apart up to f32 round-off; the slack keeps their cell indices within one of each
+/// other even when that round-off goes the wrong way, so no neighbour is ever missed.
+const CELL_SLACK: f64 = 1e-5;
+
+/// Interleaves the low 3 bits of `x` and `y` (x in the even bits).
+#[inline]
+fn morton3(x: u32, y: u32) -> u32 {
+    let spread = |v: u32| (v & 1) | ((v & 2) << 1) | ((v & 4) << 2);
+    spread(x) | (spread(y) << 1)
+}
+
+/// The spatial hash: for each bucket, the range of particles (in sorted order) whose cell
+/// maps to it.
+#[derive(Debug, Clone, Default)]
+pub struct SpatialHash {
+    inv_cell: f64,
+    mask: u32,
+    /// `cell_start[b]..cell_start[b + 1]` is bucket `b`'s range in `sorted`.
+    cell_start: Vec<u32>,
+    /// Bucket of each particle, by particle index.
+    bucket: Vec<u32>,
+    /// Particle indices ordered by bucket (stable: ascending index within a bucket).
+    sorted: Vec<u32>,
+    /// `sorted_pos[k]` = position of particle `sorted[k]`, for contiguous candidate scans.
+    sorted_pos: Vec<Vec2>,
+}
+
+impl SpatialHash {
+    /// An empty hash; [`build`](Self::build) sizes it.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// The integer cell containing `p`, wrapping in `i32` for coordinates beyond ±2³¹ cells
+    /// (far-away particles then share buckets with near ones and are filtered by distance).
+    #[inline]
+    pub fn cell_of(&self, p: Vec2) -> (i32, i32) {
+        // f64 keeps the division exact enough at 1e6·h and beyond; `as i64` saturates.
+        let cx = (p.x as f64 * self.inv_cell).floor() as i64 as i32;
+        let cy = (p.y as f64 * self.inv_cell).floor() as i64 as i32;
+        (cx, cy)
+    }
+
+    /// The bucket of cell `(cx, cy)`.
+    #[inline]
+    pub fn bucket_of_cell(&self, cx: i32, cy: i32) -> u32 {
+        let inner = morton3(cx as u32 & 7, cy as u32 & 7);
+        let tx = (cx >> TILE_SHIFT) as u32;
+        let ty = (cy >> TILE_SHIFT) as u32;
+        let tile = tx.wrapping_mul(73_856_093) ^ ty.wrapping_mul(19_349_663);
+        ((tile << 6) | inner) & self.mask
+    }
+
+    /// Number of buckets.
+    pub fn table_len(&self) -> usize {
+        self.mask as usize + 1
+    }
+
+    /// Rebuilds the hash for `positions` with cell size `h` (plus a tiny slack, see
+    /// `CELL_SLACK`). The table has the next power of two ≥ 2·N buckets (at least 64).
+    pub fn build(&mut self, positions: &[Vec2], h: f32) {
+        let n = positions.len();
+        self.inv_cell = 1.0 / (h as f64 * (1.0 + CELL_SLACK));
+        let bits = (2 * n.max(1))
+            .next_power_of_two()
+            .trailing_zeros()
+            .max(MIN_TABLE_BITS);
+        self.mask = ((1u64 << bits) - 1) as u32;
+        let table = self.table_len();
+
+        self.bucket.resize(n, 0);
+        let mut bucket = std::mem::take(&mut self.bucket);
+        {
+            let this = &*self;
+            exec::map_into(&mut bucket, |i| {
+                let (cx, cy) = this.cell_of(positions[i]);
+                this.bucket_of_cell(cx, cy)
+            });
+        }
+        self.bucket = bucket;
+
+        // Counting sort: histogram into cell_start[b + 1], prefix sum, stable scatter.
+        self.cell_start.clear();
+        self.cell_start.resize(table + 1, 0);
+        for &b in &self.bucket {
+            self.cell_start[b as usize + 1] += 1;
+        }
+        for b in 0..table {
+            self.cell_start[b + 1] += self.cell_start[b];
+        }
+        self.sorted.resize(n, 0);
+        self.sorted_pos.resize(n, Vec2::ZERO);
+        // The scatter advances cell_start[b] from the start of bucket b to its end.
+        for (i, &b) in self.bucket.iter().enumerate() {
+            let slot = &mut self.cell_start[b as usize];
+            let k = *slot as usize;
+            *slot += 1;
+            self.sorted[k] = i as u32;
+            self.sorted_pos[k] = positions[i];
+        }
+        // Now cell_start[b] holds the start of bucket b + 1: shift back by one.
+        for b in (1..=table).rev() {
+            self.cell_start[b] = self.cell_start[b - 1];
+        }
+        self.cell_start[0] = 0;
+    }
+
+    /// The range in [`sorted`](Self::sorted) of bucket `b`.
+    #[inline]
+    pub fn bucket_range(&self, b: u32) -> Range<usize> {
+        self.cell_start[b as usize] as usize..self.cell_start[b as usize + 1] as usize
+    }
+
+    /// Particle indices in bucket order.
+    pub fn sorted(&self) -> &[u32] {
+        &self.sorted
+    }
+
+    /// Positions in bucket order (`sorted_positions()[k]` belongs to `sorted()[k]`).
+    pub fn sorted_positions(&self) -> &[Vec2] {
+        &self.sorted_pos
+    }
+
+    /// Calls `f(index, position)` for every particle in the 3×3 cells around `p`: a
+    /// superset of the particles within `h` of `p`, each exactly once.
+    #[inline]
+    pub fn for_each_candidate(&self, p: Vec2, mut f: impl FnMut(u32, Vec2)) {
+        let (cx, cy) = self.cell_of(p);
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let b = self.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy));
+                for k in self.bucket_range(b) {
+                    f(self.sorted[k], self.sorted_pos[k]);
+                }
+            }
+        }
+    }
+}
+
+impl SpatialHash {
+    /// Heap bytes held (capacities), for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        (self.cell_start.capacity() + self.bucket.capacity() + self.sorted.capacity()) * 4
+            + self.sorted_pos.capacity() * std::mem::size_of::<Vec2>()
+    }
+}

@@ -1,0 +1,78 @@
+//! # sph2d
+//!
+//! Real-time 2D particle liquids for games, after Clavet, Beaudoin & Poulin 2005,
+//! "Particle-based Viscoelastic Fluid Simulation" (prediction–relaxation SPH): gravity,
+//! viscosity impulses, predicted positions, double density relaxation, wall collisions and
+//! velocity from positions, on a struct-of-arrays particle store with a compact spatial hash.
+//! Stages run in parallel on rayon and give bitwise-identical results on any thread count.
+//!
+//! ## Quick start
+//!
+//! ```
+//! use glam::Vec2;
+//! use sph2d::{Container, FluidParams, FluidWorld};
+//!
+//! // A 2 m × 1 m tank with a 0.5 m × 1 m column of water on the left.
+//! let params = FluidParams::default(); // metres; see FluidParams::scaled for pixels
+//! let spacing = params.rest_spacing();
+//! let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 1.0))?.with_friction(0.1)?;
+//! let mut world = FluidWorld::new(params, tank)?;
+//! let column = world.particles_mut().spawn_block(Vec2::ZERO, Vec2::new(0.5, 1.0), spacing)?;
+//! println!("{} particles", column.len());
+//!
+//! for _frame in 0..30 {
+//!     world.step(1.0 / 60.0)?; // four substeps of 1/240 s by default
+//! }
+//! let p = world.particles();
+//! assert!(p.positions().iter().all(|x| x.x >= 0.0 && x.x <= 2.0 && x.y >= 0.0));
+//! # Ok::<(), sph2d::Error>(())
+//! ```
+//!
+//! ## Features
+//!
+//! | feature    | default | what it adds |
+//! |------------|---------|--------------|
+//! | `parallel` | yes     | stages run on rayon's thread pool (results identical without it) |
+//!
+//! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
+//! thread count.
+//!
+//! ## Layout
+//!
+//! [`Particles`] → [`SpatialHash`] → [`Neighbors`] → [`step`] stages → [`Particles`];
+//! [`FluidWorld::step`] lists the stages in the paper's order.
+//!
+//! # References
+//! - S. Clavet, P. Beaudoin, P. Poulin. *Particle-based Viscoelastic Fluid Simulation*.
+//!   SCA 2005. (Algorithm 1: the step; 2: double density relaxation; 5: viscosity; §6:
+//!   collisions.)
+//! - M. Teschner et al. *Optimized Spatial Hashing for Collision Detection of Deformable
+//!   Objects*. VMV 2003. (The tile hash.)
+//! - M. Ihmsen et al. *A Parallel SPH Implementation on Multi-Core CPUs*. CGF 2011.
+//!   (Compact hashing, counting sort, z-order.)
+
+#![warn(missing_docs)]
+
+mod container;
+mod error;
+mod exec;
+mod grid;
+mod neighbors;
+mod params;
+mod particles;
+pub mod step;
+mod world;
+
+pub use container::{Container, HalfPlane};
+pub use error::Error;
+pub use grid::SpatialHash;
+pub use neighbors::{Neighbors, MAX_NEIGHBORS};
+pub use params::{
+    lattice_density, FluidParams, Relaxation, DEFAULT_REST_DENSITY, MAX_RELAXATION_ITERATIONS,
+    MAX_SUBSTEPS,
+};
+pub use particles::{Particles, MAX_PARTICLES};
+pub use world::{FluidWorld, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
+
+/// Re-export of the glam version this crate's API uses.
+pub use glam;

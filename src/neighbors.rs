@@ -1,0 +1,112 @@
+//! Neighbour pairs within `h`, rebuilt once per substep and stored in compressed sparse row
+//! (CSR) form: per particle an offset into one index array.
+//!
+//! The rows are cut into blocks of [`exec::CHUNK`] particles, each block with its own
+//! offsets and indices, so that blocks are built in parallel straight into their final
+//! storage (no second pass to count, no copy). Buffers are reused: after warm-up a rebuild
+//! allocates nothing.
+
+use glam::Vec2;
+
+use crate::exec::{self, CHUNK};
+use crate::grid::SpatialHash;
+
+/// Most neighbours kept per particle. A settled liquid has 15–25; only pathological
+/// clumps (thousands of particles spawned at one point) reach this. Capping keeps memory
+/// and time linear in the particle count there; the relaxation then separates the clump
+/// over a few steps. Capped particles are counted in [`Neighbors::capped`].
+pub const MAX_NEIGHBORS: usize = 128;
+
+#[derive(Debug, Clone, Default)]
+struct Block {
+    /// `offsets[k]..offsets[k + 1]` is local particle `k`'s row in `indices`.
+    offsets: Vec<u32>,
+    indices: Vec<u32>,
+    capped: usize,
+}
+
+/// Neighbour lists (CSR, in blocks). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < h²`,
+/// in a deterministic order (bucket order of the 3×3 cells, then index).
+#[derive(Debug, Clone, Default)]
+pub struct Neighbors {
+    blocks: Vec<Block>,
+    len: usize,
+}
+
+impl Neighbors {
+    /// Empty lists.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Rebuilds the lists for `positions`, which `grid` was built from with radius `h`.
+    pub fn build(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32) {
+        let n = positions.len();
+        self.len = n;
+        let blocks = n.div_ceil(CHUNK);
+        self.blocks.resize_with(blocks, Block::default);
+        let h2 = h * h;
+        exec::for_each_item(&mut self.blocks, |c, block| {
+            let start = c * CHUNK;
+            let end = (start + CHUNK).min(n);
+            block.offsets.clear();
+            block.indices.clear();
+            block.capped = 0;
+            block.offsets.push(0);
+            for i in start..end {
+                let p = positions[i];
+                let row_start = block.indices.len();
+                let mut full = false;
+                grid.for_each_candidate(p, |j, q| {
+                    let d = q - p;
+                    if d.dot(d) < h2 && j as usize != i {
+                        if block.indices.len() - row_start < MAX_NEIGHBORS {
+                            block.indices.push(j);
+                        } else {
+                            full = true;
+                        }
+                    }
+                });
+                block.capped += full as usize;
+                block.offsets.push(block.indices.len() as u32);
+            }
+        });
+    }
+
+    /// Neighbours of particle `i`.
+    #[inline]
+    pub fn of(&self, i: usize) -> &[u32] {
+        let block = &self.blocks[i / CHUNK];
+        let k = i % CHUNK;
+        &block.indices[block.offsets[k] as usize..block.offsets[k + 1] as usize]
+    }
+
+    /// Number of rows (particles).
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Whether there are no rows.
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// Total number of (directed) pairs.
+    pub fn pair_count(&self) -> usize {
+        self.blocks.iter().map(|b| b.indices.len()).sum()
+    }
+
+    /// Particles whose row hit [`MAX_NEIGHBORS`] in the last build.
+    pub fn capped(&self) -> usize {
+        self.blocks.iter().map(|b| b.capped).sum()
+    }
+
+    /// Heap bytes held (capacity, not length): for memory reports.
+    pub fn heap_bytes(&self) -> usize {
+        self.blocks
+            .iter()
+            .map(|b| (b.offsets.capacity() + b.indices.capacity()) * 4)
+            .sum::<usize>()
+            + self.blocks.capacity() * std::mem::size_of::<Block>()
+    }
+}

@@ -1,0 +1,274 @@
+//! Simulation parameters: every field with its meaning, unit and default.
+//!
+//! Units are whatever length unit the game uses, called *m* below because the defaults are
+//! for a metre-scale scene (interaction radius 0.1 m, gravity 9.81 m/s²). For a pixel-based
+//! game, build the defaults in metres and scale them once with
+//! [`FluidParams::scaled`] (`FluidParams::default().scaled(100.0)` for 100 px per metre):
+//! that multiplies every length-carrying field consistently, so the liquid behaves the same.
+
+use glam::Vec2;
+
+use crate::error::{check_finite_vec, check_range, Error};
+
+/// How the double density relaxation (Clavet et al. 2005, Algorithm 2) is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Relaxation {
+    /// Parallel gather form (Jacobi). Each iteration first computes every particle's density
+    /// and near-density, then every particle sums its *own* displacement from the symmetric
+    /// pair term `-Δt²/2 · ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²) · r̂ᵢⱼ` (the total the paper's
+    /// sweep applies to `i` over both visits of the pair). Runs on all threads, conserves
+    /// momentum exactly, and is the default.
+    #[default]
+    Jacobi,
+    /// The paper's in-place sequential sweep (Gauss–Seidel): particle `i` computes its
+    /// density from the already-moved neighbours and immediately pushes each neighbour by
+    /// `D/2` and itself by `−D/2`. Converges a little faster per iteration but runs on one
+    /// thread only.
+    GaussSeidel,
+}
+
+/// Parameters of the prediction–relaxation step (Clavet, Beaudoin & Poulin 2005).
+///
+/// Build with [`FluidParams::default`] and change what you need; [`FluidWorld`]
+/// (crate::FluidWorld) validates on construction and on [`set_params`]
+/// (crate::FluidWorld::set_params).
+#[derive(Debug, Clone, PartialEq)]
+pub struct FluidParams {
+    /// Interaction radius `h`: particles closer than this interact. Also the spatial-hash
+    /// cell size. Unit: m. Default `0.1`. Must be finite and > 0.
+    pub interaction_radius: f32,
+    /// Rest density `ρ₀` in the paper's kernel units (`Σ (1−q)²` over neighbours,
+    /// dimensionless). Default [`DEFAULT_REST_DENSITY`]: the density of a square lattice at
+    /// spacing `0.39·h` (20 neighbours each). The near-pressure is always repulsive, so a
+    /// liquid at rest settles below `ρ₀`: with the defaults at about `0.8·ρ₀`, 15–17
+    /// neighbours per particle (measured by the `settled_density` test). Must be finite and
+    /// > 0.
+    pub rest_density: f32,
+    /// Pressure stiffness `k` in `P = k(ρ − ρ₀)` (Algorithm 2). Unit: m/s² (the displacement
+    /// is `Δt²·P`). Default `800`. Must be finite and ≥ 0.
+    pub stiffness: f32,
+    /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
+    /// particles from clustering. Unit: m/s². Default `1400`. Keep it above
+    /// `k·(ρ₀ − 1)`: below that an isolated pair of particles attracts even when the two
+    /// coincide, and droplets buzz instead of coming to rest. Must be finite and ≥ 0.
+    pub near_stiffness: f32,
+    /// Linear viscosity `σ` (Algorithm 5). Unit: 1/s. Default `1.0`. Raise for honey-like
+    /// liquids. Must be finite and ≥ 0.
+    pub viscosity_linear: f32,
+    /// Quadratic viscosity `β` (Algorithm 5); damps fast approaches, which keeps
+    /// low-viscosity liquids stable. Unit: 1/m. Default `5.0`. Must be finite and ≥ 0.
+    pub viscosity_quadratic: f32,
+    /// Gravity acceleration. Unit: m/s². Default `(0, -9.81)`. Must be finite.
+    pub gravity: Vec2,
+    /// Substeps per [`step`](crate::FluidWorld::step): each frame is split into this many
+    /// steps of `frame_dt / substeps`. Default `4` (240 Hz at 60 fps). Range `1..=64`.
+    pub substeps: u32,
+    /// How the density relaxation is solved. Default [`Relaxation::Jacobi`].
+    pub relaxation: Relaxation,
+    /// Relaxation iterations per substep. The paper uses one. Default `1`. Range `1..=32`.
+    pub relaxation_iterations: u32,
+    /// Cap on particle speed after each substep, or `f32::INFINITY` for none (the paper
+    /// has none). Unit: m/s. Default `f32::INFINITY`. Must be > 0 (∞ allowed).
+    pub max_speed: f32,
+    /// Substeps between reorders of the particle arrays by spatial-hash cell, which keeps
+    /// neighbours close in memory. Particle indices change at a reorder (see
+    /// [`Particles`](crate::Particles)). `0` never reorders. Default `8`.
+    pub reorder_interval: u32,
+}
+
+/// Default rest density: the kernel density `Σ(1−q)²` of a square lattice at spacing
+/// `0.39·h`, 20 neighbours per particle (see [`lattice_density`]).
+pub const DEFAULT_REST_DENSITY: f32 = 2.6;
+
+/// Largest accepted substep count; beyond it a frame costs more than any game can afford.
+pub const MAX_SUBSTEPS: u32 = 64;
+/// Largest accepted relaxation iteration count.
+pub const MAX_RELAXATION_ITERATIONS: u32 = 32;
+
+impl Default for FluidParams {
+    fn default() -> Self {
+        Self {
+            interaction_radius: 0.1,
+            rest_density: DEFAULT_REST_DENSITY,
+            stiffness: 800.0,
+            near_stiffness: 1400.0,
+            viscosity_linear: 1.0,
+            viscosity_quadratic: 5.0,
+            gravity: Vec2::new(0.0, -9.81),
+            substeps: 4,
+            relaxation: Relaxation::Jacobi,
+            relaxation_iterations: 1,
+            max_speed: f32::INFINITY,
+            reorder_interval: 8,
+        }
+    }
+}
+
+impl FluidParams {
+    /// Checks every field against its documented range.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range(
+            "interaction_radius",
+            self.interaction_radius,
+            0.0,
+            false,
+            f32::MAX,
+            "a finite radius > 0 (world units, e.g. 0.1 for metres)",
+        )?;
+        // h² must stay a normal, finite float for the neighbour test.
+        let h2 = self.interaction_radius * self.interaction_radius;
+        if !(h2.is_finite() && h2 > f32::MIN_POSITIVE * 1e6) {
+            return Err(Error::InvalidParameter {
+                name: "interaction_radius",
+                value: self.interaction_radius as f64,
+                expected: "a radius whose square is a normal finite f32 (about 1e-16..1e19)",
+            });
+        }
+        check_range(
+            "rest_density",
+            self.rest_density,
+            0.0,
+            false,
+            1e6,
+            "a finite density > 0 in kernel units (default 2.6; see FluidParams::rest_spacing)",
+        )?;
+        check_range(
+            "stiffness",
+            self.stiffness,
+            0.0,
+            true,
+            f32::MAX,
+            "a finite stiffness >= 0",
+        )?;
+        check_range(
+            "near_stiffness",
+            self.near_stiffness,
+            0.0,
+            true,
+            f32::MAX,
+            "a finite near stiffness >= 0",
+        )?;
+        check_range(
+            "viscosity_linear",
+            self.viscosity_linear,
+            0.0,
+            true,
+            f32::MAX,
+            "a finite linear viscosity >= 0",
+        )?;
+        check_range(
+            "viscosity_quadratic",
+            self.viscosity_quadratic,
+            0.0,
+            true,
+            f32::MAX,
+            "a finite quadratic viscosity >= 0",
+        )?;
+        check_finite_vec("gravity", self.gravity)?;
+        if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
+            return Err(Error::InvalidParameter {
+                name: "substeps",
+                value: self.substeps as f64,
+                expected: "an integer in 1..=64",
+            });
+        }
+        if !(1..=MAX_RELAXATION_ITERATIONS).contains(&self.relaxation_iterations) {
+            return Err(Error::InvalidParameter {
+                name: "relaxation_iterations",
+                value: self.relaxation_iterations as f64,
+                expected: "an integer in 1..=32",
+            });
+        }
+        if self.max_speed.is_nan() || self.max_speed <= 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "max_speed",
+                value: self.max_speed as f64,
+                expected: "a speed > 0, or f32::INFINITY for no cap",
+            });
+        }
+        Ok(())
+    }
+
+    /// Returns these parameters for a scene whose length unit is `scale` times smaller
+    /// (`scale = 100.0`: 100 pixels per metre). Lengths, accelerations and stiffnesses are
+    /// multiplied by `scale`, the quadratic viscosity (1/m) is divided by it; dimensionless
+    /// and per-time fields stay. A scaled scene moves like the original, `scale` times larger.
+    #[must_use]
+    pub fn scaled(&self, scale: f32) -> Self {
+        Self {
+            interaction_radius: self.interaction_radius * scale,
+            stiffness: self.stiffness * scale,
+            near_stiffness: self.near_stiffness * scale,
+            viscosity_quadratic: self.viscosity_quadratic / scale,
+            gravity: self.gravity * scale,
+            max_speed: self.max_speed * scale,
+            ..self.clone()
+        }
+    }
+
+    /// The square-lattice spacing at which particles start at [`rest_density`]
+    /// (Self::rest_density): spawn blocks at this spacing for a liquid that starts at rest.
+    /// Unit: m. About `0.39·h` with the defaults.
+    pub fn rest_spacing(&self) -> f32 {
+        // lattice_density decreases monotonically in the spacing; bisect on s/h in (0.05, 1).
+        let (mut lo, mut hi) = (0.05f32, 1.0f32);
+        for _ in 0..40 {
+            let mid = 0.5 * (lo + hi);
+            if lattice_density(mid) > self.rest_density {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi) * self.interaction_radius
+    }
+}
+
+/// The kernel density `Σⱼ (1 − rⱼ/h)²` (Clavet et al. 2005, Algorithm 2) that a particle
+/// sees inside an infinite square lattice of spacing `spacing_over_h · h` (itself excluded).
+pub fn lattice_density(spacing_over_h: f32) -> f32 {
+    let s = spacing_over_h as f64;
+    if !(s > 0.0) {
+        return f32::INFINITY;
+    }
+    let n = (1.0 / s).ceil() as i64;
+    let mut rho = 0.0f64;
+    for y in -n..=n {
+        for x in -n..=n {
+            if x == 0 && y == 0 {
+                continue;
+            }
+            let q = s * ((x * x + y * y) as f64).sqrt();
+            if q < 1.0 {
+                rho += (1.0 - q) * (1.0 - q);
+            }
+        }
+    }
+    rho as f32
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rest_spacing_inverts_lattice_density() {
+        let p = FluidParams::default();
+        let s = p.rest_spacing() / p.interaction_radius;
+        assert!((lattice_density(s) - p.rest_density).abs() < 1e-3);
+        assert!((0.38..0.40).contains(&s), "default rest spacing {s}·h");
+        let scaled = p.scaled(50.0);
+        assert!((scaled.rest_spacing() - 50.0 * p.rest_spacing()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn defaults_validate_and_keep_isolated_pairs_apart() {
+        let p = FluidParams::default();
+        p.validate().unwrap();
+        // See `near_stiffness`: a coincident pair must repel.
+        assert!(p.near_stiffness > p.stiffness * (p.rest_density - 1.0));
+    }
+}

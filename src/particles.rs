@@ -1,0 +1,352 @@
+//! The particle state as a struct of arrays: one `Vec` per field, all the same length.
+
+use std::ops::Range;
+
+use glam::Vec2;
+
+use crate::error::{check_finite_vec, check_range, Error};
+
+/// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
+/// liquid of more than 16 million particles is far past any frame budget, so requests
+/// beyond this are refused with [`Error::TooManyParticles`] instead of risking an abort.
+pub const MAX_PARTICLES: usize = 1 << 24;
+
+/// Particle state, struct-of-arrays over glam [`Vec2`] (f32).
+///
+/// Indices are positions in these arrays. They stay valid until the next removal or the
+/// next reorder by cell (every [`reorder_interval`](crate::FluidParams::reorder_interval)
+/// substeps), which permutes all arrays together; keep indices only within a frame.
+///
+/// Every removal returns how many particles it removed; nothing else removes particles.
+#[derive(Debug, Clone, Default)]
+pub struct Particles {
+    pub(crate) pos: Vec<Vec2>,
+    pub(crate) prev: Vec<Vec2>,
+    pub(crate) vel: Vec<Vec2>,
+    pub(crate) density: Vec<f32>,
+    pub(crate) near_density: Vec<f32>,
+}
+
+impl Particles {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.pos.len()
+    }
+
+    /// Whether there are no particles.
+    pub fn is_empty(&self) -> bool {
+        self.pos.is_empty()
+    }
+
+    /// Positions. Unit: m.
+    pub fn positions(&self) -> &[Vec2] {
+        &self.pos
+    }
+
+    /// Positions, writable (teleporting particles). Non-finite values are caught by the next
+    /// [`step`](crate::FluidWorld::step), which then returns [`Error::NonFiniteState`].
+    pub fn positions_mut(&mut self) -> &mut [Vec2] {
+        &mut self.pos
+    }
+
+    /// Velocities. Unit: m/s.
+    pub fn velocities(&self) -> &[Vec2] {
+        &self.vel
+    }
+
+    /// Velocities, writable (impulses from game code). Non-finite values are caught by the
+    /// next step.
+    pub fn velocities_mut(&mut self) -> &mut [Vec2] {
+        &mut self.vel
+    }
+
+    /// Positions at the start of the last substep. Unit: m.
+    pub fn previous_positions(&self) -> &[Vec2] {
+        &self.prev
+    }
+
+    /// Kernel density `Σ(1−q)²` of each particle from the last relaxation iteration
+    /// (Clavet et al. 2005, Algorithm 2); `0` before the first step. Dimensionless.
+    pub fn densities(&self) -> &[f32] {
+        &self.density
+    }
+
+    /// Near-density `Σ(1−q)³` from the last relaxation iteration. Dimensionless.
+    pub fn near_densities(&self) -> &[f32] {
+        &self.near_density
+    }
+
+    fn reserve(&mut self, additional: usize) -> Result<(), Error> {
+        let total = self.len() as u64 + additional as u64;
+        if total > MAX_PARTICLES as u64 {
+            return Err(Error::TooManyParticles {
+                requested: total,
+                max: MAX_PARTICLES,
+            });
+        }
+        let oom = |_| Error::OutOfMemory {
+            particles: additional,
+        };
+        self.pos.try_reserve(additional).map_err(oom)?;
+        self.prev.try_reserve(additional).map_err(oom)?;
+        self.vel.try_reserve(additional).map_err(oom)?;
+        self.density.try_reserve(additional).map_err(oom)?;
+        self.near_density.try_reserve(additional).map_err(oom)?;
+        Ok(())
+    }
+
+    /// Appends one particle after capacity was reserved and the values were checked.
+    fn push_unchecked(&mut self, p: Vec2, v: Vec2) {
+        self.pos.push(p);
+        self.prev.push(p);
+        self.vel.push(v);
+        self.density.push(0.0);
+        self.near_density.push(0.0);
+    }
+
+    /// Adds one particle at `position` with `velocity` and returns its index.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a non-finite position or velocity;
+    /// [`Error::TooManyParticles`] past [`MAX_PARTICLES`].
+    pub fn spawn(&mut self, position: Vec2, velocity: Vec2) -> Result<usize, Error> {
+        check_finite_vec("position", position)?;
+        check_finite_vec("velocity", velocity)?;
+        self.reserve(1)?;
+        self.push_unchecked(position, velocity);
+        Ok(self.len() - 1)
+    }
+
+    /// Fills the rectangle `min..max` with a square lattice of the given `spacing`, at rest.
+    /// The first particle sits at `min + spacing/2` on both axes, so adjacent blocks tile.
+    /// Returns the index range of the new particles (empty if the box is smaller than one
+    /// spacing). Use [`FluidParams::rest_spacing`](crate::FluidParams::rest_spacing) to
+    /// start at rest density.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for non-finite corners, `max < min` or a spacing that is
+    /// not finite and > 0; [`Error::TooManyParticles`] when the block would exceed
+    /// [`MAX_PARTICLES`] (checked before anything is allocated).
+    pub fn spawn_block(
+        &mut self,
+        min: Vec2,
+        max: Vec2,
+        spacing: f32,
+    ) -> Result<Range<usize>, Error> {
+        check_finite_vec("min", min)?;
+        check_finite_vec("max", max)?;
+        check_range(
+            "spacing",
+            spacing,
+            0.0,
+            false,
+            f32::MAX,
+            "a finite spacing > 0",
+        )?;
+        if max.x < min.x || max.y < min.y {
+            return Err(Error::InvalidParameter {
+                name: "max",
+                value: max.x.min(max.y) as f64,
+                expected: "a corner >= `min` on both axes",
+            });
+        }
+        let nx = (((max.x as f64 - min.x as f64) / spacing as f64) + 1e-6).floor();
+        let ny = (((max.y as f64 - min.y as f64) / spacing as f64) + 1e-6).floor();
+        let count = nx * ny;
+        if count + self.len() as f64 > MAX_PARTICLES as f64 {
+            return Err(Error::TooManyParticles {
+                requested: (count + self.len() as f64).min(u64::MAX as f64) as u64,
+                max: MAX_PARTICLES,
+            });
+        }
+        let (nx, ny) = (nx as usize, ny as usize);
+        self.reserve(nx * ny)?;
+        let start = self.len();
+        for y in 0..ny {
+            for x in 0..nx {
+                let p = min + spacing * Vec2::new(x as f32 + 0.5, y as f32 + 0.5);
+                self.push_unchecked(p, Vec2::ZERO);
+            }
+        }
+        Ok(start..self.len())
+    }
+
+    /// Fills a disc with a square lattice of the given `spacing` centred on `center`, at rest.
+    /// Returns the index range of the new particles.
+    ///
+    /// # Errors
+    /// As [`spawn_block`](Self::spawn_block), and for a radius that is not finite and ≥ 0.
+    pub fn spawn_disc(
+        &mut self,
+        center: Vec2,
+        radius: f32,
+        spacing: f32,
+    ) -> Result<Range<usize>, Error> {
+        check_finite_vec("center", center)?;
+        check_range(
+            "radius",
+            radius,
+            0.0,
+            true,
+            f32::MAX,
+            "a finite radius >= 0",
+        )?;
+        check_range(
+            "spacing",
+            spacing,
+            0.0,
+            false,
+            f32::MAX,
+            "a finite spacing > 0",
+        )?;
+        let n = (radius as f64 / spacing as f64).floor();
+        // The disc holds about π n² lattice points; refuse before looping over (2n+1)².
+        let estimate = std::f64::consts::PI * (n + 1.0) * (n + 1.0);
+        if estimate + self.len() as f64 > MAX_PARTICLES as f64 * 1.1 {
+            return Err(Error::TooManyParticles {
+                requested: (estimate + self.len() as f64).min(u64::MAX as f64) as u64,
+                max: MAX_PARTICLES,
+            });
+        }
+        let n = n as i64;
+        let r2 = radius as f64 * radius as f64;
+        let inside = |x: i64, y: i64| {
+            let (dx, dy) = (x as f64 * spacing as f64, y as f64 * spacing as f64);
+            dx * dx + dy * dy <= r2
+        };
+        let mut count = 0usize;
+        for y in -n..=n {
+            for x in -n..=n {
+                count += inside(x, y) as usize;
+            }
+        }
+        self.reserve(count)?;
+        let start = self.len();
+        for y in -n..=n {
+            for x in -n..=n {
+                if inside(x, y) {
+                    let p = center + spacing * Vec2::new(x as f32, y as f32);
+                    self.push_unchecked(p, Vec2::ZERO);
+                }
+            }
+        }
+        Ok(start..self.len())
+    }
+
+    /// Removes the particles at `indices` (any order, duplicates allowed) and returns how many
+    /// were removed. The others keep their relative order.
+    ///
+    /// # Errors
+    /// [`Error::IndexOutOfRange`] if any index is `>= len()`; nothing is removed then.
+    pub fn remove_indices(&mut self, indices: &[usize]) -> Result<usize, Error> {
+        let len = self.len();
+        if let Some(&index) = indices.iter().find(|&&i| i >= len) {
+            return Err(Error::IndexOutOfRange { index, len });
+        }
+        let mut remove = vec![false; len];
+        for &i in indices {
+            remove[i] = true;
+        }
+        Ok(self.retain_mask(|i| !remove[i]))
+    }
+
+    /// Removes every particle for which `predicate(index, position, velocity)` is true and
+    /// returns how many were removed.
+    pub fn remove_where(&mut self, mut predicate: impl FnMut(usize, Vec2, Vec2) -> bool) -> usize {
+        let remove: Vec<bool> = (0..self.len())
+            .map(|i| predicate(i, self.pos[i], self.vel[i]))
+            .collect();
+        self.retain_mask(|i| !remove[i])
+    }
+
+    /// Removes every particle inside the closed rectangle `min..=max` and returns how many
+    /// were removed.
+    pub fn remove_in_region(&mut self, min: Vec2, max: Vec2) -> usize {
+        self.remove_where(|_, p, _| p.cmpge(min).all() && p.cmple(max).all())
+    }
+
+    /// Removes all particles and returns how many there were.
+    pub fn clear(&mut self) -> usize {
+        let n = self.len();
+        self.pos.clear();
+        self.prev.clear();
+        self.vel.clear();
+        self.density.clear();
+        self.near_density.clear();
+        n
+    }
+
+    /// Keeps particles with `keep(i)`, preserving order; returns the number removed.
+    fn retain_mask(&mut self, keep: impl Fn(usize) -> bool) -> usize {
+        fn compact<T: Copy>(v: &mut Vec<T>, keep: &impl Fn(usize) -> bool) {
+            let mut w = 0;
+            for r in 0..v.len() {
+                if keep(r) {
+                    v[w] = v[r];
+                    w += 1;
+                }
+            }
+            v.truncate(w);
+        }
+        let before = self.len();
+        compact(&mut self.pos, &keep);
+        compact(&mut self.prev, &keep);
+        compact(&mut self.vel, &keep);
+        compact(&mut self.density, &keep);
+        compact(&mut self.near_density, &keep);
+        before - self.len()
+    }
+
+    /// Returns the first particle whose position or velocity is not finite.
+    ///
+    /// # Errors
+    /// [`Error::NonFiniteState`] naming the particle and the field.
+    pub fn check_finite(&self) -> Result<(), Error> {
+        let bad = |v: &Vec2| !v.is_finite();
+        if let Some(particle) = self.pos.iter().position(bad) {
+            return Err(Error::NonFiniteState {
+                particle,
+                field: "position",
+            });
+        }
+        if let Some(particle) = self.vel.iter().position(bad) {
+            return Err(Error::NonFiniteState {
+                particle,
+                field: "velocity",
+            });
+        }
+        Ok(())
+    }
+
+    /// A 64-bit FNV-1a hash of every position and velocity bit pattern, in index order.
+    /// Equal hashes mean (with overwhelming probability) bitwise-equal states; used by the
+    /// determinism tests and printed by the examples.
+    pub fn state_hash(&self) -> u64 {
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for v in self.pos.iter().chain(self.vel.iter()) {
+            for word in [v.x.to_bits(), v.y.to_bits()] {
+                for byte in word.to_le_bytes() {
+                    h ^= byte as u64;
+                    h = h.wrapping_mul(0x0000_0100_0000_01b3);
+                }
+            }
+        }
+        h
+    }
+
+    /// Reorders the arrays that carry state across substeps so that particle `order[k]`
+    /// moves to index `k`. `scratch` is reused to avoid allocation.
+    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<Vec2>) {
+        debug_assert_eq!(order.len(), self.len());
+        for field in [&mut self.pos, &mut self.vel] {
+            scratch.clear();
+            scratch.extend(order.iter().map(|&i| field[i as usize]));
+            std::mem::swap(field, scratch);
+        }
+    }
+}

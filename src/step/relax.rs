@@ -1,0 +1,172 @@
+use glam::Vec2;
+
+use super::pair_terms;
+use crate::exec;
+use crate::neighbors::Neighbors;
+use crate::params::FluidParams;
+use crate::particles::Particles;
+
+/// Largest displacement, as a fraction of `h`, that one relaxation iteration may give a
+/// particle (Jacobi) or a pair (Gauss–Seidel). The pressure displacement grows with `Δt²·k`;
+/// at time steps far above the stable range it would throw particles many radii per step
+/// and the liquid would explode. Half a radius per iteration is still enough to resolve any
+/// overlap within a few substeps, so large steps make the liquid soft instead of unstable.
+pub const MAX_DISPLACEMENT: f32 = 0.5;
+
+/// Largest eigenvalue the limiter lets a Jacobi iteration have. The iteration is stable
+/// below 2 (at 2 the stiffest mode flips sign every iteration without decaying); at 1.5 it
+/// still decays by half per iteration.
+const LIMITER_TARGET: f32 = 1.5;
+
+#[inline]
+fn densities(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f32) -> (f32, f32) {
+    let xi = pos[i];
+    let (mut rho, mut near) = (0.0f32, 0.0f32);
+    for &j in neighbors.of(i) {
+        let d = pos[j as usize] - xi;
+        let r2 = d.dot(d);
+        if r2 < h2 {
+            let a = 1.0 - r2.sqrt() * inv_h;
+            let a2 = a * a;
+            rho += a2;
+            near += a2 * a;
+        }
+    }
+    (rho, near)
+}
+
+/// Double density relaxation (Clavet et al. 2005, §4, Algorithm 2), parallel gather
+/// (Jacobi) form; see [`Relaxation::Jacobi`](crate::Relaxation::Jacobi).
+///
+/// Each iteration: (1) every particle's density `ρ = Σ(1−q)²` and near-density
+/// `ρⁿ = Σ(1−q)³` at the current positions; (2) every particle's displacement
+/// `Δxᵢ = −Δt²/2 · Σⱼ ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²)·r̂ᵢⱼ / Lᵢⱼ` with `P = k(ρ−ρ₀)`,
+/// `Pⁿ = kₙ·ρⁿ` (eqs. 2–5), clamped to [`MAX_DISPLACEMENT`]`·h`, written to `scratch` and
+/// swapped in.
+///
+/// `Lᵢⱼ = max(1, 1.5·Gᵢ, 1.5·Gⱼ)` is a stability limiter (ours, not the paper's).
+/// `Gᵢ = Δt²/(2h) · (2Nᵢ·max(Pᵢ, 0) + 4Pⁿᵢ·Σ(1−q) + 4k·ρᵢ + 6kₙ·Σ(1−q)⁴)` estimates the
+/// Gershgorin bound of the update's stiffness (the derivative of the pair term with respect
+/// to the pair distance, summed over the `Nᵢ` neighbours). Where `1.5·G ≤ 1` this is exactly
+/// the paper's update; where the paper's step would overshoot — stiff parameters, large
+/// time steps, the high pressure deep in a tall column — it shrinks to a stable one
+/// instead of exploding. The fixed point is unchanged, so the
+/// liquid settles where the paper's would, only more softly. `Lᵢⱼ` is symmetric, so
+/// momentum is conserved exactly (unless the displacement clamp engages).
+pub fn relax_jacobi(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+    scratch: &mut Vec<Vec2>,
+    inv_limit: &mut Vec<f32>,
+) {
+    let h = params.interaction_radius;
+    let (h2, inv_h) = (h * h, 1.0 / h);
+    let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
+    let scale = 0.5 * dt * dt;
+    let gain_scale = scale * inv_h;
+    let max_dx = MAX_DISPLACEMENT * h;
+    let n = particles.len();
+    scratch.resize(n, Vec2::ZERO);
+    inv_limit.resize(n, 1.0);
+    for _ in 0..params.relaxation_iterations {
+        {
+            let pos = &particles.pos;
+            exec::map_into3(
+                &mut particles.density,
+                &mut particles.near_density,
+                inv_limit,
+                |i| {
+                    let xi = pos[i];
+                    let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) =
+                        (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
+                    for &j in neighbors.of(i) {
+                        let d = pos[j as usize] - xi;
+                        let r2 = d.dot(d);
+                        if r2 < h2 {
+                            let a = 1.0 - r2.sqrt() * inv_h;
+                            let a2 = a * a;
+                            rho += a2;
+                            near += a2 * a;
+                            sum_a += a;
+                            sum_a4 += a2 * a2;
+                            count += 1.0;
+                        }
+                    }
+                    let p = k * (rho - rho0);
+                    let gain = 2.0 * count * p.max(0.0)
+                        + 4.0 * k_near * near * sum_a
+                        + 4.0 * k * rho
+                        + 6.0 * k_near * sum_a4;
+                    let lambda = gain * gain_scale * (1.0 + 1.0 / count.max(1.0));
+                    (rho, near, 1.0 / (lambda / LIMITER_TARGET).max(1.0))
+                },
+            );
+        }
+        let (pos, rho, near) = (&particles.pos, &particles.density, &particles.near_density);
+        let inv_limit = &*inv_limit;
+        exec::map_into(scratch, |i| {
+            let xi = pos[i];
+            let p_i = k * (rho[i] - rho0);
+            let pn_i = k_near * near[i];
+            let lim_i = inv_limit[i];
+            let mut dx = Vec2::ZERO;
+            for &j in neighbors.of(i) {
+                let j = j as usize;
+                let d = pos[j] - xi;
+                let r2 = d.dot(d);
+                if r2 < h2 {
+                    let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
+                    let p = p_i + k * (rho[j] - rho0);
+                    let pn = pn_i + k_near * near[j];
+                    dx -= (a * (p + pn * a) * lim_i.min(inv_limit[j])) * rhat;
+                }
+            }
+            xi + (scale * dx).clamp_length_max(max_dx)
+        });
+        std::mem::swap(&mut particles.pos, scratch);
+    }
+}
+
+/// Double density relaxation exactly as the paper's Algorithm 2: a sequential, in-place
+/// sweep (Gauss–Seidel) over the particles in index order, each pushing its neighbours by
+/// `D/2` and itself by `−D/2` with `D = Δt²(P(1−q) + Pⁿ(1−q)²)·r̂ᵢⱼ` (eq. 6), `|D|` clamped
+/// to [`MAX_DISPLACEMENT`]`·h`. Single-threaded by nature; see
+/// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel).
+pub fn relax_gauss_seidel(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+) {
+    let h = params.interaction_radius;
+    let (h2, inv_h) = (h * h, 1.0 / h);
+    let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
+    let dt2 = dt * dt;
+    let max_d = MAX_DISPLACEMENT * h;
+    let pos = &mut particles.pos;
+    for _ in 0..params.relaxation_iterations {
+        for i in 0..pos.len() {
+            let (rho, near) = densities(pos, neighbors, i, h2, inv_h);
+            particles.density[i] = rho;
+            particles.near_density[i] = near;
+            let p = k * (rho - rho0);
+            let pn = k_near * near;
+            let xi = pos[i];
+            let mut dx = Vec2::ZERO;
+            for &j in neighbors.of(i) {
+                let j = j as usize;
+                let d = pos[j] - xi;
+                let r2 = d.dot(d);
+                if r2 < h2 {
+                    let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
+                    let disp = (dt2 * a * (p + pn * a) * rhat).clamp_length_max(max_d);
+                    pos[j] += 0.5 * disp;
+                    dx -= 0.5 * disp;
+                }
+            }
+            pos[i] += dx;
+        }
+    }
+}

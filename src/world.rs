@@ -1,0 +1,303 @@
+//! [`FluidWorld`]: the particles, the walls and the solver state, and the step that runs
+//! the stages of Clavet et al. 2005, Algorithm 1, in order.
+
+use std::time::{Duration, Instant};
+
+use glam::Vec2;
+
+use crate::container::Container;
+use crate::error::{check_range, Error};
+use crate::grid::SpatialHash;
+use crate::neighbors::Neighbors;
+use crate::params::{FluidParams, Relaxation};
+use crate::particles::Particles;
+use crate::step;
+
+/// Smallest accepted frame time. Below it `Δx/Δt` loses the velocity to f32 round-off.
+/// Unit: s.
+pub const MIN_FRAME_DT: f32 = 1e-6;
+/// Largest accepted frame time; split longer pauses into several steps. Unit: s.
+pub const MAX_FRAME_DT: f32 = 1.0;
+
+/// A stage of the substep, in execution order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Stage {
+    /// Spatial hash rebuild, plus the periodic reorder of the particle arrays by cell.
+    Hash,
+    /// Neighbour-list (CSR) rebuild.
+    Neighbors,
+    /// Gravity.
+    Gravity,
+    /// Viscosity impulses.
+    Viscosity,
+    /// Save previous positions and predict.
+    Predict,
+    /// Double density relaxation.
+    Relax,
+    /// Container collisions.
+    Collide,
+    /// Velocity from positions.
+    Velocity,
+}
+
+impl Stage {
+    /// Every stage, in execution order.
+    pub const ALL: [Stage; 8] = [
+        Stage::Hash,
+        Stage::Neighbors,
+        Stage::Gravity,
+        Stage::Viscosity,
+        Stage::Predict,
+        Stage::Relax,
+        Stage::Collide,
+        Stage::Velocity,
+    ];
+
+    /// Lower-case name for reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Hash => "hash",
+            Stage::Neighbors => "neighbors",
+            Stage::Gravity => "gravity",
+            Stage::Viscosity => "viscosity",
+            Stage::Predict => "predict",
+            Stage::Relax => "relax",
+            Stage::Collide => "collide",
+            Stage::Velocity => "velocity",
+        }
+    }
+}
+
+/// What the last [`FluidWorld::step`] did and how long each stage took (summed over its
+/// substeps; wall-clock, so noisy — benchmarks are the place for precise figures).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StepStats {
+    /// Wall-clock time per stage, indexed like [`Stage::ALL`].
+    pub stage_time: [Duration; 8],
+    /// Substeps run.
+    pub substeps: u32,
+    /// Directed neighbour pairs in the last substep.
+    pub neighbor_pairs: usize,
+    /// Particles whose neighbour list hit [`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS) in the
+    /// last substep (0 in any normal liquid).
+    pub capped_particles: usize,
+}
+
+impl StepStats {
+    /// Time spent in `stage`.
+    pub fn time(&self, stage: Stage) -> Duration {
+        self.stage_time[stage as usize]
+    }
+
+    /// Time spent in all stages.
+    pub fn total(&self) -> Duration {
+        self.stage_time.iter().sum()
+    }
+}
+
+/// A 2D liquid: particles, walls, parameters and the reusable solver buffers.
+///
+/// ```
+/// use sph2d::{Container, FluidParams, FluidWorld};
+/// use glam::Vec2;
+///
+/// let params = FluidParams::default();
+/// let spacing = params.rest_spacing();
+/// let walls = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 2.0))?;
+/// let mut world = FluidWorld::new(params, walls)?;
+/// world.particles_mut().spawn_block(Vec2::ZERO, Vec2::new(0.5, 1.0), spacing)?;
+/// world.step(1.0 / 60.0)?;
+/// assert!(world.particles().positions().iter().all(|p| p.is_finite()));
+/// # Ok::<(), sph2d::Error>(())
+/// ```
+#[derive(Debug, Clone)]
+pub struct FluidWorld {
+    params: FluidParams,
+    container: Container,
+    particles: Particles,
+    grid: SpatialHash,
+    neighbors: Neighbors,
+    scratch: Vec<Vec2>,
+    inv_limit: Vec<f32>,
+    stats: StepStats,
+    substeps_run: u64,
+}
+
+impl FluidWorld {
+    /// An empty world with the given parameters and walls.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`FluidParams::validate`].
+    pub fn new(params: FluidParams, container: Container) -> Result<Self, Error> {
+        params.validate()?;
+        Ok(Self {
+            params,
+            container,
+            particles: Particles::new(),
+            grid: SpatialHash::new(),
+            neighbors: Neighbors::new(),
+            scratch: Vec::new(),
+            inv_limit: Vec::new(),
+            stats: StepStats::default(),
+            substeps_run: 0,
+        })
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &FluidParams {
+        &self.params
+    }
+
+    /// Replaces the parameters (takes effect at the next step).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`]; the old parameters stay in force then.
+    pub fn set_params(&mut self, params: FluidParams) -> Result<(), Error> {
+        params.validate()?;
+        self.params = params;
+        Ok(())
+    }
+
+    /// The walls.
+    pub fn container(&self) -> &Container {
+        &self.container
+    }
+
+    /// Replaces the walls.
+    pub fn set_container(&mut self, container: Container) {
+        self.container = container;
+    }
+
+    /// The particles.
+    pub fn particles(&self) -> &Particles {
+        &self.particles
+    }
+
+    /// The particles, to spawn, remove or edit.
+    pub fn particles_mut(&mut self) -> &mut Particles {
+        &mut self.particles
+    }
+
+    /// Neighbour lists of the last substep (at the positions it started from).
+    pub fn neighbors(&self) -> &Neighbors {
+        &self.neighbors
+    }
+
+    /// Statistics of the last step.
+    pub fn stats(&self) -> &StepStats {
+        &self.stats
+    }
+
+    /// Heap bytes held by the particles and the solver buffers (capacities).
+    pub fn heap_bytes(&self) -> usize {
+        let p = &self.particles;
+        let v2 = std::mem::size_of::<Vec2>();
+        (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
+            + (p.density.capacity() + p.near_density.capacity() + self.inv_limit.capacity()) * 4
+            + self.grid.heap_bytes()
+            + self.neighbors.heap_bytes()
+    }
+
+    /// Advances the liquid by `frame_dt` seconds in [`substeps`](FluidParams::substeps)
+    /// equal substeps of Clavet et al. 2005, Algorithm 1.
+    ///
+    /// # Errors
+    /// - [`Error::InvalidParameter`] unless `MIN_FRAME_DT ≤ frame_dt ≤ MAX_FRAME_DT`;
+    /// - [`Error::NonFiniteState`] if a position or velocity is NaN or infinite (for
+    ///   example written through [`Particles::velocities_mut`]).
+    ///
+    /// In both cases nothing was changed.
+    pub fn step(&mut self, frame_dt: f32) -> Result<&StepStats, Error> {
+        check_range(
+            "frame_dt",
+            frame_dt,
+            MIN_FRAME_DT,
+            true,
+            MAX_FRAME_DT,
+            "a frame time in seconds within [1e-6, 1]",
+        )?;
+        self.particles.check_finite()?;
+        self.stats = StepStats::default();
+        let dt = frame_dt / self.params.substeps as f32;
+        for _ in 0..self.params.substeps {
+            self.substep(dt);
+        }
+        Ok(&self.stats)
+    }
+
+    /// One substep: the stages of Algorithm 1 in order, each timed.
+    fn substep(&mut self, dt: f32) {
+        let params = &self.params;
+        let h = params.interaction_radius;
+        let stats = &mut self.stats;
+        let particles = &mut self.particles;
+        let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
+        let inv_limit = &mut self.inv_limit;
+        scratch.resize(particles.len(), Vec2::ZERO);
+
+        timed(stats, Stage::Hash, || {
+            grid.build(&particles.pos, h);
+            let interval = params.reorder_interval as u64;
+            if interval > 0 && self.substeps_run % interval == 0 {
+                particles.permute(grid.sorted(), scratch);
+                grid.build(&particles.pos, h);
+            }
+        });
+        timed(stats, Stage::Neighbors, || {
+            neighbors.build(grid, &particles.pos, h)
+        });
+        if params.gravity != Vec2::ZERO {
+            timed(stats, Stage::Gravity, || {
+                step::apply_gravity(&mut particles.vel, params.gravity, dt)
+            });
+        }
+        if params.viscosity_linear > 0.0 || params.viscosity_quadratic > 0.0 {
+            timed(stats, Stage::Viscosity, || {
+                step::apply_viscosity(
+                    &particles.pos,
+                    &particles.vel,
+                    scratch,
+                    neighbors,
+                    h,
+                    params.viscosity_linear,
+                    params.viscosity_quadratic,
+                    dt,
+                );
+                std::mem::swap(&mut particles.vel, scratch);
+            });
+        }
+        timed(stats, Stage::Predict, || {
+            step::predict_positions(&mut particles.pos, &mut particles.prev, &particles.vel, dt)
+        });
+        timed(stats, Stage::Relax, || match params.relaxation {
+            Relaxation::Jacobi => {
+                step::relax_jacobi(particles, neighbors, params, dt, scratch, inv_limit)
+            }
+            Relaxation::GaussSeidel => step::relax_gauss_seidel(particles, neighbors, params, dt),
+        });
+        timed(stats, Stage::Collide, || {
+            step::collide_container(&mut particles.pos, &particles.prev, &self.container, dt)
+        });
+        timed(stats, Stage::Velocity, || {
+            step::update_velocities(
+                &mut particles.vel,
+                &particles.pos,
+                &particles.prev,
+                dt,
+                params.max_speed,
+            )
+        });
+        stats.substeps += 1;
+        stats.neighbor_pairs = neighbors.pair_count();
+        stats.capped_particles = neighbors.capped();
+        self.substeps_run += 1;
+    }
+}
+
+#[inline]
+fn timed<R>(stats: &mut StepStats, stage: Stage, f: impl FnOnce() -> R) -> R {
+    let start = Instant::now();
+    let r = f();
+    stats.stage_time[stage as usize] += start.elapsed();
+    r
+}

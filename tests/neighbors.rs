@@ -1,0 +1,167 @@
+//! The spatial hash and neighbour lists against brute force.
+
+mod common;
+
+use common::Rng;
+use sph2d::glam::Vec2;
+use sph2d::{Neighbors, SpatialHash, MAX_NEIGHBORS};
+
+fn brute_force(pos: &[Vec2], h: f32) -> Vec<Vec<u32>> {
+    let h2 = h * h;
+    (0..pos.len())
+        .map(|i| {
+            (0..pos.len())
+                .filter(|&j| {
+                    let d = pos[j] - pos[i];
+                    j != i && d.dot(d) < h2
+                })
+                .map(|j| j as u32)
+                .collect()
+        })
+        .collect()
+}
+
+fn assert_matches_brute_force(pos: &[Vec2], h: f32, what: &str) {
+    let mut grid = SpatialHash::new();
+    grid.build(pos, h);
+    let mut nb = Neighbors::new();
+    nb.build(&grid, pos, h);
+    let expected = brute_force(pos, h);
+    assert_eq!(nb.len(), pos.len());
+    for (i, want) in expected.iter().enumerate() {
+        let mut got = nb.of(i).to_vec();
+        got.sort_unstable();
+        if want.len() <= MAX_NEIGHBORS {
+            assert_eq!(
+                &got, want,
+                "{what}: neighbours of particle {i} at {}",
+                pos[i]
+            );
+        }
+    }
+}
+
+#[test]
+fn random_sets_match_brute_force() {
+    let h = 0.1;
+    let mut rng = Rng::new(1);
+    for n in [0, 1, 2, 17, 300, 1500, 3000] {
+        let pos: Vec<Vec2> = (0..n)
+            .map(|_| Vec2::new(rng.range(-1.0, 1.0), rng.range(-0.5, 0.7)))
+            .collect();
+        assert_matches_brute_force(&pos, h, &format!("uniform n={n}"));
+    }
+}
+
+#[test]
+fn coincident_particles_and_cell_borders_match_brute_force() {
+    let h = 0.25;
+    let mut rng = Rng::new(2);
+    let mut pos = Vec::new();
+    // Points exactly on cell borders (multiples of h), negative and positive.
+    for y in -4..4 {
+        for x in -4..4 {
+            pos.push(Vec2::new(x as f32 * h, y as f32 * h));
+        }
+    }
+    // Clumps of coincident particles.
+    for _ in 0..20 {
+        let p = Vec2::new(rng.range(-1.0, 1.0), rng.range(-1.0, 1.0));
+        for _ in 0..5 {
+            pos.push(p);
+        }
+    }
+    // Pairs at exactly h and just below h across a border.
+    pos.push(Vec2::new(0.5 * h, 0.0));
+    pos.push(Vec2::new(1.5 * h, 0.0));
+    pos.push(Vec2::new(-h + 1e-6, 3.0 * h));
+    pos.push(Vec2::new(-1e-7, 3.0 * h));
+    assert_matches_brute_force(&pos, h, "borders and coincident");
+}
+
+#[test]
+fn far_and_negative_coordinates_match_brute_force() {
+    let h = 0.1;
+    let mut rng = Rng::new(3);
+    for origin in [
+        Vec2::new(1e6 * h, 1e6 * h),
+        Vec2::new(-1e6 * h, 1e6 * h),
+        Vec2::new(-1e6 * h, -1e6 * h),
+        Vec2::new(3e9, -3e9), // beyond i32 cell indices: wraps, still exact
+    ] {
+        let ulp = origin.abs().max_element() * f32::EPSILON;
+        let spread = (10.0 * h).max(400.0 * ulp);
+        let pos: Vec<Vec2> = (0..800)
+            .map(|_| origin + Vec2::new(rng.range(-spread, spread), rng.range(-spread, spread)))
+            .collect();
+        assert_matches_brute_force(&pos, h.max(8.0 * ulp), &format!("around {origin}"));
+    }
+}
+
+#[test]
+fn every_particle_is_in_exactly_one_bucket() {
+    let mut rng = Rng::new(4);
+    let pos: Vec<Vec2> = (0..5000)
+        .map(|_| Vec2::new(rng.range(-30.0, 30.0), rng.range(-3.0, 3.0)))
+        .collect();
+    let mut grid = SpatialHash::new();
+    grid.build(&pos, 0.1);
+    let mut seen = vec![0u32; pos.len()];
+    for b in 0..grid.table_len() as u32 {
+        for k in grid.bucket_range(b) {
+            let i = grid.sorted()[k] as usize;
+            seen[i] += 1;
+            assert_eq!(grid.sorted_positions()[k], pos[i]);
+            let (cx, cy) = grid.cell_of(pos[i]);
+            assert_eq!(grid.bucket_of_cell(cx, cy), b);
+        }
+    }
+    assert!(seen.iter().all(|&c| c == 1));
+}
+
+#[test]
+fn a_3x3_neighbourhood_never_shares_a_bucket() {
+    let mut grid = SpatialHash::new();
+    grid.build(&[Vec2::ZERO], 1.0); // the smallest table: 64 buckets
+    let mut rng = Rng::new(5);
+    for _ in 0..20_000 {
+        let cx = rng.next_u64() as i32;
+        let cy = rng.next_u64() as i32;
+        let mut b: Vec<u32> = (-1..=1)
+            .flat_map(|dy| (-1..=1).map(move |dx| (dx, dy)))
+            .map(|(dx, dy)| grid.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy)))
+            .collect();
+        b.sort_unstable();
+        b.dedup();
+        assert_eq!(b.len(), 9, "cells around ({cx}, {cy}) share a bucket");
+    }
+}
+
+#[test]
+fn a_clump_at_one_point_is_capped_and_counted() {
+    let pos = vec![Vec2::new(0.3, 0.3); 400];
+    let mut grid = SpatialHash::new();
+    grid.build(&pos, 0.1);
+    let mut nb = Neighbors::new();
+    nb.build(&grid, &pos, 0.1);
+    assert_eq!(nb.capped(), 400);
+    assert!((0..400).all(|i| nb.of(i).len() == MAX_NEIGHBORS));
+}
+
+#[test]
+fn rebuilding_reuses_memory() {
+    let mut rng = Rng::new(6);
+    let pos: Vec<Vec2> = (0..4000)
+        .map(|_| Vec2::new(rng.range(0.0, 3.0), rng.range(0.0, 3.0)))
+        .collect();
+    let mut grid = SpatialHash::new();
+    let mut nb = Neighbors::new();
+    grid.build(&pos, 0.1);
+    nb.build(&grid, &pos, 0.1);
+    let (g, n) = (grid.heap_bytes(), nb.heap_bytes());
+    for _ in 0..5 {
+        grid.build(&pos, 0.1);
+        nb.build(&grid, &pos, 0.1);
+    }
+    assert_eq!((grid.heap_bytes(), nb.heap_bytes()), (g, n));
+}
