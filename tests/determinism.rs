@@ -1,0 +1,51 @@
+//! Bitwise determinism: the same dam break gives the same state hash on 1, 2 and 8
+//! threads, with or without the `parallel` feature, and matches a committed constant.
+
+mod common;
+
+use common::dam_break;
+use sph2d::FluidParams;
+
+/// State hash after [`FRAMES`] frames of the reference dam break.
+///
+/// If you changed the numerics on purpose, run
+/// `cargo test --test determinism -- --nocapture`, check the behaviour is still right
+/// (the other tests), and paste the printed hash here.
+const EXPECTED_HASH: u64 = 0x15ecf69fff3a3a3a;
+const FRAMES: usize = 300;
+
+fn run() -> u64 {
+    // Large enough for several work chunks, so threads really split the stages.
+    let mut world = dam_break(FluidParams::default(), 1.6);
+    assert!(world.particles().len() > 3 * 1024);
+    for _ in 0..FRAMES {
+        world.step(1.0 / 60.0).unwrap();
+    }
+    world.particles().state_hash()
+}
+
+fn check(hash: u64, what: &str) {
+    println!("{what}: state hash 0x{hash:016x}");
+    assert_eq!(
+        hash, EXPECTED_HASH,
+        "{what}: the dam-break state hash changed (got 0x{hash:016x}). If the numerics changed \
+         on purpose, set EXPECTED_HASH in tests/determinism.rs to 0x{hash:016x}; if not, \
+         something made the step nondeterministic or changed its results."
+    );
+}
+
+#[cfg(feature = "parallel")]
+#[test]
+fn same_hash_on_1_2_and_8_threads() {
+    for threads in [1, 2, 8] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let hash = pool.install(run);
+        check(hash, &format!("{threads} threads"));
+    }
+}
+
+#[cfg(not(feature = "parallel"))]
+#[test]
+fn same_hash_without_the_parallel_feature() {
+    check(run(), "parallel feature off");
+}
