@@ -1,1 +1,118 @@
-fn main() {}
+//! Criterion benchmarks: the full step over particle counts and thread counts, and each
+//! stage on its own.
+//!
+//! `cargo bench --bench step` runs everything; `cargo bench --bench step -- 'step/16k'`
+//! one group. Throughput is reported in particles per second: 1e9 / (particles/s) gives
+//! nanoseconds per particle per substep.
+
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use sph2d::{step, FluidWorld, Neighbors, SpatialHash};
+
+mod scenes;
+use scenes::settled_pool;
+
+const COUNTS: [(usize, &str); 5] = [
+    (1_000, "1k"),
+    (4_000, "4k"),
+    (16_000, "16k"),
+    (64_000, "64k"),
+    (256_000, "256k"),
+];
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
+}
+
+fn report(world: &FluidWorld) {
+    let n = world.particles().len();
+    eprintln!(
+        "  {n} particles: {:.1} neighbours/particle, {:.0} heap bytes/particle",
+        world.neighbors().pair_count() as f64 / n as f64,
+        world.heap_bytes() as f64 / n as f64
+    );
+}
+
+/// One full substep (default parameters) of a settled pool.
+fn full_step(c: &mut Criterion) {
+    let mut group = c.benchmark_group("step");
+    group.sample_size(10).warm_up_time(Duration::from_secs(1));
+    for (n, label) in COUNTS {
+        let world = pool(2).install(|| settled_pool(n));
+        report(&world);
+        group.throughput(Throughput::Elements(world.particles().len() as u64));
+        for threads in [1, 2] {
+            let pool = pool(threads);
+            let mut w = world.clone();
+            group.bench_function(BenchmarkId::new(label, format!("{threads}t")), |b| {
+                b.iter(|| pool.install(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+            });
+        }
+    }
+    group.finish();
+}
+
+/// Each stage alone on a settled 16k pool, one thread.
+fn stages(c: &mut Criterion) {
+    let mut group = c.benchmark_group("stage-16k-1t");
+    group.sample_size(20);
+    let pool = pool(1);
+    let world = pool.install(|| settled_pool(16_000));
+    let n = world.particles().len();
+    group.throughput(Throughput::Elements(n as u64));
+    let params = world.params().clone();
+    let h = params.interaction_radius;
+    let dt = 1.0 / 240.0;
+    let pos = world.particles().positions().to_vec();
+    let vel = world.particles().velocities().to_vec();
+    let mut grid = SpatialHash::new();
+    grid.build(&pos, h);
+    let mut nb = Neighbors::new();
+    nb.build(&grid, &pos, h);
+
+    group.bench_function("hash", |b| {
+        let mut g = SpatialHash::new();
+        b.iter(|| pool.install(|| g.build(&pos, h)))
+    });
+    group.bench_function("neighbors", |b| {
+        let mut nb2 = Neighbors::new();
+        b.iter(|| pool.install(|| nb2.build(&grid, &pos, h)))
+    });
+    group.bench_function("viscosity", |b| {
+        let mut out = vel.clone();
+        b.iter(|| {
+            pool.install(|| {
+                step::apply_viscosity(
+                    &pos,
+                    &vel,
+                    &mut out,
+                    &nb,
+                    h,
+                    params.viscosity_linear,
+                    params.viscosity_quadratic,
+                    dt,
+                )
+            })
+        })
+    });
+    group.bench_function("relax", |b| {
+        let mut particles = world.particles().clone();
+        let (mut scratch, mut limit) = (Vec::new(), Vec::new());
+        b.iter(|| {
+            pool.install(|| {
+                particles.positions_mut().copy_from_slice(&pos);
+                step::relax_jacobi(&mut particles, &nb, &params, dt, &mut scratch, &mut limit)
+            })
+        })
+    });
+    group.bench_function("collide", |b| {
+        let mut p = pos.clone();
+        let prev = world.particles().previous_positions().to_vec();
+        b.iter(|| pool.install(|| step::collide_container(&mut p, &prev, world.container(), dt)))
+    });
+    group.finish();
+}
+
+criterion_group!(benches, full_step, stages);
+criterion_main!(benches);

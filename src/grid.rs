@@ -146,17 +146,24 @@ impl SpatialHash {
         &self.sorted_pos
     }
 
+    /// The nine ranges of [`sorted`](Self::sorted) holding the particles in the 3×3 cells
+    /// around `p`: a superset of the particles within `h` of `p`, each exactly once.
+    #[inline]
+    pub fn candidate_ranges(&self, p: Vec2) -> [Range<usize>; 9] {
+        let (cx, cy) = self.cell_of(p);
+        std::array::from_fn(|k| {
+            let (dx, dy) = ((k % 3) as i32 - 1, (k / 3) as i32 - 1);
+            self.bucket_range(self.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy)))
+        })
+    }
+
     /// Calls `f(index, position)` for every particle in the 3×3 cells around `p`: a
     /// superset of the particles within `h` of `p`, each exactly once.
     #[inline]
     pub fn for_each_candidate(&self, p: Vec2, mut f: impl FnMut(u32, Vec2)) {
-        let (cx, cy) = self.cell_of(p);
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let b = self.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy));
-                for k in self.bucket_range(b) {
-                    f(self.sorted[k], self.sorted_pos[k]);
-                }
+        for range in self.candidate_ranges(p) {
+            for k in range {
+                f(self.sorted[k], self.sorted_pos[k]);
             }
         }
     }

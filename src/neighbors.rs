@@ -46,6 +46,7 @@ impl Neighbors {
         let blocks = n.div_ceil(CHUNK);
         self.blocks.resize_with(blocks, Block::default);
         let h2 = h * h;
+        let (sorted, sorted_pos) = (grid.sorted(), grid.sorted_positions());
         exec::for_each_item(&mut self.blocks, |c, block| {
             let start = c * CHUNK;
             let end = (start + CHUNK).min(n);
@@ -56,18 +57,30 @@ impl Neighbors {
             for i in start..end {
                 let p = positions[i];
                 let row_start = block.indices.len();
-                let mut full = false;
-                grid.for_each_candidate(p, |j, q| {
-                    let d = q - p;
-                    if d.dot(d) < h2 && j as usize != i {
-                        if block.indices.len() - row_start < MAX_NEIGHBORS {
-                            block.indices.push(j);
-                        } else {
-                            full = true;
-                        }
+                let ranges = grid.candidate_ranges(p);
+                let candidates: usize = ranges.iter().map(|r| r.len()).sum();
+                // Grow by a quarter at a time (not Vec's doubling) so the index array
+                // carries little slack: it is most of the memory per particle.
+                if block.indices.capacity() - row_start < candidates {
+                    let extra = (block.indices.capacity() / 4).max(candidates + 16 * MAX_NEIGHBORS);
+                    block.indices.reserve_exact(extra);
+                }
+                // Branch-free filter: write every candidate, advance only past accepted ones.
+                // In a liquid about a third of the candidates are neighbours, in no pattern
+                // a branch predictor could learn.
+                block.indices.resize(row_start + candidates, 0);
+                let row = &mut block.indices[row_start..];
+                let mut count = 0usize;
+                for range in ranges {
+                    for k in range {
+                        let j = sorted[k];
+                        let d = sorted_pos[k] - p;
+                        row[count] = j;
+                        count += (d.dot(d) < h2 && j as usize != i) as usize;
                     }
-                });
-                block.capped += full as usize;
+                }
+                block.capped += (count > MAX_NEIGHBORS) as usize;
+                block.indices.truncate(row_start + count.min(MAX_NEIGHBORS));
                 block.offsets.push(block.indices.len() as u32);
             }
         });

@@ -34,10 +34,10 @@ pub fn apply_viscosity(
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                let u = (vi - vel[j]).dot(rhat);
-                if u > 0.0 {
-                    dv -= (a * (sigma * u + beta * u * u)) * rhat;
-                }
+                // Only approaching pairs; `max` instead of a branch the predictor would miss
+                // half the time.
+                let u = (vi - vel[j]).dot(rhat).max(0.0);
+                dv -= (a * (sigma * u + beta * u * u)) * rhat;
             }
         }
         vi + half_dt * dv

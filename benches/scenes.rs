@@ -1,0 +1,33 @@
+//! Scenes shared by the benchmarks.
+
+use sph2d::glam::Vec2;
+use sph2d::{Container, FluidParams, FluidWorld};
+
+/// Settled depth of the benchmark pool, in metres (about 30 particle layers).
+pub const POOL_DEPTH: f32 = 1.0;
+
+/// A dam break that has settled: a pool [`POOL_DEPTH`] deep and as wide as `n` particles
+/// need, after one simulated second of settling. Default parameters except `substeps = 1`,
+/// so one `step(1/240)` is exactly one default substep.
+pub fn settled_pool(n: usize) -> FluidWorld {
+    let params = FluidParams {
+        substeps: 1,
+        ..FluidParams::default()
+    };
+    let spacing = params.rest_spacing();
+    let layers = (POOL_DEPTH / spacing).floor();
+    let width = (n as f32 / layers).ceil() * spacing;
+    let tank = Container::aabb(Vec2::ZERO, Vec2::new(width, 3.0 * POOL_DEPTH))
+        .unwrap()
+        .with_friction(0.1)
+        .unwrap();
+    let mut world = FluidWorld::new(params, tank).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(width, layers * spacing), spacing)
+        .unwrap();
+    for _ in 0..240 {
+        world.step(1.0 / 240.0).unwrap();
+    }
+    world
+}
