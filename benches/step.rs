@@ -22,7 +22,10 @@ const COUNTS: [(usize, &str); 5] = [
 ];
 
 fn pool(threads: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap()
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
 }
 
 fn report(world: &FluidWorld) {

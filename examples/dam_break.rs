@@ -1,7 +1,9 @@
 //! Headless dam break: a 1:2 (width:height) water column released in a tank.
 //!
 //! ```text
-//! cargo run --release --example dam_break -- [--particles N] [--seconds S] [--gauss-seidel]
+//! cargo run --release --example dam_break -- [--particles N] [--seconds S]
+//!     [--gauss-seidel] [--iterations N] [--substeps N]
+//!     [--k STIFFNESS] [--kn NEAR_STIFFNESS] [--sigma σ] [--beta β] [--rho0 ρ₀]
 //! ```
 //!
 //! Prints, per simulated second: particle count, mean density / ρ₀, max speed,

@@ -64,7 +64,7 @@ impl Container {
         check_finite_vec("min", min)?;
         check_finite_vec("max", max)?;
         for (lo, hi) in [(min.x, max.x), (min.y, max.y)] {
-            if !(hi > lo) {
+            if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
                 return Err(Error::InvalidParameter {
                     name: "max",
                     value: hi as f64,

@@ -76,3 +76,8 @@ pub use world::{FluidWorld, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
 
 /// Re-export of the glam version this crate's API uses.
 pub use glam;
+
+/// The README's usage example, compiled and run as a doctest.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

@@ -54,8 +54,7 @@ impl Neighbors {
             block.indices.clear();
             block.capped = 0;
             block.offsets.push(0);
-            for i in start..end {
-                let p = positions[i];
+            for (i, &p) in positions.iter().enumerate().take(end).skip(start) {
                 let row_start = block.indices.len();
                 let ranges = grid.candidate_ranges(p);
                 let candidates: usize = ranges.iter().map(|r| r.len()).sum();

@@ -29,9 +29,9 @@ pub enum Relaxation {
 
 /// Parameters of the prediction–relaxation step (Clavet, Beaudoin & Poulin 2005).
 ///
-/// Build with [`FluidParams::default`] and change what you need; [`FluidWorld`]
-/// (crate::FluidWorld) validates on construction and on [`set_params`]
-/// (crate::FluidWorld::set_params).
+/// Build with [`FluidParams::default`] and change what you need;
+/// [`FluidWorld`](crate::FluidWorld) validates on construction and on
+/// [`set_params`](crate::FluidWorld::set_params).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FluidParams {
     /// Interaction radius `h`: particles closer than this interact. Also the spatial-hash
@@ -209,8 +209,8 @@ impl FluidParams {
         }
     }
 
-    /// The square-lattice spacing at which particles start at [`rest_density`]
-    /// (Self::rest_density): spawn blocks at this spacing for a liquid that starts at rest.
+    /// The square-lattice spacing at which particles start at
+    /// [`rest_density`](Self::rest_density): spawn blocks at this spacing for a liquid that starts at rest.
     /// Unit: m. About `0.39·h` with the defaults.
     pub fn rest_spacing(&self) -> f32 {
         // lattice_density decreases monotonically in the spacing; bisect on s/h in (0.05, 1).
@@ -231,7 +231,7 @@ impl FluidParams {
 /// sees inside an infinite square lattice of spacing `spacing_over_h · h` (itself excluded).
 pub fn lattice_density(spacing_over_h: f32) -> f32 {
     let s = spacing_over_h as f64;
-    if !(s > 0.0) {
+    if s.is_nan() || s <= 0.0 {
         return f32::INFINITY;
     }
     let n = (1.0 / s).ceil() as i64;

@@ -15,11 +15,18 @@ use sph2d::{Container, FluidParams, FluidWorld};
 #[test]
 fn settled_density() {
     let params = FluidParams::default();
-    let (h, rho0, spacing) = (params.interaction_radius, params.rest_density, params.rest_spacing());
+    let (h, rho0, spacing) = (
+        params.interaction_radius,
+        params.rest_density,
+        params.rest_spacing(),
+    );
     let (w, depth) = (1.2, 0.6);
     let walls = Container::aabb(Vec2::ZERO, Vec2::new(w, 2.0)).unwrap();
     let mut world = FluidWorld::new(params, walls).unwrap();
-    world.particles_mut().spawn_block(Vec2::ZERO, Vec2::new(w, depth), spacing).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(w, depth), spacing)
+        .unwrap();
     let bulk_density = |world: &FluidWorld| {
         let p = world.particles();
         let surface = p.positions().iter().map(|x| x.y).fold(0.0, f32::max);
@@ -43,9 +50,22 @@ fn settled_density() {
     }
     let at_30s = bulk_density(&world);
     println!("bulk density: {at_20s:.4} rho0 at 20 s, {at_30s:.4} rho0 at 30 s");
-    assert!((at_20s - 0.80).abs() < 0.05, "settled bulk density {at_20s} rho0");
-    assert!((at_30s - at_20s).abs() < 0.01, "density drifts: {at_20s} -> {at_30s}");
-    assert!(kinetic_energy(&world) < 1e-4, "not at rest: {}", kinetic_energy(&world));
+    assert!(
+        (at_20s - 0.80).abs() < 0.05,
+        "settled bulk density {at_20s} rho0"
+    );
+    assert!(
+        (at_30s - at_20s).abs() < 0.01,
+        "density drifts: {at_20s} -> {at_30s}"
+    );
+    assert!(
+        kinetic_energy(&world) < 1e-4,
+        "not at rest: {}",
+        kinetic_energy(&world)
+    );
     let neighbours = world.stats().neighbor_pairs as f32 / world.particles().len() as f32;
-    assert!((13.0..20.0).contains(&neighbours), "{neighbours} neighbours per particle");
+    assert!(
+        (13.0..20.0).contains(&neighbours),
+        "{neighbours} neighbours per particle"
+    );
 }

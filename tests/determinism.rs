@@ -38,7 +38,10 @@ fn check(hash: u64, what: &str) {
 #[test]
 fn same_hash_on_1_2_and_8_threads() {
     for threads in [1, 2, 8] {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
         let hash = pool.install(run);
         check(hash, &format!("{threads} threads"));
     }

@@ -20,7 +20,9 @@ fn each_invalid_parameter_is_named() {
         ("interaction_radius", |p| p.interaction_radius = f32::NAN),
         ("interaction_radius", |p| p.interaction_radius = 0.0),
         ("interaction_radius", |p| p.interaction_radius = -0.1),
-        ("interaction_radius", |p| p.interaction_radius = f32::INFINITY),
+        ("interaction_radius", |p| {
+            p.interaction_radius = f32::INFINITY
+        }),
         ("interaction_radius", |p| p.interaction_radius = 1e-30),
         ("interaction_radius", |p| p.interaction_radius = 1e30),
         ("rest_density", |p| p.rest_density = 0.0),
@@ -29,7 +31,9 @@ fn each_invalid_parameter_is_named() {
         ("stiffness", |p| p.stiffness = f32::INFINITY),
         ("near_stiffness", |p| p.near_stiffness = f32::NAN),
         ("viscosity_linear", |p| p.viscosity_linear = -0.5),
-        ("viscosity_quadratic", |p| p.viscosity_quadratic = f32::NEG_INFINITY),
+        ("viscosity_quadratic", |p| {
+            p.viscosity_quadratic = f32::NEG_INFINITY
+        }),
         ("gravity", |p| p.gravity = Vec2::new(0.0, f32::NAN)),
         ("substeps", |p| p.substeps = 0),
         ("substeps", |p| p.substeps = 65),
@@ -42,21 +46,40 @@ fn each_invalid_parameter_is_named() {
         let mut p = FluidParams::default();
         edit(&mut p);
         assert_eq!(invalid(p.validate()), *name, "{p:?}");
-        assert_eq!(invalid(FluidWorld::new(p.clone(), Container::unbounded())), *name);
+        assert_eq!(
+            invalid(FluidWorld::new(p.clone(), Container::unbounded())),
+            *name
+        );
         let mut world = FluidWorld::new(FluidParams::default(), Container::unbounded()).unwrap();
         assert_eq!(invalid(world.set_params(p)), *name);
-        assert_eq!(world.params(), &FluidParams::default(), "a rejected set_params changed params");
+        assert_eq!(
+            world.params(),
+            &FluidParams::default(),
+            "a rejected set_params changed params"
+        );
     }
 }
 
 #[test]
 fn error_messages_say_what_to_do() {
-    let mut p = FluidParams::default();
-    p.interaction_radius = -1.0;
+    let p = FluidParams {
+        interaction_radius: -1.0,
+        ..FluidParams::default()
+    };
     let msg = p.validate().unwrap_err().to_string();
-    assert!(msg.contains("interaction_radius") && msg.contains("> 0"), "{msg}");
-    let msg = Error::NonFiniteState { particle: 7, field: "velocity" }.to_string();
-    assert!(msg.contains("particle 7") && msg.contains("remove_indices"), "{msg}");
+    assert!(
+        msg.contains("interaction_radius") && msg.contains("> 0"),
+        "{msg}"
+    );
+    let msg = Error::NonFiniteState {
+        particle: 7,
+        field: "velocity",
+    }
+    .to_string();
+    assert!(
+        msg.contains("particle 7") && msg.contains("remove_indices"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -75,14 +98,20 @@ fn a_non_finite_particle_is_named_and_the_state_is_untouched() {
     let before = world.particles().clone();
     assert_eq!(
         world.step(1.0 / 60.0).unwrap_err(),
-        Error::NonFiniteState { particle: 5, field: "velocity" }
+        Error::NonFiniteState {
+            particle: 5,
+            field: "velocity"
+        }
     );
     assert_eq!(world.particles().positions(), before.positions());
     world.particles_mut().velocities_mut()[5] = Vec2::ZERO;
     world.particles_mut().positions_mut()[9] = Vec2::new(0.1, f32::INFINITY);
     assert_eq!(
         world.step(1.0 / 60.0).unwrap_err(),
-        Error::NonFiniteState { particle: 9, field: "position" }
+        Error::NonFiniteState {
+            particle: 9,
+            field: "position"
+        }
     );
     // Removing the particle, as the message suggests, lets the simulation go on.
     assert_eq!(world.particles_mut().remove_indices(&[9]).unwrap(), 1);
@@ -92,10 +121,22 @@ fn a_non_finite_particle_is_named_and_the_state_is_untouched() {
 #[test]
 fn spawning_rejects_bad_input_and_overflow_before_allocating() {
     let mut p = Particles::new();
-    assert_eq!(invalid(p.spawn(Vec2::new(f32::NAN, 0.0), Vec2::ZERO)), "position");
-    assert_eq!(invalid(p.spawn(Vec2::ZERO, Vec2::splat(f32::INFINITY))), "velocity");
-    assert_eq!(invalid(p.spawn_block(Vec2::ZERO, Vec2::ONE, 0.0)), "spacing");
-    assert_eq!(invalid(p.spawn_block(Vec2::ZERO, Vec2::ONE, f32::NAN)), "spacing");
+    assert_eq!(
+        invalid(p.spawn(Vec2::new(f32::NAN, 0.0), Vec2::ZERO)),
+        "position"
+    );
+    assert_eq!(
+        invalid(p.spawn(Vec2::ZERO, Vec2::splat(f32::INFINITY))),
+        "velocity"
+    );
+    assert_eq!(
+        invalid(p.spawn_block(Vec2::ZERO, Vec2::ONE, 0.0)),
+        "spacing"
+    );
+    assert_eq!(
+        invalid(p.spawn_block(Vec2::ZERO, Vec2::ONE, f32::NAN)),
+        "spacing"
+    );
     assert_eq!(invalid(p.spawn_block(Vec2::ONE, Vec2::ZERO, 0.1)), "max");
     assert_eq!(invalid(p.spawn_disc(Vec2::ZERO, -1.0, 0.1)), "radius");
     assert_eq!(invalid(p.spawn_disc(Vec2::ZERO, 1.0, -0.1)), "spacing");
@@ -110,7 +151,10 @@ fn spawning_rejects_bad_input_and_overflow_before_allocating() {
     ));
     assert!(p.is_empty(), "a failed spawn must not add particles");
     // A box smaller than one spacing is empty, not an error.
-    assert!(p.spawn_block(Vec2::ZERO, Vec2::splat(0.01), 0.1).unwrap().is_empty());
+    assert!(p
+        .spawn_block(Vec2::ZERO, Vec2::splat(0.01), 0.1)
+        .unwrap()
+        .is_empty());
 }
 
 #[test]
@@ -120,7 +164,10 @@ fn every_removal_reports_its_count() {
     assert_eq!(block.len(), 100);
     assert_eq!(p.remove_indices(&[3, 3, 7, 0]).unwrap(), 3);
     assert_eq!(p.len(), 97);
-    assert_eq!(p.remove_indices(&[97]), Err(Error::IndexOutOfRange { index: 97, len: 97 }));
+    assert_eq!(
+        p.remove_indices(&[97]),
+        Err(Error::IndexOutOfRange { index: 97, len: 97 })
+    );
     assert_eq!(p.len(), 97, "a failed removal must not remove anything");
     let left = p.remove_in_region(Vec2::new(0.0, 0.0), Vec2::new(0.5, 1.0));
     assert!(left > 0);
@@ -134,9 +181,21 @@ fn every_removal_reports_its_count() {
 #[test]
 fn bad_walls_are_rejected() {
     assert_eq!(invalid(HalfPlane::new(Vec2::ZERO, Vec2::ZERO)), "normal");
-    assert_eq!(invalid(HalfPlane::new(Vec2::splat(f32::NAN), Vec2::Y)), "point");
+    assert_eq!(
+        invalid(HalfPlane::new(Vec2::splat(f32::NAN), Vec2::Y)),
+        "point"
+    );
     assert_eq!(invalid(Container::aabb(Vec2::ONE, Vec2::ZERO)), "max");
-    assert_eq!(invalid(Container::aabb(Vec2::ZERO, Vec2::new(1.0, f32::NAN))), "max");
-    assert_eq!(invalid(Container::unbounded().with_friction(1.5)), "friction");
-    assert_eq!(invalid(Container::unbounded().with_friction(-0.1)), "friction");
+    assert_eq!(
+        invalid(Container::aabb(Vec2::ZERO, Vec2::new(1.0, f32::NAN))),
+        "max"
+    );
+    assert_eq!(
+        invalid(Container::unbounded().with_friction(1.5)),
+        "friction"
+    );
+    assert_eq!(
+        invalid(Container::unbounded().with_friction(-0.1)),
+        "friction"
+    );
 }
