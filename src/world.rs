@@ -118,7 +118,7 @@ pub struct FluidWorld {
     grid: SpatialHash,
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
-    inv_limit: Vec<f32>,
+    relax_coeffs: Vec<[f32; 3]>,
     stats: StepStats,
     substeps_run: u64,
 }
@@ -137,7 +137,7 @@ impl FluidWorld {
             grid: SpatialHash::new(),
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
-            inv_limit: Vec::new(),
+            relax_coeffs: Vec::new(),
             stats: StepStats::default(),
             substeps_run: 0,
         })
@@ -193,7 +193,8 @@ impl FluidWorld {
         let p = &self.particles;
         let v2 = std::mem::size_of::<Vec2>();
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
-            + (p.density.capacity() + p.near_density.capacity() + self.inv_limit.capacity()) * 4
+            + (p.density.capacity() + p.near_density.capacity()) * 4
+            + self.relax_coeffs.capacity() * 12
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
     }
@@ -232,7 +233,7 @@ impl FluidWorld {
         let stats = &mut self.stats;
         let particles = &mut self.particles;
         let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
-        let inv_limit = &mut self.inv_limit;
+        let relax_coeffs = &mut self.relax_coeffs;
         scratch.resize(particles.len(), Vec2::ZERO);
 
         timed(stats, Stage::Hash, || {
@@ -271,7 +272,7 @@ impl FluidWorld {
         });
         timed(stats, Stage::Relax, || match params.relaxation {
             Relaxation::Jacobi => {
-                step::relax_jacobi(particles, neighbors, params, dt, scratch, inv_limit)
+                step::relax_jacobi(particles, neighbors, params, dt, scratch, relax_coeffs)
             }
             Relaxation::GaussSeidel => step::relax_gauss_seidel(particles, neighbors, params, dt),
         });

@@ -59,7 +59,7 @@ pub fn relax_jacobi(
     params: &FluidParams,
     dt: f32,
     scratch: &mut Vec<Vec2>,
-    inv_limit: &mut Vec<f32>,
+    coeffs: &mut Vec<[f32; 3]>,
 ) {
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
@@ -69,14 +69,14 @@ pub fn relax_jacobi(
     let max_dx = MAX_DISPLACEMENT * h;
     let n = particles.len();
     scratch.resize(n, Vec2::ZERO);
-    inv_limit.resize(n, 1.0);
+    coeffs.resize(n, [0.0; 3]);
     for _ in 0..params.relaxation_iterations {
         {
             let pos = &particles.pos;
             exec::map_into3(
                 &mut particles.density,
                 &mut particles.near_density,
-                inv_limit,
+                coeffs,
                 |i| {
                     let xi = pos[i];
                     let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) =
@@ -95,22 +95,21 @@ pub fn relax_jacobi(
                         }
                     }
                     let p = k * (rho - rho0);
+                    let pn = k_near * near;
                     let gain = 2.0 * count * p.max(0.0)
                         + 4.0 * k_near * near * sum_a
                         + 4.0 * k * rho
                         + 6.0 * k_near * sum_a4;
                     let lambda = gain * gain_scale * (1.0 + 1.0 / count.max(1.0));
-                    (rho, near, 1.0 / (lambda / LIMITER_TARGET).max(1.0))
+                    (rho, near, [p, pn, 1.0 / (lambda / LIMITER_TARGET).max(1.0)])
                 },
             );
         }
-        let (pos, rho, near) = (&particles.pos, &particles.density, &particles.near_density);
-        let inv_limit = &*inv_limit;
+        let pos = &particles.pos;
+        let coeffs = &*coeffs;
         exec::map_into(scratch, |i| {
             let xi = pos[i];
-            let p_i = k * (rho[i] - rho0);
-            let pn_i = k_near * near[i];
-            let lim_i = inv_limit[i];
+            let [p_i, pn_i, lim_i] = coeffs[i];
             let mut dx = Vec2::ZERO;
             for &j in neighbors.of(i) {
                 let j = j as usize;
@@ -118,9 +117,9 @@ pub fn relax_jacobi(
                 let r2 = d.dot(d);
                 if r2 < h2 {
                     let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                    let p = p_i + k * (rho[j] - rho0);
-                    let pn = pn_i + k_near * near[j];
-                    dx -= (a * (p + pn * a) * lim_i.min(inv_limit[j])) * rhat;
+                    let [p_j, pn_j, lim_j] = coeffs[j];
+                    let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(lim_j);
+                    dx -= m * rhat;
                 }
             }
             xi + (scale * dx).clamp_length_max(max_dx)
