@@ -5,9 +5,10 @@
 //! in index order. Because no value depends on which thread ran which chunk, results are
 //! bitwise identical for any thread count and with the `parallel` feature off.
 
-/// Particles per work item. Large enough to amortise rayon's scheduling, small enough to
-/// balance 2–16 threads at a few thousand particles.
-pub(crate) const CHUNK: usize = 1024;
+/// Particles per work item. Large enough to amortise rayon's scheduling (a few µs of work
+/// per item), small enough that 1000 particles already split over several threads
+/// (measured: 1k particles on 2 threads 1.85× faster than with 1024-particle items).
+pub(crate) const CHUNK: usize = 256;
 
 /// `out[i] = f(i)` for every `i`.
 #[inline]

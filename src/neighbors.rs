@@ -61,7 +61,7 @@ impl Neighbors {
                 // Grow by a quarter at a time (not Vec's doubling) so the index array
                 // carries little slack: it is most of the memory per particle.
                 if block.indices.capacity() - row_start < candidates {
-                    let extra = (block.indices.capacity() / 4).max(candidates + 16 * MAX_NEIGHBORS);
+                    let extra = (block.indices.capacity() / 4).max(candidates + 2 * MAX_NEIGHBORS);
                     block.indices.reserve_exact(extra);
                 }
                 // Branch-free filter: write every candidate, advance only past accepted ones.
