@@ -18,6 +18,12 @@ pub const MAX_PARTICLES: usize = 1 << 24;
 /// substeps), which permutes all arrays together; keep indices only within a frame.
 ///
 /// Every removal returns how many particles it removed; nothing else removes particles.
+///
+/// Positions are f32. Far from the origin their resolution gets coarser than a substep's
+/// motion (at `1e6·h` it is about `0.08·h`), and since velocities are derived from
+/// positions the liquid then slows down and freezes. Everything stays finite and
+/// correct otherwise; keep the liquid within about `1e4·h` of the origin (a floating origin
+/// that the game shifts) for full fidelity.
 #[derive(Debug, Clone, Default)]
 pub struct Particles {
     pub(crate) pos: Vec<Vec2>,

@@ -228,3 +228,81 @@ fn scaled_params_give_a_scaled_simulation() {
     let h_px = pixels.params().interaction_radius;
     assert!(mean_err < 1e-3 * h_px, "mean deviation {mean_err} px");
 }
+
+#[test]
+fn large_time_steps_degrade_gracefully() {
+    // One substep of 1/10 s: 24 times the default. The limiter and the displacement clamp
+    // must keep it bounded: no NaN, nothing escapes, no energy beyond what the fall gives.
+    let params = FluidParams {
+        substeps: 1,
+        ..FluidParams::default()
+    };
+    let mut world = dam_break(params, 0.5);
+    let mut peak = 0.0f32;
+    for step in 0..600 {
+        world.step(0.1).unwrap();
+        assert_valid(&world, step);
+        peak = peak.max(kinetic_energy(&world));
+    }
+    assert!(
+        peak < 9.81,
+        "energy peaked at {peak} J/kg (the fall gives at most 9.81)"
+    );
+}
+
+#[test]
+fn a_tall_column_stays_bounded() {
+    // 150 particles deep, in a box as wide as the column: far deeper than one relaxation
+    // iteration at 240 Hz can hold incompressibly. It compresses and rebounds, but the
+    // limiter must keep it from exploding.
+    let params = FluidParams::default();
+    let spacing = params.rest_spacing();
+    let (w, hgt) = (12.0 * spacing, 150.0 * spacing);
+    let walls = Container::aabb(Vec2::ZERO, Vec2::new(w, 1.5 * hgt)).unwrap();
+    let mut world = FluidWorld::new(params, walls).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(w, hgt), spacing)
+        .unwrap();
+    let fall = 9.81 * hgt; // energy per mass if the whole column fell its own height
+    for step in 0..1200 {
+        world.step(1.0 / 60.0).unwrap();
+        assert_valid(&world, step);
+        assert!(
+            kinetic_energy(&world) < fall,
+            "step {step}: energy {}",
+            kinetic_energy(&world)
+        );
+    }
+    let max_speed = world
+        .particles()
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0, f32::max);
+    assert!(max_speed < (2.0 * fall).sqrt(), "max speed {max_speed}");
+}
+
+#[test]
+fn far_from_the_origin_the_step_still_works() {
+    // 1e6·h from the origin f32 positions have a resolution of about 0.08·h, coarser than
+    // a substep's motion, so the liquid barely moves there (documented on `Particles`:
+    // keep the liquid near the origin, e.g. with a floating origin). The step must still
+    // stay finite, inside the box and lose nothing.
+    let h = FluidParams::default().interaction_radius;
+    let origin = Vec2::splat(1e6 * h);
+    let params = FluidParams::default();
+    let spacing = params.rest_spacing();
+    let walls = Container::aabb(origin, origin + Vec2::new(2.0, 2.0)).unwrap();
+    let mut world = FluidWorld::new(params, walls).unwrap();
+    let n = world
+        .particles_mut()
+        .spawn_block(origin, origin + Vec2::new(0.5, 1.0), spacing)
+        .unwrap()
+        .len();
+    for step in 0..300 {
+        world.step(1.0 / 60.0).unwrap();
+        assert_valid(&world, step);
+    }
+    assert_eq!(world.particles().len(), n);
+}
