@@ -18,21 +18,39 @@ pub const MAX_DISPLACEMENT: f32 = 0.5;
 /// still decays by half per iteration.
 const LIMITER_TARGET: f32 = 1.5;
 
+/// Kernel sums of particle `i` over its neighbours within `h`, with `a = 1 − q`.
+#[derive(Default)]
+struct KernelSums {
+    /// Density `Σa²` (Algorithm 2).
+    rho: f32,
+    /// Near-density `Σa³`.
+    near: f32,
+    /// `Σa`, for the limiter.
+    sum_a: f32,
+    /// `Σa⁴`, for the limiter.
+    sum_a4: f32,
+    /// Neighbours within `h`.
+    count: f32,
+}
+
 #[inline]
-fn densities(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f32) -> (f32, f32) {
+fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f32) -> KernelSums {
     let xi = pos[i];
-    let (mut rho, mut near) = (0.0f32, 0.0f32);
+    let mut s = KernelSums::default();
     for &j in neighbors.of(i) {
         let d = pos[j as usize] - xi;
         let r2 = d.dot(d);
         if r2 < h2 {
             let a = 1.0 - r2.sqrt() * inv_h;
             let a2 = a * a;
-            rho += a2;
-            near += a2 * a;
+            s.rho += a2;
+            s.near += a2 * a;
+            s.sum_a += a;
+            s.sum_a4 += a2 * a2;
+            s.count += 1.0;
         }
     }
-    (rho, near)
+    s
 }
 
 /// Double density relaxation (Clavet et al. 2005, §4, Algorithm 2), parallel gather
@@ -78,22 +96,13 @@ pub fn relax_jacobi(
                 &mut particles.near_density,
                 coeffs,
                 |i| {
-                    let xi = pos[i];
-                    let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) =
-                        (0.0f32, 0.0f32, 0.0f32, 0.0f32, 0.0f32);
-                    for &j in neighbors.of(i) {
-                        let d = pos[j as usize] - xi;
-                        let r2 = d.dot(d);
-                        if r2 < h2 {
-                            let a = 1.0 - r2.sqrt() * inv_h;
-                            let a2 = a * a;
-                            rho += a2;
-                            near += a2 * a;
-                            sum_a += a;
-                            sum_a4 += a2 * a2;
-                            count += 1.0;
-                        }
-                    }
+                    let KernelSums {
+                        rho,
+                        near,
+                        sum_a,
+                        sum_a4,
+                        count,
+                    } = kernel_sums(pos, neighbors, i, h2, inv_h);
                     let p = k * (rho - rho0);
                     let pn = k_near * near;
                     let gain = 2.0 * count * p.max(0.0)
@@ -147,7 +156,7 @@ pub fn relax_gauss_seidel(
     let pos = &mut particles.pos;
     for _ in 0..params.relaxation_iterations {
         for i in 0..pos.len() {
-            let (rho, near) = densities(pos, neighbors, i, h2, inv_h);
+            let KernelSums { rho, near, .. } = kernel_sums(pos, neighbors, i, h2, inv_h);
             particles.density[i] = rho;
             particles.near_density[i] = near;
             let p = k * (rho - rho0);
