@@ -42,8 +42,8 @@ pub struct SpatialHash {
     mask: u32,
     /// `cell_start[b]..cell_start[b + 1]` is bucket `b`'s range in `sorted`.
     cell_start: Vec<u32>,
-    /// Bucket of each particle, by particle index.
-    bucket: Vec<u32>,
+    /// Cell and bucket of each particle, by particle index.
+    cell: Vec<(i32, i32, u32)>,
     /// Particle indices ordered by bucket (stable: ascending index within a bucket).
     sorted: Vec<u32>,
     /// `sorted_pos[k]` = position of particle `sorted[k]`, for contiguous candidate scans.
@@ -93,21 +93,21 @@ impl SpatialHash {
         self.mask = ((1u64 << bits) - 1) as u32;
         let table = self.table_len();
 
-        self.bucket.resize(n, 0);
-        let mut bucket = std::mem::take(&mut self.bucket);
+        self.cell.resize(n, (0, 0, 0));
+        let mut cell = std::mem::take(&mut self.cell);
         {
             let this = &*self;
-            exec::map_into(&mut bucket, |i| {
+            exec::map_into(&mut cell, |i| {
                 let (cx, cy) = this.cell_of(positions[i]);
-                this.bucket_of_cell(cx, cy)
+                (cx, cy, this.bucket_of_cell(cx, cy))
             });
         }
-        self.bucket = bucket;
+        self.cell = cell;
 
         // Counting sort: histogram into cell_start[b + 1], prefix sum, stable scatter.
         self.cell_start.clear();
         self.cell_start.resize(table + 1, 0);
-        for &b in &self.bucket {
+        for &(_, _, b) in &self.cell {
             self.cell_start[b as usize + 1] += 1;
         }
         for b in 0..table {
@@ -116,7 +116,7 @@ impl SpatialHash {
         self.sorted.resize(n, 0);
         self.sorted_pos.resize(n, Vec2::ZERO);
         // The scatter advances cell_start[b] from the start of bucket b to its end.
-        for (i, &b) in self.bucket.iter().enumerate() {
+        for (i, &(_, _, b)) in self.cell.iter().enumerate() {
             let slot = &mut self.cell_start[b as usize];
             let k = *slot as usize;
             *slot += 1;
@@ -151,6 +151,20 @@ impl SpatialHash {
     #[inline]
     pub fn candidate_ranges(&self, p: Vec2) -> [Range<usize>; 9] {
         let (cx, cy) = self.cell_of(p);
+        self.cell_neighborhood(cx, cy)
+    }
+
+    /// The cell of particle `i` as computed by the last [`build`](Self::build).
+    #[inline]
+    pub fn particle_cell(&self, i: usize) -> (i32, i32) {
+        let (cx, cy, _) = self.cell[i];
+        (cx, cy)
+    }
+
+    /// The nine ranges of [`sorted`](Self::sorted) holding the 3×3 cells around cell
+    /// `(cx, cy)`.
+    #[inline]
+    pub fn cell_neighborhood(&self, cx: i32, cy: i32) -> [Range<usize>; 9] {
         std::array::from_fn(|k| {
             let (dx, dy) = ((k % 3) as i32 - 1, (k / 3) as i32 - 1);
             self.bucket_range(self.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy)))
@@ -172,7 +186,8 @@ impl SpatialHash {
 impl SpatialHash {
     /// Heap bytes held (capacities), for memory reports.
     pub fn heap_bytes(&self) -> usize {
-        (self.cell_start.capacity() + self.bucket.capacity() + self.sorted.capacity()) * 4
+        (self.cell_start.capacity() + self.sorted.capacity()) * 4
+            + self.cell.capacity() * 12
             + self.sorted_pos.capacity() * std::mem::size_of::<Vec2>()
     }
 }

@@ -54,10 +54,19 @@ impl Neighbors {
             block.indices.clear();
             block.capped = 0;
             block.offsets.push(0);
+            let mut last_cell = grid.particle_cell(start);
+            let mut ranges = grid.cell_neighborhood(last_cell.0, last_cell.1);
+            let mut candidates: usize = ranges.iter().map(|r| r.len()).sum();
             for (i, &p) in positions.iter().enumerate().take(end).skip(start) {
                 let row_start = block.indices.len();
-                let ranges = grid.candidate_ranges(p);
-                let candidates: usize = ranges.iter().map(|r| r.len()).sum();
+                // Particles are kept in cell order, so most share their cell (and its nine
+                // candidate ranges) with the one before.
+                let cell = grid.particle_cell(i);
+                if cell != last_cell {
+                    last_cell = cell;
+                    ranges = grid.cell_neighborhood(cell.0, cell.1);
+                    candidates = ranges.iter().map(|r| r.len()).sum();
+                }
                 // Grow by a quarter at a time (not Vec's doubling) so the index array
                 // carries little slack: it is most of the memory per particle.
                 if block.indices.capacity() - row_start < candidates {
@@ -70,7 +79,7 @@ impl Neighbors {
                 block.indices.resize(row_start + candidates, 0);
                 let row = &mut block.indices[row_start..];
                 let mut count = 0usize;
-                for range in ranges {
+                for range in ranges.iter().cloned() {
                     for k in range {
                         let j = sorted[k];
                         let d = sorted_pos[k] - p;
