@@ -1,6 +1,6 @@
-use glam::Vec2;
+use glam::{Vec2, Vec4};
 
-use super::pair_terms;
+use super::{pair_terms, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -33,11 +33,44 @@ struct KernelSums {
     count: f32,
 }
 
+/// Kernel sums of particle `i`: four neighbours at a time in SIMD lanes, the rest one by
+/// one. The lane order is fixed by the row, so results stay identical on any thread count.
 #[inline]
 fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f32) -> KernelSums {
     let xi = pos[i];
-    let mut s = KernelSums::default();
-    for &j in neighbors.of(i) {
+    let row = neighbors.of(i);
+    let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
+    let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
+    let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) =
+        (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
+    let mut quads = row.chunks_exact(4);
+    for q in &mut quads {
+        let p = [
+            pos[q[0] as usize],
+            pos[q[1] as usize],
+            pos[q[2] as usize],
+            pos[q[3] as usize],
+        ];
+        let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
+        let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
+        let r2 = dx * dx + dy * dy;
+        let inside = r2.cmplt(h2v);
+        let a = Vec4::select(inside, Vec4::ONE - r2.sqrt() * inv_hv, Vec4::ZERO);
+        let a2 = a * a;
+        rho += a2;
+        near += a2 * a;
+        sum_a += a;
+        sum_a4 += a2 * a2;
+        count += Vec4::select(inside, Vec4::ONE, Vec4::ZERO);
+    }
+    let mut s = KernelSums {
+        rho: rho.element_sum(),
+        near: near.element_sum(),
+        sum_a: sum_a.element_sum(),
+        sum_a4: sum_a4.element_sum(),
+        count: count.element_sum(),
+    };
+    for &j in quads.remainder() {
         let d = pos[j as usize] - xi;
         let r2 = d.dot(d);
         if r2 < h2 {
@@ -86,6 +119,8 @@ pub fn relax_jacobi(
     let gain_scale = scale * inv_h;
     let max_dx = MAX_DISPLACEMENT * h;
     let n = particles.len();
+    let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
+    let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
     scratch.resize(n, Vec2::ZERO);
     coeffs.resize(n, [0.0; 3]);
     for _ in 0..params.relaxation_iterations {
@@ -119,17 +154,53 @@ pub fn relax_jacobi(
         exec::map_into(scratch, |i| {
             let xi = pos[i];
             let [p_i, pn_i, lim_i] = coeffs[i];
-            let mut dx = Vec2::ZERO;
-            for &j in neighbors.of(i) {
-                let j = j as usize;
+            let pair = |j: usize| -> Vec2 {
                 let d = pos[j] - xi;
                 let r2 = d.dot(d);
                 if r2 < h2 {
                     let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
                     let [p_j, pn_j, lim_j] = coeffs[j];
                     let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(lim_j);
-                    dx -= m * rhat;
+                    -m * rhat
+                } else {
+                    Vec2::ZERO
                 }
+            };
+            // Four neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`);
+            // a quad with a coincident pair takes the scalar path for its safe direction.
+            let row = neighbors.of(i);
+            let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
+            let (pis, pnis, limis) = (Vec4::splat(p_i), Vec4::splat(pn_i), Vec4::splat(lim_i));
+            let (mut sx, mut sy) = (Vec4::ZERO, Vec4::ZERO);
+            let mut dx = Vec2::ZERO;
+            let mut quads = row.chunks_exact(4);
+            for q in &mut quads {
+                let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+                let p = [pos[j[0]], pos[j[1]], pos[j[2]], pos[j[3]]];
+                let ddx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
+                let ddy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
+                let r2 = ddx * ddx + ddy * ddy;
+                let inside = r2.cmplt(h2v);
+                if (r2.cmple(coincident) & inside).any() {
+                    for &jj in &j {
+                        dx += pair(jj);
+                    }
+                    continue;
+                }
+                let c = [coeffs[j[0]], coeffs[j[1]], coeffs[j[2]], coeffs[j[3]]];
+                let pj = Vec4::new(c[0][0], c[1][0], c[2][0], c[3][0]);
+                let pnj = Vec4::new(c[0][1], c[1][1], c[2][1], c[3][1]);
+                let limj = Vec4::new(c[0][2], c[1][2], c[2][2], c[3][2]);
+                let r = r2.sqrt();
+                let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
+                let m = a * ((pis + pj) + (pnis + pnj) * a) * limis.min(limj);
+                let inv_r = r.recip();
+                sx -= m * (ddx * inv_r);
+                sy -= m * (ddy * inv_r);
+            }
+            dx += Vec2::new(sx.element_sum(), sy.element_sum());
+            for &j in quads.remainder() {
+                dx += pair(j as usize);
             }
             xi + (scale * dx).clamp_length_max(max_dx)
         });

@@ -1,6 +1,6 @@
-use glam::Vec2;
+use glam::{Vec2, Vec4};
 
-use super::pair_terms;
+use super::{pair_terms, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 
@@ -25,20 +25,60 @@ pub fn apply_viscosity(
     let h2 = h * h;
     let inv_h = 1.0 / h;
     let half_dt = 0.5 * dt;
+    let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
+    let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
+    let (sigmav, betav) = (Vec4::splat(sigma), Vec4::splat(beta));
     exec::map_into(out, |i| {
         let (xi, vi) = (pos[i], vel[i]);
-        let mut dv = Vec2::ZERO;
-        for &j in neighbors.of(i) {
-            let j = j as usize;
+        let pair = |j: usize| -> Vec2 {
             let d = pos[j] - xi;
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                // Only approaching pairs; `max` instead of a branch the predictor would miss
-                // half the time.
+                // Only approaching pairs; `max` instead of a branch the predictor would
+                // miss half the time.
                 let u = (vi - vel[j]).dot(rhat).max(0.0);
-                dv -= (a * (sigma * u + beta * u * u)) * rhat;
+                -(a * (sigma * u + beta * u * u)) * rhat
+            } else {
+                Vec2::ZERO
             }
+        };
+        // Four neighbours at a time in SIMD lanes (the same per-pair arithmetic as `pair`);
+        // a quad with a coincident pair takes the scalar path for its safe direction.
+        let row = neighbors.of(i);
+        let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
+        let (vxs, vys) = (Vec4::splat(vi.x), Vec4::splat(vi.y));
+        let (mut sx, mut sy) = (Vec4::ZERO, Vec4::ZERO);
+        let mut dv = Vec2::ZERO;
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+            let p = [pos[j[0]], pos[j[1]], pos[j[2]], pos[j[3]]];
+            let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
+            let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
+            let r2 = dx * dx + dy * dy;
+            let inside = r2.cmplt(h2v);
+            if (r2.cmple(coincident) & inside).any() {
+                for &jj in &j {
+                    dv += pair(jj);
+                }
+                continue;
+            }
+            let w = [vel[j[0]], vel[j[1]], vel[j[2]], vel[j[3]]];
+            let r = r2.sqrt();
+            let inv_r = r.recip();
+            let (rx, ry) = (dx * inv_r, dy * inv_r);
+            let wx = vxs - Vec4::new(w[0].x, w[1].x, w[2].x, w[3].x);
+            let wy = vys - Vec4::new(w[0].y, w[1].y, w[2].y, w[3].y);
+            let u = (wx * rx + wy * ry).max(Vec4::ZERO);
+            let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
+            let m = a * (sigmav * u + betav * u * u);
+            sx -= m * rx;
+            sy -= m * ry;
+        }
+        dv += Vec2::new(sx.element_sum(), sy.element_sum());
+        for &j in quads.remainder() {
+            dv += pair(j as usize);
         }
         vi + half_dt * dv
     });
