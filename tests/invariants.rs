@@ -81,12 +81,10 @@ fn pair_forces_conserve_momentum_in_both_modes() {
         let spacing = params.rest_spacing();
         let mut world = FluidWorld::new(params, Container::unbounded()).unwrap();
         let p = world.particles_mut();
-        let a = p
-            .spawn_disc(Vec2::new(-0.4, 0.0), 0.3, spacing * 0.8)
-            .unwrap();
-        let b = p
-            .spawn_disc(Vec2::new(0.4, 0.05), 0.3, spacing * 0.8)
-            .unwrap();
+        // At rest spacing: a compressed start would engage the displacement clamp, which is
+        // not antisymmetric (documented on `relax_jacobi`).
+        let a = p.spawn_disc(Vec2::new(-0.4, 0.0), 0.3, spacing).unwrap();
+        let b = p.spawn_disc(Vec2::new(0.4, 0.05), 0.3, spacing).unwrap();
         for i in a {
             p.velocities_mut()[i] = Vec2::new(2.0, 0.0);
         }

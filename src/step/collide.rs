@@ -6,12 +6,15 @@ use crate::exec;
 /// Resolves collisions with the container walls (Clavet et al. 2005, §6).
 ///
 /// For each wall a particle's predicted position has crossed, with `v = (x − xᵖʳᵉᵛ)/Δt`
-/// split into the wall-normal part `vₙ` and tangential part `vₜ`: the impulse
-/// `I = min(vₙ, 0)·n̂ + μ·vₜ` removes the inward normal velocity (zero restitution) and the
-/// fraction `μ` of the tangential one (friction), applied as `x ← x − Δt·I`; a particle
-/// still inside is then extracted onto the wall. The paper prints the friction term as
-/// `−μ·vₜ`; with `vₜ` defined as here that would speed sliding up, so the dissipative sign
-/// is used.
+/// and `vₜ` its part along the wall: the friction impulse `μ·vₜ` is applied as
+/// `x ← x − Δt·μ·vₜ`, then the particle is extracted onto the wall. Extraction ends the
+/// inward normal motion exactly at the wall, which is the paper's zero-restitution impulse
+/// `vₙ` without its side effect: removing all of `vₙ·Δt` would return the particle to its
+/// previous height and leave it hovering up to `g·Δt²` above the floor. The paper prints
+/// the friction term as `−μ·vₜ`; with `vₜ` defined as here that would speed sliding up, so
+/// the dissipative sign is used. Where walls meet at an acute angle, extraction alternates between them and,
+/// failing that, returns the particle to its previous (inside) position: no particle
+/// leaves the container.
 pub fn collide_container(pos: &mut [Vec2], prev: &[Vec2], container: &Container, dt: f32) {
     let planes = container.planes();
     if planes.is_empty() {
@@ -25,14 +28,36 @@ pub fn collide_container(pos: &mut [Vec2], prev: &[Vec2], container: &Container,
             if s < 0.0 {
                 let n = wall.normal;
                 let v = (*x - prev[i]) * inv_dt;
-                let vn = v.dot(n);
-                let impulse = vn.min(0.0) * n + mu * (v - vn * n);
-                *x -= impulse * dt;
+                let vt = v - v.dot(n) * n;
+                *x -= (mu * dt) * vt;
                 let s = wall.distance(*x);
                 if s < 0.0 {
                     *x -= s * n;
                 }
             }
         }
+        // Extracting from one wall can push a particle into another where walls meet at
+        // an acute angle. Alternate projections onto the violated walls converge to their
+        // intersection; if they have not within a few passes, fall back to the previous
+        // position, which was inside (the particle stops for this substep).
+        for _ in 0..EXTRACTION_PASSES {
+            let mut inside = true;
+            for wall in planes {
+                let s = wall.distance(*x);
+                if s < 0.0 {
+                    *x -= s * wall.normal;
+                    inside = false;
+                }
+            }
+            if inside {
+                return;
+            }
+        }
+        if !container.contains(*x, 0.0) && container.contains(prev[i], 0.0) {
+            *x = prev[i];
+        }
     });
 }
+
+/// Extra projection passes for particles caught between walls (acute corners).
+const EXTRACTION_PASSES: usize = 4;

@@ -9,9 +9,11 @@ use crate::particles::Particles;
 /// Largest displacement, as a fraction of `h`, that one relaxation iteration may give a
 /// particle (Jacobi) or a pair (Gauss–Seidel). The pressure displacement grows with `Δt²·k`;
 /// at time steps far above the stable range it would throw particles many radii per step
-/// and the liquid would explode. Half a radius per iteration is still enough to resolve any
-/// overlap within a few substeps, so large steps make the liquid soft instead of unstable.
-pub const MAX_DISPLACEMENT: f32 = 0.5;
+/// and the liquid would explode. A fifth of a radius per iteration still resolves any
+/// overlap within a few substeps, and caps the speed a relaxation can give a particle at
+/// `0.2·h/Δt` per substep (5 m/s at the defaults), which keeps even a clump of hundreds of
+/// particles spawned at one point from bursting into fast spray.
+pub const MAX_DISPLACEMENT: f32 = 0.2;
 
 /// Largest eigenvalue the limiter lets a Jacobi iteration have. The iteration is stable
 /// below 2 (at 2 the stiffest mode flips sign every iteration without decaying); at 1.5 it
@@ -86,6 +88,18 @@ fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f3
     s
 }
 
+/// `Gᵢ·2h/Δt²·(1 + 1/Nᵢ)`: the limiter's estimate of the largest eigenvalue of one
+/// relaxation update around particle `i`, before the `Δt²/2h` factor (see
+/// [`relax_jacobi`]).
+#[inline]
+fn stiffness_bound(p: f32, k: f32, k_near: f32, s: &KernelSums) -> f32 {
+    let gain = 2.0 * s.count * p.max(0.0)
+        + 4.0 * k_near * s.near * s.sum_a
+        + 4.0 * k * s.rho
+        + 6.0 * k_near * s.sum_a4;
+    gain * (1.0 + 1.0 / s.count.max(1.0))
+}
+
 /// Double density relaxation (Clavet et al. 2005, §4, Algorithm 2), parallel gather
 /// (Jacobi) form; see [`Relaxation::Jacobi`](crate::Relaxation::Jacobi).
 ///
@@ -131,20 +145,11 @@ pub fn relax_jacobi(
                 &mut particles.near_density,
                 coeffs,
                 |i| {
-                    let KernelSums {
-                        rho,
-                        near,
-                        sum_a,
-                        sum_a4,
-                        count,
-                    } = kernel_sums(pos, neighbors, i, h2, inv_h);
+                    let sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+                    let (rho, near) = (sums.rho, sums.near);
                     let p = k * (rho - rho0);
                     let pn = k_near * near;
-                    let gain = 2.0 * count * p.max(0.0)
-                        + 4.0 * k_near * near * sum_a
-                        + 4.0 * k * rho
-                        + 6.0 * k_near * sum_a4;
-                    let lambda = gain * gain_scale * (1.0 + 1.0 / count.max(1.0));
+                    let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
                     (rho, near, [p, pn, 1.0 / (lambda / LIMITER_TARGET).max(1.0)])
                 },
             );
@@ -211,7 +216,8 @@ pub fn relax_jacobi(
 /// Double density relaxation exactly as the paper's Algorithm 2: a sequential, in-place
 /// sweep (Gauss–Seidel) over the particles in index order, each pushing its neighbours by
 /// `D/2` and itself by `−D/2` with `D = Δt²(P(1−q) + Pⁿ(1−q)²)·r̂ᵢⱼ` (eq. 6), `|D|` clamped
-/// to [`MAX_DISPLACEMENT`]`·h`. Single-threaded by nature; see
+/// to [`MAX_DISPLACEMENT`]`·h`, and scaled by the same stability limiter as
+/// [`relax_jacobi`] (from particle `i`'s own kernel sums). Single-threaded by nature; see
 /// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel).
 pub fn relax_gauss_seidel(
     particles: &mut Particles,
@@ -223,15 +229,19 @@ pub fn relax_gauss_seidel(
     let (h2, inv_h) = (h * h, 1.0 / h);
     let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
     let dt2 = dt * dt;
+    let gain_scale = 0.5 * dt2 * inv_h;
     let max_d = MAX_DISPLACEMENT * h;
     let pos = &mut particles.pos;
     for _ in 0..params.relaxation_iterations {
         for i in 0..pos.len() {
-            let KernelSums { rho, near, .. } = kernel_sums(pos, neighbors, i, h2, inv_h);
+            let sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+            let (rho, near) = (sums.rho, sums.near);
             particles.density[i] = rho;
             particles.near_density[i] = near;
             let p = k * (rho - rho0);
             let pn = k_near * near;
+            let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
+            let inv_limit = 1.0 / (lambda / LIMITER_TARGET).max(1.0);
             let xi = pos[i];
             let mut dx = Vec2::ZERO;
             for &j in neighbors.of(i) {
@@ -240,7 +250,7 @@ pub fn relax_gauss_seidel(
                 let r2 = d.dot(d);
                 if r2 < h2 {
                     let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                    let disp = (dt2 * a * (p + pn * a) * rhat).clamp_length_max(max_d);
+                    let disp = (dt2 * inv_limit * a * (p + pn * a) * rhat).clamp_length_max(max_d);
                     pos[j] += 0.5 * disp;
                     dx -= 0.5 * disp;
                 }

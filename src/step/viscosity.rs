@@ -11,6 +11,12 @@ use crate::neighbors::Neighbors;
 /// particle `i` sums `−I/2` over its own row from the velocities at the start of the stage
 /// and writes `out[i]`; the pair term is antisymmetric, so momentum is conserved exactly and
 /// the result does not depend on visiting order (the paper's sweep updates in place).
+///
+/// Stability limiter (ours, not the paper's): when `Δt·Σⱼ(1−q)(σ + βu)` exceeds 1 — very
+/// viscous liquids, large steps, violent impacts — the explicit impulses would overshoot
+/// and reverse the approach (and blow up); particle `i`'s change is then divided by that
+/// sum. Inactive (and momentum exact) below it, which covers water at the default step up
+/// to relative speeds of several m/s.
 #[allow(clippy::too_many_arguments)]
 pub fn apply_viscosity(
     pos: &[Vec2],
@@ -30,17 +36,19 @@ pub fn apply_viscosity(
     let (sigmav, betav) = (Vec4::splat(sigma), Vec4::splat(beta));
     exec::map_into(out, |i| {
         let (xi, vi) = (pos[i], vel[i]);
-        let pair = |j: usize| -> Vec2 {
+        let pair = |j: usize| -> (Vec2, f32) {
             let d = pos[j] - xi;
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
                 // Only approaching pairs; `max` instead of a branch the predictor would
                 // miss half the time.
-                let u = (vi - vel[j]).dot(rhat).max(0.0);
-                -(a * (sigma * u + beta * u * u)) * rhat
+                let u_raw = (vi - vel[j]).dot(rhat);
+                let u = u_raw.max(0.0);
+                let g = a * (sigma + beta * u) * (u_raw > 0.0) as u32 as f32;
+                (-(a * (sigma * u + beta * u * u)) * rhat, g)
             } else {
-                Vec2::ZERO
+                (Vec2::ZERO, 0.0)
             }
         };
         // Four neighbours at a time in SIMD lanes (the same per-pair arithmetic as `pair`);
@@ -48,8 +56,8 @@ pub fn apply_viscosity(
         let row = neighbors.of(i);
         let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
         let (vxs, vys) = (Vec4::splat(vi.x), Vec4::splat(vi.y));
-        let (mut sx, mut sy) = (Vec4::ZERO, Vec4::ZERO);
-        let mut dv = Vec2::ZERO;
+        let (mut sx, mut sy, mut sg) = (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
+        let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
             let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
@@ -60,7 +68,9 @@ pub fn apply_viscosity(
             let inside = r2.cmplt(h2v);
             if (r2.cmple(coincident) & inside).any() {
                 for &jj in &j {
-                    dv += pair(jj);
+                    let (d, g) = pair(jj);
+                    dv += d;
+                    gain += g;
                 }
                 continue;
             }
@@ -70,16 +80,28 @@ pub fn apply_viscosity(
             let (rx, ry) = (dx * inv_r, dy * inv_r);
             let wx = vxs - Vec4::new(w[0].x, w[1].x, w[2].x, w[3].x);
             let wy = vys - Vec4::new(w[0].y, w[1].y, w[2].y, w[3].y);
-            let u = (wx * rx + wy * ry).max(Vec4::ZERO);
+            let u_raw = wx * rx + wy * ry;
+            let u = u_raw.max(Vec4::ZERO);
             let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
             let m = a * (sigmav * u + betav * u * u);
             sx -= m * rx;
             sy -= m * ry;
+            sg += Vec4::select(
+                u_raw.cmpgt(Vec4::ZERO),
+                a * (sigmav + betav * u),
+                Vec4::ZERO,
+            );
         }
         dv += Vec2::new(sx.element_sum(), sy.element_sum());
+        gain += sg.element_sum();
         for &j in quads.remainder() {
-            dv += pair(j as usize);
+            let (d, g) = pair(j as usize);
+            dv += d;
+            gain += g;
         }
-        vi + half_dt * dv
+        // Stability limiter (ours): `Δt·Σ(1−q)(σ + βu)` is the fraction of the approach
+        // speeds the impulses remove; above 1 the explicit impulses would overshoot and
+        // reverse them, so the change is scaled back to at most that.
+        vi + (half_dt / (dt * gain).max(1.0)) * dv
     });
 }
