@@ -27,6 +27,18 @@ pub enum Error {
         /// `"position"` or `"velocity"`.
         field: &'static str,
     },
+    /// A particle's position or velocity is beyond
+    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE) at the start of a step, where
+    /// products in the step could overflow f32. The step was not run; the state is
+    /// untouched.
+    StateOutOfRange {
+        /// Index of the first offending particle.
+        particle: usize,
+        /// `"position"` or `"velocity"`.
+        field: &'static str,
+        /// The largest component, in absolute value.
+        value: f32,
+    },
     /// A request would take the particle count past [`MAX_PARTICLES`](crate::MAX_PARTICLES).
     TooManyParticles {
         /// The particle count the request would have produced.
@@ -60,6 +72,15 @@ impl fmt::Display for Error {
                 f,
                 "particle {particle} has a non-finite {field}; the step was not run. \
                  Fix or remove that particle (e.g. `remove_indices(&[{particle}])`)"
+            ),
+            Error::StateOutOfRange {
+                particle,
+                field,
+                value,
+            } => write!(
+                f,
+                "particle {particle} has a {field} component of {value}, beyond ±1e12; \
+                 the step was not run. Bring it back or remove it"
             ),
             Error::TooManyParticles { requested, max } => write!(
                 f,
@@ -117,6 +138,21 @@ pub(crate) fn check_finite_vec(name: &'static str, v: glam::Vec2) -> Result<(), 
                 expected: "a finite vector",
             });
         }
+    }
+    Ok(())
+}
+
+/// Checks that both components of a particle's position or velocity are finite and
+/// within [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE).
+pub(crate) fn check_state_vec(name: &'static str, v: glam::Vec2) -> Result<(), Error> {
+    check_finite_vec(name, v)?;
+    let m = v.abs().max_element();
+    if m > crate::MAX_STATE_MAGNITUDE {
+        return Err(Error::InvalidParameter {
+            name,
+            value: m as f64,
+            expected: "components within ±1e12 (MAX_STATE_MAGNITUDE)",
+        });
     }
     Ok(())
 }

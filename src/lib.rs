@@ -53,6 +53,7 @@
 
 #![warn(missing_docs)]
 
+pub mod accuracy;
 mod container;
 mod error;
 mod exec;
@@ -68,10 +69,10 @@ pub use error::Error;
 pub use grid::SpatialHash;
 pub use neighbors::{Neighbors, MAX_NEIGHBORS};
 pub use params::{
-    lattice_density, FluidParams, Relaxation, DEFAULT_REST_DENSITY, MAX_RELAXATION_ITERATIONS,
-    MAX_SUBSTEPS,
+    lattice_density, FluidParams, Quality, Relaxation, DEFAULT_REST_DENSITY,
+    MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS,
 };
-pub use particles::{Particles, MAX_PARTICLES};
+pub use particles::{Particles, MAX_PARTICLES, MAX_STATE_MAGNITUDE};
 pub use world::{FluidWorld, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
 
 /// Re-export of the glam version this crate's API uses.

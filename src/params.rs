@@ -45,20 +45,20 @@ pub struct FluidParams {
     /// > 0.
     pub rest_density: f32,
     /// Pressure stiffness `k` in `P = k(ρ − ρ₀)` (Algorithm 2). Unit: m/s² (the displacement
-    /// is `Δt²·P`). Default `800`. Must be finite and ≥ 0.
+    /// is `Δt²·P`). Default `800`. Range `[0, 1e12]`.
     pub stiffness: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
-    /// particles from clustering. Unit: m/s². Default `1400`. Keep it above
+    /// particles from clustering. Unit: m/s². Default `1400`. Range `[0, 1e12]`. Keep it above
     /// `k·(ρ₀ − 1)`: below that an isolated pair of particles attracts even when the two
-    /// coincide, and droplets buzz instead of coming to rest. Must be finite and ≥ 0.
+    /// coincide, and droplets buzz instead of coming to rest.
     pub near_stiffness: f32,
     /// Linear viscosity `σ` (Algorithm 5). Unit: 1/s. Default `1.0`. Raise for honey-like
-    /// liquids. Must be finite and ≥ 0.
+    /// liquids. Range `[0, 1e9]`.
     pub viscosity_linear: f32,
     /// Quadratic viscosity `β` (Algorithm 5); damps fast approaches, which keeps
-    /// low-viscosity liquids stable. Unit: 1/m. Default `5.0`. Must be finite and ≥ 0.
+    /// low-viscosity liquids stable. Unit: 1/m. Default `5.0`. Range `[0, 1e6]`.
     pub viscosity_quadratic: f32,
-    /// Gravity acceleration. Unit: m/s². Default `(0, -9.81)`. Must be finite.
+    /// Gravity acceleration. Unit: m/s². Default `(0, -9.81)`. Components within `±1e12`.
     pub gravity: Vec2,
     /// Substeps per [`step`](crate::FluidWorld::step): each frame is split into this many
     /// steps of `frame_dt / substeps`. Default `4` (240 Hz at 60 fps). Range `1..=64`.
@@ -74,6 +74,25 @@ pub struct FluidParams {
     /// neighbours close in memory. Particle indices change at a reorder (see
     /// [`Particles`](crate::Particles)). `0` never reorders. Default `8`.
     pub reorder_interval: u32,
+    /// Adaptive substepping: `Some(c)` lets each [`step`](crate::FluidWorld::step) use more
+    /// than [`substeps`](Self::substeps) substeps when the fastest particle would otherwise
+    /// move more than `c·h` in one (a CFL-like bound), up to [`MAX_SUBSTEPS`]. `None` always
+    /// uses `substeps`. Default `None`. `c` must be in `(0, 1]`; `0.1` is a good start.
+    pub adaptive_substeps: Option<f32>,
+}
+
+/// Speed/accuracy presets, chosen from the measured Pareto front of `examples/accuracy.rs`
+/// (figures in `docs/accuracy.md`). Each changes only the substep and iteration counts of
+/// the parameters it is applied to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Quality {
+    /// 2 substeps, 1 iteration: about half the cost of `Balanced`.
+    Fast,
+    /// 4 substeps, 1 iteration: the defaults.
+    Balanced,
+    /// 8 substeps, 2 iterations: about 4× the cost of `Balanced`, closest to the converged
+    /// reference.
+    Accurate,
 }
 
 /// Default rest density: the kernel density `Σ(1−q)²` of a square lattice at spacing
@@ -100,6 +119,7 @@ impl Default for FluidParams {
             relaxation_iterations: 1,
             max_speed: f32::INFINITY,
             reorder_interval: 8,
+            adaptive_substeps: None,
         }
     }
 }
@@ -140,34 +160,41 @@ impl FluidParams {
             self.stiffness,
             0.0,
             true,
-            f32::MAX,
-            "a finite stiffness >= 0",
+            1e12,
+            "a stiffness in [0, 1e12]",
         )?;
         check_range(
             "near_stiffness",
             self.near_stiffness,
             0.0,
             true,
-            f32::MAX,
-            "a finite near stiffness >= 0",
+            1e12,
+            "a near stiffness in [0, 1e12]",
         )?;
         check_range(
             "viscosity_linear",
             self.viscosity_linear,
             0.0,
             true,
-            f32::MAX,
-            "a finite linear viscosity >= 0",
+            1e9,
+            "a linear viscosity in [0, 1e9]",
         )?;
         check_range(
             "viscosity_quadratic",
             self.viscosity_quadratic,
             0.0,
             true,
-            f32::MAX,
-            "a finite quadratic viscosity >= 0",
+            1e6,
+            "a quadratic viscosity in [0, 1e6]",
         )?;
         check_finite_vec("gravity", self.gravity)?;
+        if self.gravity.abs().max_element() > 1e12 {
+            return Err(Error::InvalidParameter {
+                name: "gravity",
+                value: self.gravity.abs().max_element() as f64,
+                expected: "a gravity with components within ±1e12",
+            });
+        }
         if !(1..=MAX_SUBSTEPS).contains(&self.substeps) {
             return Err(Error::InvalidParameter {
                 name: "substeps",
@@ -182,6 +209,16 @@ impl FluidParams {
                 expected: "an integer in 1..=32",
             });
         }
+        if let Some(c) = self.adaptive_substeps {
+            check_range(
+                "adaptive_substeps",
+                c,
+                0.0,
+                false,
+                1.0,
+                "a fraction of h in (0, 1], e.g. Some(0.1)",
+            )?;
+        }
         if self.max_speed.is_nan() || self.max_speed <= 0.0 {
             return Err(Error::InvalidParameter {
                 name: "max_speed",
@@ -190,6 +227,40 @@ impl FluidParams {
             });
         }
         Ok(())
+    }
+
+    /// These parameters with the substep and iteration counts of a [`Quality`] preset.
+    #[must_use]
+    pub fn with_quality(&self, quality: Quality) -> Self {
+        let (substeps, relaxation_iterations) = match quality {
+            Quality::Fast => (2, 1),
+            Quality::Balanced => (4, 1),
+            Quality::Accurate => (8, 2),
+        };
+        Self {
+            substeps,
+            relaxation_iterations,
+            ..self.clone()
+        }
+    }
+
+    /// The number of substeps for a frame of `frame_dt` seconds whose fastest particle moves
+    /// at `max_speed` m/s: [`substeps`](Self::substeps), or more under
+    /// [`adaptive_substeps`](Self::adaptive_substeps).
+    pub fn substeps_for(&self, frame_dt: f32, max_speed: f32) -> u32 {
+        match self.adaptive_substeps {
+            Some(c) => {
+                let needed = (max_speed * frame_dt / (c * self.interaction_radius)).ceil();
+                // NaN and ∞ compare false: fall back to the most substeps.
+                let needed = if needed < MAX_SUBSTEPS as f32 {
+                    needed as u32
+                } else {
+                    MAX_SUBSTEPS
+                };
+                needed.clamp(self.substeps, MAX_SUBSTEPS)
+            }
+            None => self.substeps,
+        }
     }
 
     /// Returns these parameters for a scene whose length unit is `scale` times smaller
@@ -262,6 +333,21 @@ mod tests {
         assert!((0.38..0.40).contains(&s), "default rest spacing {s}·h");
         let scaled = p.scaled(50.0);
         assert!((scaled.rest_spacing() - 50.0 * p.rest_spacing()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn adaptive_substeps_follow_the_fastest_particle() {
+        let p = FluidParams {
+            adaptive_substeps: Some(0.1),
+            ..FluidParams::default()
+        };
+        // 0.1·h = 0.01 m per substep: 6 m/s over 1/60 s moves 0.1 m, 10 substeps.
+        assert_eq!(p.substeps_for(1.0 / 60.0, 6.0), 10);
+        assert_eq!(p.substeps_for(1.0 / 60.0, 0.0), p.substeps);
+        assert_eq!(p.substeps_for(1.0 / 60.0, 1e9), MAX_SUBSTEPS);
+        assert_eq!(p.substeps_for(1.0 / 60.0, f32::INFINITY), MAX_SUBSTEPS);
+        let fixed = FluidParams::default();
+        assert_eq!(fixed.substeps_for(1.0 / 60.0, 1e9), fixed.substeps);
     }
 
     #[test]

@@ -4,12 +4,18 @@ use std::ops::Range;
 
 use glam::Vec2;
 
-use crate::error::{check_finite_vec, check_range, Error};
+use crate::error::{check_range, check_state_vec, Error};
 
 /// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
 /// liquid of more than 16 million particles is far past any frame budget, so requests
 /// beyond this are refused with [`Error::TooManyParticles`] instead of risking an abort.
 pub const MAX_PARTICLES: usize = 1 << 24;
+
+/// Largest accepted position or velocity component (m, m/s). Beyond it the step's
+/// products (`β·u²` in the viscosity, `x + Δt·v`) could overflow f32; spawns refuse such
+/// values and [`step`](crate::FluidWorld::step) reports them as
+/// [`Error::StateOutOfRange`].
+pub const MAX_STATE_MAGNITUDE: f32 = 1e12;
 
 /// Particle state, struct-of-arrays over glam [`Vec2`] (f32).
 ///
@@ -121,8 +127,8 @@ impl Particles {
     /// [`Error::InvalidParameter`] for a non-finite position or velocity;
     /// [`Error::TooManyParticles`] past [`MAX_PARTICLES`].
     pub fn spawn(&mut self, position: Vec2, velocity: Vec2) -> Result<usize, Error> {
-        check_finite_vec("position", position)?;
-        check_finite_vec("velocity", velocity)?;
+        check_state_vec("position", position)?;
+        check_state_vec("velocity", velocity)?;
         self.reserve(1)?;
         self.push_unchecked(position, velocity);
         Ok(self.len() - 1)
@@ -144,8 +150,8 @@ impl Particles {
         max: Vec2,
         spacing: f32,
     ) -> Result<Range<usize>, Error> {
-        check_finite_vec("min", min)?;
-        check_finite_vec("max", max)?;
+        check_state_vec("min", min)?;
+        check_state_vec("max", max)?;
         check_range(
             "spacing",
             spacing,
@@ -193,14 +199,14 @@ impl Particles {
         radius: f32,
         spacing: f32,
     ) -> Result<Range<usize>, Error> {
-        check_finite_vec("center", center)?;
+        check_state_vec("center", center)?;
         check_range(
             "radius",
             radius,
             0.0,
             true,
-            f32::MAX,
-            "a finite radius >= 0",
+            MAX_STATE_MAGNITUDE,
+            "a radius in [0, 1e12]",
         )?;
         check_range(
             "spacing",
@@ -308,23 +314,34 @@ impl Particles {
         before - self.len()
     }
 
-    /// Returns the first particle whose position or velocity is not finite.
+    /// Checks every position and velocity: finite and within [`MAX_STATE_MAGNITUDE`].
     ///
     /// # Errors
-    /// [`Error::NonFiniteState`] naming the particle and the field.
+    /// [`Error::NonFiniteState`] or [`Error::StateOutOfRange`] naming the first offending
+    /// particle and field.
     pub fn check_finite(&self) -> Result<(), Error> {
-        let bad = |v: &Vec2| !v.is_finite();
-        if let Some(particle) = self.pos.iter().position(bad) {
-            return Err(Error::NonFiniteState {
-                particle,
-                field: "position",
-            });
-        }
-        if let Some(particle) = self.vel.iter().position(bad) {
-            return Err(Error::NonFiniteState {
-                particle,
-                field: "velocity",
-            });
+        for (field, values) in [("position", &self.pos), ("velocity", &self.vel)] {
+            // One cheap pass; the slow path only runs to name the culprit.
+            let worst = values
+                .iter()
+                .fold(0.0f32, |m, v| m.max(v.x.abs()).max(v.y.abs()));
+            let bad_value = values.iter().any(|v| !v.is_finite());
+            if bad_value || worst > MAX_STATE_MAGNITUDE {
+                let particle = values
+                    .iter()
+                    .position(|v| !v.is_finite() || v.abs().max_element() > MAX_STATE_MAGNITUDE)
+                    .unwrap_or(0);
+                let v = values[particle];
+                return Err(if v.is_finite() {
+                    Error::StateOutOfRange {
+                        particle,
+                        field,
+                        value: v.abs().max_element(),
+                    }
+                } else {
+                    Error::NonFiniteState { particle, field }
+                });
+            }
         }
         Ok(())
     }

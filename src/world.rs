@@ -200,12 +200,16 @@ impl FluidWorld {
     }
 
     /// Advances the liquid by `frame_dt` seconds in [`substeps`](FluidParams::substeps)
-    /// equal substeps of Clavet et al. 2005, Algorithm 1.
+    /// equal substeps of Clavet et al. 2005, Algorithm 1 (more under
+    /// [`adaptive_substeps`](FluidParams::adaptive_substeps); `StepStats::substeps` says
+    /// how many ran).
     ///
     /// # Errors
     /// - [`Error::InvalidParameter`] unless `MIN_FRAME_DT ≤ frame_dt ≤ MAX_FRAME_DT`;
     /// - [`Error::NonFiniteState`] if a position or velocity is NaN or infinite (for
-    ///   example written through [`Particles::velocities_mut`]).
+    ///   example written through [`Particles::velocities_mut`]), and
+    ///   [`Error::StateOutOfRange`] if one is beyond
+    ///   [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE).
     ///
     /// In both cases nothing was changed.
     pub fn step(&mut self, frame_dt: f32) -> Result<&StepStats, Error> {
@@ -219,8 +223,19 @@ impl FluidWorld {
         )?;
         self.particles.check_finite()?;
         self.stats = StepStats::default();
-        let dt = frame_dt / self.params.substeps as f32;
-        for _ in 0..self.params.substeps {
+        let substeps = if self.params.adaptive_substeps.is_some() {
+            let v2 = self
+                .particles
+                .vel
+                .iter()
+                .map(|v| v.length_squared())
+                .fold(0.0, f32::max);
+            self.params.substeps_for(frame_dt, v2.sqrt())
+        } else {
+            self.params.substeps
+        };
+        let dt = frame_dt / substeps as f32;
+        for _ in 0..substeps {
             self.substep(dt);
         }
         Ok(&self.stats)

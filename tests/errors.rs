@@ -41,6 +41,11 @@ fn each_invalid_parameter_is_named() {
         ("relaxation_iterations", |p| p.relaxation_iterations = 1000),
         ("max_speed", |p| p.max_speed = 0.0),
         ("max_speed", |p| p.max_speed = f32::NAN),
+        ("adaptive_substeps", |p| p.adaptive_substeps = Some(0.0)),
+        ("adaptive_substeps", |p| p.adaptive_substeps = Some(1.5)),
+        ("adaptive_substeps", |p| {
+            p.adaptive_substeps = Some(f32::NAN)
+        }),
     ];
     for (name, edit) in cases {
         let mut p = FluidParams::default();

@@ -36,6 +36,11 @@ fn valid_params() -> impl Strategy<Value = FluidParams> {
                 relaxation_iterations: it,
                 max_speed: vmax,
                 reorder_interval: reorder,
+                adaptive_substeps: if sub % 2 == 0 {
+                    Some(0.1 + 0.1 * it as f32)
+                } else {
+                    None
+                },
             },
         )
 }
