@@ -38,13 +38,29 @@ fn resolution(p: &FluidParams, f: f32) -> FluidParams {
     }
 }
 
+/// Runs both scenes three times: the results are deterministic, the cost is the fastest
+/// of the three (the least disturbed by other load on a shared machine).
 fn run(name: &str, p: FluidParams) -> Row {
     eprintln!("running {name}");
+    let mut hydro = hydrostatic(&p, 1.2, 0.8, 3.0, 2.0).expect("hydrostatic scene");
+    let mut dam = dam_break(&p, A, DAM_SECONDS).expect("dam break scene");
+    for _ in 0..2 {
+        hydro.cost = hydro
+            .cost
+            .min(hydrostatic(&p, 1.2, 0.8, 3.0, 2.0).unwrap().cost);
+        dam.cost = dam.cost.min(dam_break(&p, A, DAM_SECONDS).unwrap().cost);
+    }
     Row {
         name: name.to_string(),
-        hydro: hydrostatic(&p, 1.2, 0.8, 3.0, 2.0).expect("hydrostatic scene"),
-        dam: dam_break(&p, A, DAM_SECONDS).expect("dam break scene"),
+        hydro,
+        dam,
     }
+}
+
+/// A tick label without float noise (`0.7`, not `0.7000000001`).
+fn tick(v: f64) -> String {
+    let s = format!("{v:.3}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 fn until(r: &DamBreakReport, v: &[f32]) -> Vec<f32> {
@@ -128,6 +144,10 @@ fn main_1t() {
                 p.adaptive_substeps = Some(0.05);
             }),
         ),
+        (
+            "adaptive substeps (0.05·h, min 4)".into(),
+            with(&|p| p.adaptive_substeps = Some(0.05)),
+        ),
     ];
     let rows: Vec<Row> = settings.into_iter().map(|(n, p)| run(&n, p)).collect();
 
@@ -149,7 +169,10 @@ fn main_1t() {
          the converged reference run (32 substeps, 8 Jacobi iterations); the front and \
          height errors are mean |ΔZ| and |Δ(H/2a)| over T = t·√(2g/a) ≤ {T_MAX}. Cost is \
          wall time per simulated second, averaged over both scenes, measured in the same \
-         run; the machine is shared, so compare ratios.\n",
+         run (fastest of three repetitions); the machine is shared, so compare ratios. The \
+         pressure-linearity R² is high when the solver needs a clear pressure gradient to \
+         hold the pool up and drops in the converged runs, whose many iterations need \
+         almost none (their density spread over depth is the better measure).\n",
         reference.hydro.particles, reference.dam.particles
     )
     .unwrap();
@@ -213,7 +236,8 @@ fn main_1t() {
     writeln!(md, "![error against cost](accuracy.svg)").unwrap();
 
     // The plot, as a plain SVG: log–log axes, every setting a dot, the front a line.
-    let (w, h, m) = (760.0f64, 480.0f64, 70.0f64);
+    let (w, h, m) = (1120.0f64, 480.0f64, 70.0f64);
+    let plot_w = 640.0f64;
     let (cmin, cmax) = points.iter().fold((f64::MAX, 0.0f64), |(a, b), p| {
         (a.min(p.cost_ms), b.max(p.cost_ms))
     });
@@ -222,7 +246,7 @@ fn main_1t() {
     });
     let (lx0, lx1) = ((cmin * 0.8).log10(), (cmax * 1.25).log10());
     let (ly0, ly1) = ((emin * 0.8).log10(), (emax * 1.25).log10());
-    let px = |c: f64| m + (c.log10() - lx0) / (lx1 - lx0) * (w - 2.0 * m);
+    let px = |c: f64| m + (c.log10() - lx0) / (lx1 - lx0) * (plot_w - m);
     let py = |e: f64| h - m - (e.log10() - ly0) / (ly1 - ly0) * (h - 2.0 * m);
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n\
@@ -232,23 +256,23 @@ fn main_1t() {
          <line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\n\
          <text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time per simulated second (ms, one thread)</text>\n\
          <text x=\"18\" y=\"{}\" transform=\"rotate(-90 18 {})\" text-anchor=\"middle\">mean surge-front error |ΔZ| vs reference</text>\n",
-        w / 2.0, h - m, w - m, h - m, h - m, w / 2.0, h - 25.0, h / 2.0, h / 2.0
+        w / 2.0, h - m, plot_w, h - m, h - m, (m + plot_w) / 2.0, h - 25.0, h / 2.0, h / 2.0
     );
     for decade in (lx0.floor() as i32)..=(lx1.ceil() as i32) {
         for k in [1.0, 2.0, 5.0] {
             let c = k * 10f64.powi(decade);
             if c.log10() >= lx0 && c.log10() <= lx1 {
                 let x = px(c);
-                svg += &format!("<line x1=\"{x:.1}\" y1=\"{}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"black\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{c}</text>\n", h - m, h - m + 5.0, h - m + 18.0);
+                svg += &format!("<line x1=\"{x:.1}\" y1=\"{}\" x2=\"{x:.1}\" y2=\"{}\" stroke=\"black\"/><text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n", h - m, h - m + 5.0, h - m + 18.0, tick(c));
             }
         }
     }
     for decade in (ly0.floor() as i32)..=(ly1.ceil() as i32) {
-        for k in [1.0, 2.0, 5.0] {
+        for k in [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0] {
             let e = k * 10f64.powi(decade);
             if e.log10() >= ly0 && e.log10() <= ly1 {
                 let y = py(e);
-                svg += &format!("<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{m}\" y2=\"{y:.1}\" stroke=\"black\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{e}</text>\n", m - 5.0, m - 8.0, y + 4.0);
+                svg += &format!("<line x1=\"{}\" y1=\"{y:.1}\" x2=\"{m}\" y2=\"{y:.1}\" stroke=\"black\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n", m - 5.0, m - 8.0, y + 4.0, tick(e));
             }
         }
     }
@@ -267,10 +291,16 @@ fn main_1t() {
         "<polyline points=\"{}\" fill=\"none\" stroke=\"red\" stroke-width=\"2\"/>\n",
         line.join(" ")
     );
-    for (p, &on) in points.iter().zip(&pareto) {
+    for (k, (p, &on)) in points.iter().zip(&pareto).enumerate() {
         let (x, y) = (px(p.cost_ms), py(p.front_err as f64));
         let colour = if on { "red" } else { "#246" };
-        svg += &format!("<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{colour}\"/><text x=\"{:.1}\" y=\"{:.1}\">{}</text>\n", x + 6.0, y - 5.0, p.name);
+        // Numbered dots, named in a legend beside the plot (names would overlap).
+        svg += &format!(
+            "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{colour}\"/><text x=\"{:.1}\" y=\"{:.1}\" fill=\"{colour}\">{}</text>\n\
+             <text x=\"{}\" y=\"{}\" fill=\"{colour}\">{}: {} ({:.0} ms, ΔZ {:.2})</text>\n",
+            x + 5.0, y - 5.0, k + 1,
+            plot_w + 30.0, m + 18.0 * k as f64, k + 1, p.name, p.cost_ms, p.front_err
+        );
     }
     svg += "</svg>\n";
 

@@ -78,6 +78,12 @@ pub struct FluidParams {
     /// than [`substeps`](Self::substeps) substeps when the fastest particle would otherwise
     /// move more than `c·h` in one (a CFL-like bound), up to [`MAX_SUBSTEPS`]. `None` always
     /// uses `substeps`. Default `None`. `c` must be in `(0, 1]`; `0.1` is a good start.
+    ///
+    /// The relaxation's stiffness depends on the substep length, so a different count also
+    /// makes the liquid more or less compressible. A count that keeps switching — a pool at
+    /// rest hovering at the bound — pumps energy into the liquid (measured in
+    /// `docs/accuracy.md`: with a base of 2 substeps, a resting pool sloshes at 0.35 m/s).
+    /// Use it as a safety net for fast flows on top of a base count that is right at rest.
     pub adaptive_substeps: Option<f32>,
 }
 
@@ -86,12 +92,14 @@ pub struct FluidParams {
 /// the parameters it is applied to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
-    /// 2 substeps, 1 iteration: about half the cost of `Balanced`.
+    /// 2 substeps, 1 iteration: about half the cost of `Balanced`; 26% bulk-density error
+    /// against the converged reference and a resting pool that never quite settles
+    /// (0.2 m/s residual speed). For crowds of small splashes.
     Fast,
-    /// 4 substeps, 1 iteration: the defaults.
+    /// 4 substeps, 1 iteration: the defaults. 7% bulk-density error, comes to rest.
     Balanced,
-    /// 8 substeps, 2 iterations: about 4× the cost of `Balanced`, closest to the converged
-    /// reference.
+    /// 8 substeps, 2 iterations: about 2.7× the cost of `Balanced`; 1.5% bulk-density
+    /// error and the closest surge front to the reference.
     Accurate,
 }
 
