@@ -23,9 +23,11 @@ pub fn collide_container(pos: &mut [Vec2], prev: &[Vec2], container: &Container,
     let mu = container.friction();
     let inv_dt = 1.0 / dt;
     exec::update(pos, |i, x| {
+        let mut touched = false;
         for wall in planes {
             let s = wall.distance(*x);
             if s < 0.0 {
+                touched = true;
                 let n = wall.normal;
                 let v = (*x - prev[i]) * inv_dt;
                 let vt = v - v.dot(n) * n;
@@ -35,6 +37,9 @@ pub fn collide_container(pos: &mut [Vec2], prev: &[Vec2], container: &Container,
                     *x -= s * n;
                 }
             }
+        }
+        if !touched {
+            return;
         }
         // Extracting from one wall can push a particle into another where walls meet at
         // an acute angle. Alternate projections onto the violated walls converge to their
