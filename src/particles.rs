@@ -17,6 +17,17 @@ pub const MAX_PARTICLES: usize = 1 << 24;
 /// [`Error::StateOutOfRange`].
 pub const MAX_STATE_MAGNITUDE: f32 = 1e12;
 
+fn check_spacing(spacing: f32) -> Result<(), Error> {
+    check_range(
+        "spacing",
+        spacing,
+        0.0,
+        false,
+        f32::MAX,
+        "a finite spacing > 0",
+    )
+}
+
 /// Particle state, struct-of-arrays over glam [`Vec2`] (f32).
 ///
 /// Indices are positions in these arrays. They stay valid until the next removal or the
@@ -152,14 +163,7 @@ impl Particles {
     ) -> Result<Range<usize>, Error> {
         check_state_vec("min", min)?;
         check_state_vec("max", max)?;
-        check_range(
-            "spacing",
-            spacing,
-            0.0,
-            false,
-            f32::MAX,
-            "a finite spacing > 0",
-        )?;
+        check_spacing(spacing)?;
         if max.x < min.x || max.y < min.y {
             return Err(Error::InvalidParameter {
                 name: "max",
@@ -208,14 +212,7 @@ impl Particles {
             MAX_STATE_MAGNITUDE,
             "a radius in [0, 1e12]",
         )?;
-        check_range(
-            "spacing",
-            spacing,
-            0.0,
-            false,
-            f32::MAX,
-            "a finite spacing > 0",
-        )?;
+        check_spacing(spacing)?;
         let n = (radius as f64 / spacing as f64).floor();
         // The disc holds about π n² lattice points; refuse before looping over (2n+1)².
         let estimate = std::f64::consts::PI * (n + 1.0) * (n + 1.0);

@@ -19,7 +19,7 @@ pub use relax::{relax_gauss_seidel, relax_jacobi, MAX_DISPLACEMENT};
 pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;
 
-use glam::Vec2;
+use glam::{Vec2, Vec4};
 
 /// Squared distance, relative to `h²`, below which two particles count as coincident
 /// (`r < 1e-6·h`): `r̂ = d/r` would lose all precision or divide by zero, so the pair gets a
@@ -65,5 +65,29 @@ pub(crate) fn pair_terms(d: Vec2, r2: f32, h2: f32, inv_h: f32, i: usize, j: usi
         (1.0 - r * inv_h, d * (1.0 / r))
     } else {
         (1.0, coincident_direction(i, j))
+    }
+}
+
+/// Four neighbours of one particle in SIMD lanes: their indices, their offsets
+/// `xⱼ − xᵢ` per axis and the squared distances.
+pub(crate) struct Quad {
+    pub j: [usize; 4],
+    pub dx: Vec4,
+    pub dy: Vec4,
+    pub r2: Vec4,
+}
+
+/// Gathers the neighbours `q` (four indices) of the particle at `(xs, ys)` (splatted).
+#[inline]
+pub(crate) fn gather_quad(pos: &[Vec2], q: &[u32], xs: Vec4, ys: Vec4) -> Quad {
+    let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+    let p = [pos[j[0]], pos[j[1]], pos[j[2]], pos[j[3]]];
+    let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
+    let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
+    Quad {
+        j,
+        dx,
+        dy,
+        r2: dx * dx + dy * dy,
     }
 }

@@ -1,6 +1,6 @@
 use glam::{Vec2, Vec4};
 
-use super::{pair_terms, COINCIDENT_EPS2};
+use super::{gather_quad, pair_terms, Quad, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -47,15 +47,7 @@ fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f3
         (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
     let mut quads = row.chunks_exact(4);
     for q in &mut quads {
-        let p = [
-            pos[q[0] as usize],
-            pos[q[1] as usize],
-            pos[q[2] as usize],
-            pos[q[3] as usize],
-        ];
-        let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
-        let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
-        let r2 = dx * dx + dy * dy;
+        let r2 = gather_quad(pos, q, xs, ys).r2;
         let inside = r2.cmplt(h2v);
         let a = Vec4::select(inside, Vec4::ONE - r2.sqrt() * inv_hv, Vec4::ZERO);
         let a2 = a * a;
@@ -180,11 +172,12 @@ pub fn relax_jacobi(
             let mut dx = Vec2::ZERO;
             let mut quads = row.chunks_exact(4);
             for q in &mut quads {
-                let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-                let p = [pos[j[0]], pos[j[1]], pos[j[2]], pos[j[3]]];
-                let ddx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
-                let ddy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
-                let r2 = ddx * ddx + ddy * ddy;
+                let Quad {
+                    j,
+                    dx: ddx,
+                    dy: ddy,
+                    r2,
+                } = gather_quad(pos, q, xs, ys);
                 let inside = r2.cmplt(h2v);
                 if (r2.cmple(coincident) & inside).any() {
                     for &jj in &j {

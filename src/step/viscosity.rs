@@ -1,6 +1,6 @@
 use glam::{Vec2, Vec4};
 
-use super::{pair_terms, COINCIDENT_EPS2};
+use super::{gather_quad, pair_terms, Quad, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 
@@ -60,11 +60,7 @@ pub fn apply_viscosity(
         let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
-            let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-            let p = [pos[j[0]], pos[j[1]], pos[j[2]], pos[j[3]]];
-            let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
-            let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
-            let r2 = dx * dx + dy * dy;
+            let Quad { j, dx, dy, r2 } = gather_quad(pos, q, xs, ys);
             let inside = r2.cmplt(h2v);
             if (r2.cmple(coincident) & inside).any() {
                 for &jj in &j {
