@@ -37,6 +37,22 @@
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.
 //!
+//! ## Accuracy and cost
+//!
+//! [`FluidParams::with_quality`] applies a [`Quality`] preset (substeps and relaxation
+//! iterations) chosen from the measured error-against-cost front of the [`accuracy`]
+//! scenes; [`FluidParams::adaptive_substeps`] bounds each substep's motion. The numbers are
+//! in `docs/accuracy.md` (`cargo run --release --example accuracy`).
+//!
+//! ## Numerical guards
+//!
+//! Coincident particles get a deterministic separation direction
+//! ([`step::COINCIDENT_EPS2`]); relaxation displacements are clamped
+//! ([`step::MAX_DISPLACEMENT`]); relaxation and viscosity carry stability limiters that
+//! only engage where the paper's explicit update would overshoot; neighbour rows are capped
+//! at [`MAX_NEIGHBORS`]; positions and velocities beyond [`MAX_STATE_MAGNITUDE`] or not
+//! finite make [`FluidWorld::step`] return an error without touching the state.
+//!
 //! ## Layout
 //!
 //! [`Particles`] → [`SpatialHash`] → [`Neighbors`] → [`step`] stages → [`Particles`];
