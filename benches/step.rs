@@ -10,8 +10,8 @@ use std::time::Duration;
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sph2d::{step, FluidWorld, Neighbors, SpatialHash};
 
-mod scenes;
-use scenes::settled_pool;
+mod common;
+use common::settled_pool;
 
 const COUNTS: [(usize, &str); 5] = [
     (1_000, "1k"),
