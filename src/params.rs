@@ -45,7 +45,10 @@ pub struct FluidParams {
     /// > 0.
     pub rest_density: f32,
     /// Pressure stiffness `k` in `P = k(ρ − ρ₀)` (Algorithm 2). Unit: m/s² (the displacement
-    /// is `Δt²·P`). Default `800`. Range `[0, 1e12]`.
+    /// is `Δt²·P`). Default `800`. Range `[0, 1e12]`. The relaxation's stability limiter
+    /// caps the effective stiffness at what the substep length allows; at the default step
+    /// the default is already at that cap, so raise `substeps` or
+    /// `relaxation_iterations` (not `k`) for a stiffer liquid.
     pub stiffness: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
     /// particles from clustering. Unit: m/s². Default `1400`. Range `[0, 1e12]`. Keep it above

@@ -101,15 +101,19 @@ fn stiffness_bound(p: f32, k: f32, k_near: f32, s: &KernelSums) -> f32 {
 /// `Pⁿ = kₙ·ρⁿ` (eqs. 2–5), clamped to [`MAX_DISPLACEMENT`]`·h`, written to `scratch` and
 /// swapped in.
 ///
-/// `Lᵢⱼ = max(1, 1.5·Gᵢ, 1.5·Gⱼ)` is a stability limiter (ours, not the paper's).
-/// `Gᵢ = Δt²/(2h) · (2Nᵢ·max(Pᵢ, 0) + 4Pⁿᵢ·Σ(1−q) + 4k·ρᵢ + 6kₙ·Σ(1−q)⁴)` estimates the
-/// Gershgorin bound of the update's stiffness (the derivative of the pair term with respect
-/// to the pair distance, summed over the `Nᵢ` neighbours). Where `1.5·G ≤ 1` this is exactly
-/// the paper's update; where the paper's step would overshoot — stiff parameters, large
-/// time steps, the high pressure deep in a tall column — it shrinks to a stable one
-/// instead of exploding. The fixed point is unchanged, so the
-/// liquid settles where the paper's would, only more softly. `Lᵢⱼ` is symmetric, so
-/// momentum is conserved exactly (unless the displacement clamp engages).
+/// `Lᵢⱼ = max(1, λᵢ/1.5, λⱼ/1.5)` is a stability limiter (ours, not the paper's), with
+/// `λᵢ = Gᵢ·(1 + 1/Nᵢ)` and
+/// `Gᵢ = Δt²/(2h) · (2Nᵢ·max(Pᵢ, 0) + 4Pⁿᵢ·Σ(1−q) + 4k·ρᵢ + 6kₙ·Σ(1−q)⁴)`: the sum over the
+/// `Nᵢ` neighbours of the pair term's derivative with respect to the pair distance, i.e. an
+/// estimate of the largest eigenvalue of one update (tight for an isolated pair, where it
+/// is `2G`, and for a large neighbourhood, where it is about `G`). A Jacobi step is stable
+/// below 2; the limiter keeps it at 1.5. Where `λ ≤ 1.5` this is exactly the paper's
+/// update; where the paper's step would overshoot — stiff parameters, large time steps, the
+/// high pressure deep in a tall column — it shrinks to a stable one instead of exploding.
+/// The fixed point is unchanged, so the liquid settles where the paper's would, only more
+/// softly. With the defaults it is already active in the bulk (doubling the stiffness
+/// changes nothing, see `docs/accuracy.md`). `Lᵢⱼ` is symmetric, so momentum is conserved
+/// exactly (unless the displacement clamp engages).
 pub fn relax_jacobi(
     particles: &mut Particles,
     neighbors: &Neighbors,
