@@ -178,7 +178,11 @@ impl FluidWorld {
         &mut self.particles
     }
 
-    /// Neighbour lists of the last substep (at the positions it started from).
+    /// Neighbour lists of the last substep, built from the positions it started from.
+    /// Clavet et al. search at the predicted positions; building once per substep before the
+    /// viscosity serves both stages, and a pair that closes from beyond `h` within one
+    /// substep is seen at the next. Keep `speed·Δt` well below `h`
+    /// ([`adaptive_substeps`](FluidParams::adaptive_substeps) does this).
     pub fn neighbors(&self) -> &Neighbors {
         &self.neighbors
     }

@@ -29,3 +29,23 @@ fn at_most_200_bytes_per_particle_at_256k() {
         "{per_particle:.1} bytes per particle"
     );
 }
+
+#[test]
+fn a_settled_world_allocates_nothing_per_step() {
+    let params = FluidParams::default();
+    let spacing = params.rest_spacing();
+    let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 2.0)).unwrap();
+    let mut world = FluidWorld::new(params, tank).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(2.0, 0.5), spacing)
+        .unwrap();
+    for _ in 0..300 {
+        world.step(1.0 / 60.0).unwrap();
+    }
+    let warm = world.heap_bytes();
+    for step in 0..300 {
+        world.step(1.0 / 60.0).unwrap();
+        assert_eq!(world.heap_bytes(), warm, "buffers grew at step {step}");
+    }
+}
