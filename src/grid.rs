@@ -146,14 +146,6 @@ impl SpatialHash {
         &self.sorted_pos
     }
 
-    /// The nine ranges of [`sorted`](Self::sorted) holding the particles in the 3×3 cells
-    /// around `p`: a superset of the particles within `h` of `p`, each exactly once.
-    #[inline]
-    pub fn candidate_ranges(&self, p: Vec2) -> [Range<usize>; 9] {
-        let (cx, cy) = self.cell_of(p);
-        self.cell_neighborhood(cx, cy)
-    }
-
     /// The cell of particle `i` as computed by the last [`build`](Self::build).
     #[inline]
     pub fn particle_cell(&self, i: usize) -> (i32, i32) {
@@ -161,8 +153,9 @@ impl SpatialHash {
         (cx, cy)
     }
 
-    /// The nine ranges of [`sorted`](Self::sorted) holding the 3×3 cells around cell
-    /// `(cx, cy)`.
+    /// The nine ranges of [`sorted`](Self::sorted) holding the particles of the 3×3 cells
+    /// around cell `(cx, cy)`: a superset of the particles within `h` of any point in that
+    /// cell, each exactly once.
     #[inline]
     pub fn cell_neighborhood(&self, cx: i32, cy: i32) -> [Range<usize>; 9] {
         std::array::from_fn(|k| {
@@ -171,19 +164,6 @@ impl SpatialHash {
         })
     }
 
-    /// Calls `f(index, position)` for every particle in the 3×3 cells around `p`: a
-    /// superset of the particles within `h` of `p`, each exactly once.
-    #[inline]
-    pub fn for_each_candidate(&self, p: Vec2, mut f: impl FnMut(u32, Vec2)) {
-        for range in self.candidate_ranges(p) {
-            for k in range {
-                f(self.sorted[k], self.sorted_pos[k]);
-            }
-        }
-    }
-}
-
-impl SpatialHash {
     /// Heap bytes held (capacities), for memory reports.
     pub fn heap_bytes(&self) -> usize {
         (self.cell_start.capacity() + self.sorted.capacity()) * 4

@@ -316,7 +316,7 @@ impl Particles {
     /// # Errors
     /// [`Error::NonFiniteState`] or [`Error::StateOutOfRange`] naming the first offending
     /// particle and field.
-    pub fn check_finite(&self) -> Result<(), Error> {
+    pub fn check_state(&self) -> Result<(), Error> {
         for (field, values) in [("position", &self.pos), ("velocity", &self.vel)] {
             // One cheap pass; the slow path only runs to name the culprit.
             let worst = values

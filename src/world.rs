@@ -225,7 +225,7 @@ impl FluidWorld {
             MAX_FRAME_DT,
             "a frame time in seconds within [1e-6, 1]",
         )?;
-        self.particles.check_finite()?;
+        self.particles.check_state()?;
         self.stats = StepStats::default();
         let substeps = if self.params.adaptive_substeps.is_some() {
             let v2 = self
