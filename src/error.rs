@@ -58,6 +58,17 @@ pub enum Error {
         /// The number of particles.
         len: usize,
     },
+    /// The GPU reported a failure (device lost, buffer map failed); the message is wgpu's.
+    Gpu(String),
+    /// Two slices that must have one entry per particle differ in length.
+    LengthMismatch {
+        /// Name of the argument, as spelled in the API (`"colors"`).
+        name: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        actual: usize,
+    },
 }
 
 impl fmt::Display for Error {
@@ -96,6 +107,15 @@ impl fmt::Display for Error {
                     "particle index {index} is out of range (there are {len} particles)"
                 )
             }
+            Error::Gpu(message) => write!(f, "GPU error: {message}"),
+            Error::LengthMismatch {
+                name,
+                expected,
+                actual,
+            } => write!(
+                f,
+                "`{name}` has {actual} entries, expected {expected} (one per particle)"
+            ),
         }
     }
 }

@@ -33,6 +33,7 @@
 //! | feature    | default | what it adds |
 //! |------------|---------|--------------|
 //! | `parallel` | yes     | stages run on rayon's thread pool (results identical without it) |
+//! | `render`   | no      | [`render`]: the wgpu metaball renderer and its WGSL shaders |
 //!
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.
@@ -77,6 +78,8 @@ mod grid;
 mod neighbors;
 mod params;
 mod particles;
+#[cfg(feature = "render")]
+pub mod render;
 pub mod step;
 mod world;
 

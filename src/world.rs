@@ -258,7 +258,7 @@ impl FluidWorld {
         timed(stats, Stage::Hash, || {
             grid.build(&particles.pos, h);
             let interval = params.reorder_interval as u64;
-            if interval > 0 && self.substeps_run % interval == 0 {
+            if interval > 0 && self.substeps_run.is_multiple_of(interval) {
                 particles.permute(grid.sorted(), scratch);
                 grid.build(&particles.pos, h);
             }

@@ -1,0 +1,71 @@
+use crate::error::Error;
+
+/// Copies a 2D texture of an 8-bit four-channel format (`Rgba8Unorm`, `Rgba8UnormSrgb`,
+/// `Bgra8*`) back to the CPU: `width × height × 4` bytes, rows top to bottom, channels in
+/// the texture's own order. Blocks until the GPU is done. For tests and screenshots, not
+/// for every frame. The texture needs `TextureUsages::COPY_SRC`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] if the format is not 4 bytes per texel; [`Error::Gpu`] if
+/// the device is lost or the map fails.
+pub fn read_texture_rgba8(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    texture: &wgpu::Texture,
+) -> Result<Vec<u8>, Error> {
+    if texture.format().block_copy_size(None) != Some(4) {
+        return Err(Error::InvalidParameter {
+            name: "texture",
+            value: texture.format().block_copy_size(None).unwrap_or(0) as f64,
+            expected: "a texture with 4 bytes per texel (Rgba8/Bgra8)",
+        });
+    }
+    let (width, height) = (texture.width(), texture.height());
+    let row = width * 4;
+    let padded =
+        row.div_ceil(wgpu::COPY_BYTES_PER_ROW_ALIGNMENT) * wgpu::COPY_BYTES_PER_ROW_ALIGNMENT;
+    let buffer = device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("sph2d readback"),
+        size: padded as u64 * height as u64,
+        usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
+        mapped_at_creation: false,
+    });
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("sph2d readback"),
+    });
+    encoder.copy_texture_to_buffer(
+        texture.as_image_copy(),
+        wgpu::TexelCopyBufferInfo {
+            buffer: &buffer,
+            layout: wgpu::TexelCopyBufferLayout {
+                offset: 0,
+                bytes_per_row: Some(padded),
+                rows_per_image: Some(height),
+            },
+        },
+        texture.size(),
+    );
+    queue.submit([encoder.finish()]);
+    let slice = buffer.slice(..);
+    let (tx, rx) = std::sync::mpsc::channel();
+    slice.map_async(wgpu::MapMode::Read, move |r| {
+        let _ = tx.send(r);
+    });
+    device
+        .poll(wgpu::PollType::wait_indefinitely())
+        .map_err(|e| Error::Gpu(e.to_string()))?;
+    rx.recv()
+        .map_err(|e| Error::Gpu(e.to_string()))?
+        .map_err(|e| Error::Gpu(e.to_string()))?;
+    let data = slice
+        .get_mapped_range()
+        .map_err(|e| Error::Gpu(e.to_string()))?;
+    let mut out = Vec::with_capacity((row * height) as usize);
+    for y in 0..height as usize {
+        let start = y * padded as usize;
+        out.extend_from_slice(&data[start..start + row as usize]);
+    }
+    drop(data);
+    buffer.unmap();
+    Ok(out)
+}

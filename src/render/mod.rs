@@ -1,0 +1,659 @@
+//! Metaball liquid renderer on wgpu (feature `render`), the thesis's sprite-and-threshold
+//! method as an embeddable two-pass renderer.
+//!
+//! 1. **Splat** (`shaders/splat.wgsl`): every particle is an instanced quad adding the bump
+//!    `w(s) = (1 − s²)³` (`s` = distance / [`RenderConfig::radius`]) into an offscreen
+//!    `R16Float` field with additive blending, optionally at a lower resolution. With a
+//!    colour mode a second `Rgba16Float` target accumulates `w·colour`.
+//! 2. **Composite** (`shaders/composite.wgsl`): a full-screen triangle thresholds the field
+//!    at [`RenderConfig::threshold`], antialiases the edge over the field's screen-space
+//!    derivative, blends an optional rim, and writes premultiplied colour into the
+//!    caller's target.
+//!
+//! The renderer is a guest in the game's wgpu setup: it takes the caller's device, queue,
+//! encoder and target view. It stays within WebGL2 / GLES 3.0 limits
+//! (`Limits::downlevel_webgl2_defaults()`, no optional features): particle data goes
+//! through instance vertex buffers, never storage buffers. Buffers grow by doubling and are
+//! reused, so the upload is 8 bytes per particle (12 with colours) and nothing else grows
+//! with the scene.
+//!
+//! ```no_run
+//! # fn frame(device: &wgpu::Device, queue: &wgpu::Queue, view: &wgpu::TextureView,
+//! #          world: &sph2d::FluidWorld) -> Result<(), sph2d::Error> {
+//! use sph2d::render::{Camera2d, FluidRenderer, RenderConfig};
+//! use sph2d::glam::Vec2;
+//!
+//! let format = wgpu::TextureFormat::Rgba8UnormSrgb;
+//! let mut renderer = FluidRenderer::new(device, queue, format, RenderConfig::default())?;
+//! renderer.resize(1280, 720);
+//! let camera = Camera2d::fit(Vec2::ZERO, Vec2::new(2.0, 1.0), 1280.0 / 720.0, 0.05)?;
+//! renderer.prepare(queue, world.particles(), &camera)?;
+//! let mut encoder = device.create_command_encoder(&Default::default());
+//! renderer.render(&mut encoder, view);
+//! queue.submit([encoder.finish()]);
+//! # Ok(()) }
+//! ```
+//!
+//! # References
+//! - J. F. Blinn. *A Generalization of Algebraic Surface Drawing*. ACM TOG 1982 (metaballs).
+//! - The 2017 thesis this crate follows: particles as sprites into a texture, thresholded
+//!   by a shader.
+
+mod camera;
+mod capture;
+mod config;
+pub mod uniforms;
+
+pub use camera::Camera2d;
+pub use capture::read_texture_rgba8;
+pub use config::{ColorMode, RenderConfig};
+/// Re-export of the wgpu version the renderer is built on.
+pub use wgpu;
+
+use glam::Vec2;
+use wgpu::util::DeviceExt;
+
+use crate::error::Error;
+use crate::particles::Particles;
+use uniforms::{CompositeUniforms, SplatUniforms};
+
+/// WGSL source of the splat pass.
+pub const SPLAT_WGSL: &str = include_str!("../../shaders/splat.wgsl");
+/// WGSL source of the composite pass.
+pub const COMPOSITE_WGSL: &str = include_str!("../../shaders/composite.wgsl");
+
+/// Format of the scalar field.
+pub const FIELD_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::R16Float;
+/// Format of the colour accumulation target (colour modes only).
+pub const COLOR_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba16Float;
+
+/// Largest target side accepted by [`FluidRenderer::resize`] (WebGL2's guaranteed 2D
+/// texture size); larger sizes are clamped to it.
+pub const MAX_TARGET_SIZE: u32 = 2048;
+
+/// Bytes per particle of the position stream.
+const POSITION_BYTES: usize = 8;
+/// Bytes per particle of the colour stream.
+const COLOR_BYTES: usize = 4;
+
+struct Targets {
+    size: (u32, u32),
+    field_view: wgpu::TextureView,
+    color_view: wgpu::TextureView,
+    composite: wgpu::BindGroup,
+}
+
+/// The metaball liquid renderer. See the [module docs](self).
+pub struct FluidRenderer {
+    device: wgpu::Device,
+    config: RenderConfig,
+    target_size: (u32, u32),
+    targets: Option<Targets>,
+    splat_uniforms: wgpu::Buffer,
+    composite_uniforms: wgpu::Buffer,
+    splat_bind_group: wgpu::BindGroup,
+    composite_layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    field_pipeline: wgpu::RenderPipeline,
+    color_pipeline: wgpu::RenderPipeline,
+    composite_pipeline: wgpu::RenderPipeline,
+    positions: wgpu::Buffer,
+    colors: wgpu::Buffer,
+    capacity: usize,
+    instances: u32,
+    colored: bool,
+    staging_pos: Vec<[f32; 2]>,
+    staging_color: Vec<[u8; 4]>,
+    uploaded: usize,
+}
+
+impl std::fmt::Debug for FluidRenderer {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("FluidRenderer")
+            .field("config", &self.config)
+            .field("target_size", &self.target_size)
+            .field("instances", &self.instances)
+            .field("capacity", &self.capacity)
+            .finish_non_exhaustive()
+    }
+}
+
+fn additive() -> wgpu::BlendState {
+    let one = wgpu::BlendComponent {
+        src_factor: wgpu::BlendFactor::One,
+        dst_factor: wgpu::BlendFactor::One,
+        operation: wgpu::BlendOperation::Add,
+    };
+    wgpu::BlendState {
+        color: one,
+        alpha: one,
+    }
+}
+
+fn instance_buffer(device: &wgpu::Device, label: &str, bytes: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some(label),
+        size: bytes.max(16) as u64,
+        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
+impl FluidRenderer {
+    /// A renderer drawing into targets of `format` on the caller's device. Call
+    /// [`resize`](Self::resize) with the target's size before the first frame.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`RenderConfig::validate`].
+    pub fn new(
+        device: &wgpu::Device,
+        queue: &wgpu::Queue,
+        format: wgpu::TextureFormat,
+        config: RenderConfig,
+    ) -> Result<Self, Error> {
+        config.validate()?;
+        let _ = queue;
+        let splat_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("sph2d splat"),
+            source: wgpu::ShaderSource::Wgsl(SPLAT_WGSL.into()),
+        });
+        let composite_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("sph2d composite"),
+            source: wgpu::ShaderSource::Wgsl(COMPOSITE_WGSL.into()),
+        });
+        let uniform_entry = |binding, visibility| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility,
+            ty: wgpu::BindingType::Buffer {
+                ty: wgpu::BufferBindingType::Uniform,
+                has_dynamic_offset: false,
+                min_binding_size: None,
+            },
+            count: None,
+        };
+        let splat_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph2d splat"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
+        });
+        let texture_entry = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        };
+        let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph2d composite"),
+            entries: &[
+                uniform_entry(0, wgpu::ShaderStages::FRAGMENT),
+                texture_entry(1),
+                texture_entry(2),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let splat_uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sph2d splat uniforms"),
+            contents: bytemuck::bytes_of(&SplatUniforms::default()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let composite_uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sph2d composite uniforms"),
+            contents: bytemuck::bytes_of(&CompositeUniforms::default()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let splat_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sph2d splat"),
+            layout: &splat_layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: splat_uniforms.as_entire_binding(),
+            }],
+        });
+        let splat_pipeline_layout =
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("sph2d splat"),
+                bind_group_layouts: &[Some(&splat_layout)],
+                immediate_size: 0,
+            });
+        let composite_pipeline_layout =
+            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+                label: Some("sph2d composite"),
+                bind_group_layouts: &[Some(&composite_layout)],
+                immediate_size: 0,
+            });
+        let position_layout = wgpu::VertexBufferLayout {
+            array_stride: POSITION_BYTES as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x2],
+        };
+        let color_layout = wgpu::VertexBufferLayout {
+            array_stride: COLOR_BYTES as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![1 => Unorm8x4],
+        };
+        let field_target = Some(wgpu::ColorTargetState {
+            format: FIELD_FORMAT,
+            blend: Some(additive()),
+            write_mask: wgpu::ColorWrites::RED,
+        });
+        let color_target = Some(wgpu::ColorTargetState {
+            format: COLOR_FORMAT,
+            blend: Some(additive()),
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let splat_pipeline =
+            |label, vs, fs, buffers: &[Option<wgpu::VertexBufferLayout<'_>>], targets| {
+                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+                    label: Some(label),
+                    layout: Some(&splat_pipeline_layout),
+                    vertex: wgpu::VertexState {
+                        module: &splat_module,
+                        entry_point: Some(vs),
+                        compilation_options: Default::default(),
+                        buffers,
+                    },
+                    primitive: wgpu::PrimitiveState::default(),
+                    depth_stencil: None,
+                    multisample: wgpu::MultisampleState::default(),
+                    fragment: Some(wgpu::FragmentState {
+                        module: &splat_module,
+                        entry_point: Some(fs),
+                        compilation_options: Default::default(),
+                        targets,
+                    }),
+                    multiview_mask: None,
+                    cache: None,
+                })
+            };
+        let field_pipeline = splat_pipeline(
+            "sph2d splat field",
+            "vs_field",
+            "fs_field",
+            &[Some(position_layout.clone())],
+            std::slice::from_ref(&field_target),
+        );
+        let color_pipeline = splat_pipeline(
+            "sph2d splat colour",
+            "vs_color",
+            "fs_color",
+            &[Some(position_layout), Some(color_layout)],
+            &[field_target.clone(), color_target],
+        );
+        let composite_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("sph2d composite"),
+            layout: Some(&composite_pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &composite_module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &composite_module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("sph2d field"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        Ok(Self {
+            device: device.clone(),
+            config,
+            target_size: (0, 0),
+            targets: None,
+            splat_uniforms,
+            composite_uniforms,
+            splat_bind_group,
+            composite_layout,
+            sampler,
+            field_pipeline,
+            color_pipeline,
+            composite_pipeline,
+            positions: instance_buffer(device, "sph2d positions", 0),
+            colors: instance_buffer(device, "sph2d colours", 0),
+            capacity: 0,
+            instances: 0,
+            colored: false,
+            staging_pos: Vec::new(),
+            staging_color: Vec::new(),
+            uploaded: 0,
+        })
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &RenderConfig {
+        &self.config
+    }
+
+    /// Replaces the settings (the field is reallocated if the resolution scale changed).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`RenderConfig::validate`]; the old settings stay.
+    pub fn set_config(&mut self, config: RenderConfig) -> Result<(), Error> {
+        config.validate()?;
+        let rescale = config.resolution_scale != self.config.resolution_scale;
+        self.config = config;
+        if rescale {
+            self.targets = None;
+        }
+        Ok(())
+    }
+
+    /// Sets the size in pixels of the target [`render`](Self::render) draws into. A zero
+    /// size (a minimised window) is accepted: frames are skipped until a real size arrives.
+    /// Sides above [`MAX_TARGET_SIZE`] are clamped.
+    pub fn resize(&mut self, width: u32, height: u32) {
+        let size = (width.min(MAX_TARGET_SIZE), height.min(MAX_TARGET_SIZE));
+        if size != self.target_size {
+            self.target_size = size;
+            self.targets = None;
+        }
+    }
+
+    /// The field's size in pixels for the current target size and resolution scale.
+    pub fn field_size(&self) -> (u32, u32) {
+        let s = self.config.resolution_scale;
+        let side = |v: u32| ((v as f32 * s).round() as u32).max(1);
+        (side(self.target_size.0), side(self.target_size.1))
+    }
+
+    /// Particles drawn by the next [`render`](Self::render) (finite positions only).
+    pub fn instance_count(&self) -> u32 {
+        self.instances
+    }
+
+    /// Bytes the last `prepare` wrote to the GPU (instances and uniforms).
+    pub fn uploaded_bytes(&self) -> usize {
+        self.uploaded
+    }
+
+    /// Uploads the particles and the camera for the next [`render`](Self::render). Colours
+    /// come from the [`ColorMode`]: [`ColorMode::Speed`] reads the velocities;
+    /// [`ColorMode::PerParticle`] needs [`prepare_colored`](Self::prepare_colored) and
+    /// falls back to the fill colour here. Particles with a non-finite position are not
+    /// drawn.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`Camera2d::validate`].
+    pub fn prepare(
+        &mut self,
+        queue: &wgpu::Queue,
+        particles: &Particles,
+        camera: &Camera2d,
+    ) -> Result<(), Error> {
+        match self.config.color_mode {
+            ColorMode::Speed {
+                slow,
+                fast,
+                max_speed,
+            } => {
+                let inv = 1.0 / max_speed;
+                let (slow, fast) = (glam::Vec4::from(slow), glam::Vec4::from(fast));
+                self.stage(particles.positions(), |i| {
+                    let v = particles.velocities()[i];
+                    let t = if v.is_finite() {
+                        (v.length() * inv).min(1.0)
+                    } else {
+                        1.0
+                    };
+                    Some(to_unorm(slow.lerp(fast, t)))
+                });
+            }
+            _ => self.stage(particles.positions(), |_| None),
+        }
+        self.upload(queue, camera)
+    }
+
+    /// Like [`prepare`](Self::prepare), with one linear RGBA colour per position (used in
+    /// [`ColorMode::PerParticle`]; other modes ignore the colours).
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] when the slices differ in length;
+    /// [`Error::InvalidParameter`] from [`Camera2d::validate`].
+    pub fn prepare_colored(
+        &mut self,
+        queue: &wgpu::Queue,
+        positions: &[Vec2],
+        colors: &[[u8; 4]],
+        camera: &Camera2d,
+    ) -> Result<(), Error> {
+        if colors.len() != positions.len() {
+            return Err(Error::LengthMismatch {
+                name: "colors",
+                expected: positions.len(),
+                actual: colors.len(),
+            });
+        }
+        if self.config.color_mode == ColorMode::PerParticle {
+            self.stage(positions, |i| Some(colors[i]));
+        } else {
+            self.stage(positions, |_| None);
+        }
+        self.upload(queue, camera)
+    }
+
+    /// Copies finite positions (and their colours, when `color` gives them) to staging.
+    fn stage(&mut self, positions: &[Vec2], color: impl Fn(usize) -> Option<[u8; 4]>) {
+        self.staging_pos.clear();
+        self.staging_color.clear();
+        let mut colored = true;
+        for (i, p) in positions.iter().enumerate() {
+            if !p.is_finite() {
+                continue;
+            }
+            self.staging_pos.push([p.x, p.y]);
+            match color(i) {
+                Some(c) => self.staging_color.push(c),
+                None => colored = false,
+            }
+        }
+        self.colored = colored && !self.staging_pos.is_empty();
+        if !self.colored {
+            self.staging_color.clear();
+        }
+    }
+
+    fn upload(&mut self, queue: &wgpu::Queue, camera: &Camera2d) -> Result<(), Error> {
+        camera.validate()?;
+        let n = self.staging_pos.len();
+        if n > self.capacity {
+            let capacity = n.next_power_of_two();
+            self.positions =
+                instance_buffer(&self.device, "sph2d positions", capacity * POSITION_BYTES);
+            self.colors = instance_buffer(&self.device, "sph2d colours", capacity * COLOR_BYTES);
+            self.capacity = capacity;
+        }
+        let mut bytes = 0;
+        if n > 0 {
+            let data: &[u8] = bytemuck::cast_slice(&self.staging_pos);
+            queue.write_buffer(&self.positions, 0, data);
+            bytes += data.len();
+            if self.colored {
+                let data: &[u8] = bytemuck::cast_slice(&self.staging_color);
+                queue.write_buffer(&self.colors, 0, data);
+                bytes += data.len();
+            }
+        }
+        self.instances = n as u32;
+        let scale = camera.scale();
+        let splat = SplatUniforms {
+            center: camera.center.into(),
+            scale: scale.into(),
+            radius: self.config.radius,
+            pad: [0.0; 3],
+        };
+        let composite = CompositeUniforms {
+            fill: self.config.fill,
+            rim: self.config.rim,
+            threshold: self.config.threshold,
+            rim_width: self.config.rim_width,
+            mode: self.colored as u32,
+            pad: 0.0,
+        };
+        queue.write_buffer(&self.splat_uniforms, 0, bytemuck::bytes_of(&splat));
+        queue.write_buffer(&self.composite_uniforms, 0, bytemuck::bytes_of(&composite));
+        bytes += std::mem::size_of::<SplatUniforms>() + std::mem::size_of::<CompositeUniforms>();
+        self.uploaded = bytes;
+        Ok(())
+    }
+
+    fn ensure_targets(&mut self) {
+        let size = self.field_size();
+        if self.targets.as_ref().is_some_and(|t| t.size == size) {
+            return;
+        }
+        let texture = |label, format| {
+            self.device
+                .create_texture(&wgpu::TextureDescriptor {
+                    label: Some(label),
+                    size: wgpu::Extent3d {
+                        width: size.0,
+                        height: size.1,
+                        depth_or_array_layers: 1,
+                    },
+                    mip_level_count: 1,
+                    sample_count: 1,
+                    dimension: wgpu::TextureDimension::D2,
+                    format,
+                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                        | wgpu::TextureUsages::TEXTURE_BINDING,
+                    view_formats: &[],
+                })
+                .create_view(&Default::default())
+        };
+        let field_view = texture("sph2d field", FIELD_FORMAT);
+        let color_view = texture("sph2d colour field", COLOR_FORMAT);
+        let composite = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sph2d composite"),
+            layout: &self.composite_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: self.composite_uniforms.as_entire_binding(),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::TextureView(&field_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 2,
+                    resource: wgpu::BindingResource::TextureView(&color_view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 3,
+                    resource: wgpu::BindingResource::Sampler(&self.sampler),
+                },
+            ],
+        });
+        self.targets = Some(Targets {
+            size,
+            field_view,
+            color_view,
+            composite,
+        });
+    }
+
+    /// Records both passes into `encoder`: the splat into the renderer's field, then the
+    /// composite into `target`, which must have the format given to [`new`](Self::new) and
+    /// the size given to [`resize`](Self::resize). Does nothing while the size is zero.
+    pub fn render(&mut self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
+        if self.target_size.0 == 0 || self.target_size.1 == 0 {
+            return;
+        }
+        self.ensure_targets();
+        let Some(targets) = self.targets.as_ref() else {
+            return;
+        };
+        let clear = wgpu::Operations {
+            load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+            store: wgpu::StoreOp::Store,
+        };
+        let attachment = |view| {
+            Some(wgpu::RenderPassColorAttachment {
+                view,
+                depth_slice: None,
+                resolve_target: None,
+                ops: clear,
+            })
+        };
+        {
+            let color_attachments = if self.colored {
+                vec![
+                    attachment(&targets.field_view),
+                    attachment(&targets.color_view),
+                ]
+            } else {
+                vec![attachment(&targets.field_view)]
+            };
+            let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+                label: Some("sph2d splat"),
+                color_attachments: &color_attachments,
+                depth_stencil_attachment: None,
+                timestamp_writes: None,
+                occlusion_query_set: None,
+                multiview_mask: None,
+            });
+            if self.instances > 0 {
+                pass.set_bind_group(0, &self.splat_bind_group, &[]);
+                pass.set_vertex_buffer(0, self.positions.slice(..));
+                if self.colored {
+                    pass.set_pipeline(&self.color_pipeline);
+                    pass.set_vertex_buffer(1, self.colors.slice(..));
+                } else {
+                    pass.set_pipeline(&self.field_pipeline);
+                }
+                pass.draw(0..6, 0..self.instances);
+            }
+        }
+        let load = match self.config.clear {
+            Some([r, g, b, a]) => wgpu::LoadOp::Clear(wgpu::Color { r, g, b, a }),
+            None => wgpu::LoadOp::Load,
+        };
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("sph2d composite"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.composite_pipeline);
+        pass.set_bind_group(0, &targets.composite, &[]);
+        pass.draw(0..3, 0..1);
+    }
+}
+
+fn to_unorm(c: glam::Vec4) -> [u8; 4] {
+    let c = (c.clamp(glam::Vec4::ZERO, glam::Vec4::ONE) * 255.0).round();
+    [c.x as u8, c.y as u8, c.z as u8, c.w as u8]
+}

@@ -1,0 +1,140 @@
+//! Every WGSL shader parses and validates with naga (no GPU needed), translates to GLSL ES
+//! 3.00 (the Android / WebGL2 path), and its uniform blocks match the `#[repr(C)]` structs
+//! byte for byte.
+#![cfg(feature = "render")]
+
+use std::mem::{align_of, offset_of, size_of};
+
+use naga::back::glsl;
+use naga::valid::{Capabilities, ValidationFlags, Validator};
+use sph2d::render::uniforms::{CompositeUniforms, SplatUniforms};
+use sph2d::render::{COMPOSITE_WGSL, SPLAT_WGSL};
+
+fn load(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
+    let module = naga::front::wgsl::parse_str(source)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    // No optional capabilities: what WebGL2 / GLES 3.0 gives.
+    let info = Validator::new(ValidationFlags::all(), Capabilities::empty())
+        .validate(&module)
+        .unwrap_or_else(|e| panic!("{name}: {}", e.emit_to_string(source)));
+    (module, info)
+}
+
+#[test]
+fn shader_files_are_the_ones_compiled_in() {
+    for (file, compiled) in [
+        ("splat.wgsl", SPLAT_WGSL),
+        ("composite.wgsl", COMPOSITE_WGSL),
+    ] {
+        let path = format!("{}/shaders/{file}", env!("CARGO_MANIFEST_DIR"));
+        let on_disk = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(on_disk, compiled, "{file}");
+    }
+    let dir = std::fs::read_dir(format!("{}/shaders", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let mut names: Vec<String> = dir
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["composite.wgsl", "splat.wgsl"],
+        "a new shader needs a validation test here"
+    );
+}
+
+#[test]
+fn every_entry_point_translates_to_glsl_es_300() {
+    for (name, source) in [("splat", SPLAT_WGSL), ("composite", COMPOSITE_WGSL)] {
+        let (module, info) = load(name, source);
+        assert!(
+            !module.entry_points.is_empty(),
+            "{name} has no entry points"
+        );
+        for ep in &module.entry_points {
+            let options = glsl::Options {
+                version: glsl::Version::Embedded {
+                    version: 300,
+                    is_webgl: true,
+                },
+                ..Default::default()
+            };
+            let pipeline = glsl::PipelineOptions {
+                shader_stage: ep.stage,
+                entry_point: ep.name.clone(),
+                multiview: None,
+            };
+            let mut out = String::new();
+            let mut writer = glsl::Writer::new(
+                &mut out,
+                &module,
+                &info,
+                &options,
+                &pipeline,
+                naga::proc::BoundsCheckPolicies::default(),
+            )
+            .unwrap_or_else(|e| panic!("{name}::{}: {e}", ep.name));
+            writer
+                .write()
+                .unwrap_or_else(|e| panic!("{name}::{}: {e}", ep.name));
+            assert!(out.contains("#version 300 es"), "{name}::{}", ep.name);
+        }
+    }
+}
+
+/// Size, alignment and member offsets of the WGSL struct `name`.
+fn wgsl_layout(source: &str, name: &str) -> (u32, u32, Vec<(String, u32)>) {
+    let (module, _) = load(name, source);
+    let mut layouter = naga::proc::Layouter::default();
+    layouter.update(module.to_ctx()).unwrap();
+    let (handle, ty) = module
+        .types
+        .iter()
+        .find(|(_, t)| t.name.as_deref() == Some(name))
+        .unwrap_or_else(|| panic!("no struct {name}"));
+    let naga::TypeInner::Struct { members, span } = &ty.inner else {
+        panic!("{name} is not a struct");
+    };
+    let offsets = members
+        .iter()
+        .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+        .collect();
+    (*span, layouter[handle].alignment * 1, offsets)
+}
+
+#[test]
+fn splat_uniforms_match_wgsl() {
+    let (size, align, offsets) = wgsl_layout(SPLAT_WGSL, "SplatUniforms");
+    assert_eq!(size as usize, size_of::<SplatUniforms>());
+    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
+    assert!(align as usize >= align_of::<SplatUniforms>());
+    let expect = [
+        ("center", offset_of!(SplatUniforms, center)),
+        ("scale", offset_of!(SplatUniforms, scale)),
+        ("radius", offset_of!(SplatUniforms, radius)),
+        ("_pad0", offset_of!(SplatUniforms, pad)),
+    ];
+    for (name, offset) in expect {
+        let found = offsets.iter().find(|(n, _)| n == name).unwrap();
+        assert_eq!(found.1 as usize, offset, "SplatUniforms.{name}");
+    }
+}
+
+#[test]
+fn composite_uniforms_match_wgsl() {
+    let (size, align, offsets) = wgsl_layout(COMPOSITE_WGSL, "CompositeUniforms");
+    assert_eq!(size as usize, size_of::<CompositeUniforms>());
+    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
+    assert!(align as usize >= align_of::<CompositeUniforms>());
+    let expect = [
+        ("fill", offset_of!(CompositeUniforms, fill)),
+        ("rim", offset_of!(CompositeUniforms, rim)),
+        ("threshold", offset_of!(CompositeUniforms, threshold)),
+        ("rim_width", offset_of!(CompositeUniforms, rim_width)),
+        ("mode", offset_of!(CompositeUniforms, mode)),
+        ("_pad", offset_of!(CompositeUniforms, pad)),
+    ];
+    for (name, offset) in expect {
+        let found = offsets.iter().find(|(n, _)| n == name).unwrap();
+        assert_eq!(found.1 as usize, offset, "CompositeUniforms.{name}");
+    }
+}
