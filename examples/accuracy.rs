@@ -26,18 +26,6 @@ struct Row {
     dam: DamBreakReport,
 }
 
-/// Same parameters at `f` times the interaction radius (coarser for `f > 1`): lengths and
-/// stiffnesses scale, gravity does not.
-fn resolution(p: &FluidParams, f: f32) -> FluidParams {
-    FluidParams {
-        interaction_radius: p.interaction_radius * f,
-        stiffness: p.stiffness * f,
-        near_stiffness: p.near_stiffness * f,
-        viscosity_quadratic: p.viscosity_quadratic / f,
-        ..p.clone()
-    }
-}
-
 /// Runs both scenes three times: the results are deterministic, the cost is the fastest
 /// of the three (the least disturbed by other load on a shared machine).
 fn run(name: &str, p: FluidParams) -> Row {
@@ -135,8 +123,8 @@ fn main_1t() {
                 p.near_stiffness *= 2.0;
             }),
         ),
-        ("coarse (h ×1.4)".into(), resolution(&d, 1.4)),
-        ("fine (h ×0.7)".into(), resolution(&d, 0.7)),
+        ("coarse (h ×1.4)".into(), d.with_resolution(1.4)),
+        ("fine (h ×0.7)".into(), d.with_resolution(0.7)),
         (
             "adaptive substeps (0.05·h, min 2)".into(),
             with(&|p| {

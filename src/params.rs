@@ -291,6 +291,22 @@ impl FluidParams {
         }
     }
 
+    /// Returns these parameters at `factor` times the interaction radius, in the same length
+    /// unit: a finer (`factor < 1`) or coarser liquid in the same scene. Lengths and
+    /// stiffnesses (whose displacements scale with `h`) are multiplied by `factor`, the
+    /// quadratic viscosity divided by it; gravity and the unit stay. Particle count for a
+    /// given volume goes as `1/factor²`, and so does the cost.
+    #[must_use]
+    pub fn with_resolution(&self, factor: f32) -> Self {
+        Self {
+            interaction_radius: self.interaction_radius * factor,
+            stiffness: self.stiffness * factor,
+            near_stiffness: self.near_stiffness * factor,
+            viscosity_quadratic: self.viscosity_quadratic / factor,
+            ..self.clone()
+        }
+    }
+
     /// The square-lattice spacing at which particles start at
     /// [`rest_density`](Self::rest_density): spawn blocks at this spacing for a liquid that starts at rest.
     /// Unit: m. About `0.39·h` with the defaults.

@@ -8,7 +8,7 @@ use std::mem::{align_of, offset_of, size_of};
 use naga::back::glsl;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use sph2d::render::uniforms::{CompositeUniforms, SplatUniforms};
-use sph2d::render::{COMPOSITE_WGSL, SPLAT_WGSL};
+use sph2d::render::{TextUniforms, COMPOSITE_WGSL, SPLAT_WGSL, TEXT_WGSL};
 
 fn load(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(source)
@@ -37,14 +37,18 @@ fn shader_files_are_the_ones_compiled_in() {
     names.sort();
     assert_eq!(
         names,
-        ["composite.wgsl", "splat.wgsl"],
+        ["composite.wgsl", "splat.wgsl", "text.wgsl"],
         "a new shader needs a validation test here"
     );
 }
 
 #[test]
 fn every_entry_point_translates_to_glsl_es_300() {
-    for (name, source) in [("splat", SPLAT_WGSL), ("composite", COMPOSITE_WGSL)] {
+    for (name, source) in [
+        ("splat", SPLAT_WGSL),
+        ("composite", COMPOSITE_WGSL),
+        ("text", TEXT_WGSL),
+    ] {
         let (module, info) = load(name, source);
         assert!(
             !module.entry_points.is_empty(),
@@ -136,5 +140,23 @@ fn composite_uniforms_match_wgsl() {
     for (name, offset) in expect {
         let found = offsets.iter().find(|(n, _)| n == name).unwrap();
         assert_eq!(found.1 as usize, offset, "CompositeUniforms.{name}");
+    }
+}
+
+#[test]
+fn text_uniforms_match_wgsl() {
+    let (size, align, offsets) = wgsl_layout(TEXT_WGSL, "TextUniforms");
+    assert_eq!(size as usize, size_of::<TextUniforms>());
+    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
+    assert!(align as usize >= align_of::<TextUniforms>());
+    let expect = [
+        ("target_size", offset_of!(TextUniforms, target_size)),
+        ("cell", offset_of!(TextUniforms, cell)),
+        ("_pad", offset_of!(TextUniforms, pad)),
+        ("color", offset_of!(TextUniforms, color)),
+    ];
+    for (name, offset) in expect {
+        let found = offsets.iter().find(|(n, _)| n == name).unwrap();
+        assert_eq!(found.1 as usize, offset, "TextUniforms.{name}");
     }
 }

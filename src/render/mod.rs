@@ -42,11 +42,14 @@
 mod camera;
 mod capture;
 mod config;
+mod font;
+mod text;
 pub mod uniforms;
 
 pub use camera::Camera2d;
 pub use capture::read_texture_rgba8;
 pub use config::{ColorMode, RenderConfig};
+pub use text::{TextOverlay, TextUniforms, TEXT_WGSL};
 /// Re-export of the wgpu version the renderer is built on.
 pub use wgpu;
 

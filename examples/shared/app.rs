@@ -1,0 +1,455 @@
+//! The demo's window, input and drawing on winit 0.30 + wgpu, shared by the desktop demo
+//! and the Android app: only the entry point differs (how the event loop is built).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::time::Instant;
+
+use sph2d::glam::Vec2;
+use sph2d::render::{self, Camera2d, ColorMode, FluidRenderer, RenderConfig, TextOverlay};
+use winit::application::ApplicationHandler;
+use winit::dpi::{LogicalSize, PhysicalPosition};
+use winit::event::{ElementState, MouseButton, TouchPhase, WindowEvent};
+use winit::event_loop::{ActiveEventLoop, ControlFlow};
+use winit::keyboard::{Key, NamedKey};
+use winit::window::{Window, WindowId};
+
+use super::scene::{Action, Scene};
+
+/// Background (linear RGB).
+const BACKGROUND: [f64; 4] = [0.02, 0.025, 0.035, 1.0];
+/// Gravity tilt per arrow-key press, radians.
+const TILT_STEP: f32 = 0.087;
+/// Fixed frame time used when capturing (`--frames`), so captures are reproducible.
+const CAPTURE_DT: f32 = 1.0 / 60.0;
+
+/// How the demo runs.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Particles in the initial column.
+    pub particles: usize,
+    /// Stop after this many frames (with a fixed 1/60 s frame time).
+    pub frames: Option<u32>,
+    /// Save the last frame here as PNG (needs `frames`).
+    pub screenshot: Option<PathBuf>,
+}
+
+struct Gfx {
+    window: Arc<Window>,
+    surface: wgpu::Surface<'static>,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    config: wgpu::SurfaceConfiguration,
+    renderer: FluidRenderer,
+    overlay: TextOverlay,
+    adapter_name: String,
+}
+
+/// The demo application: a [`Scene`] in a window.
+pub struct App {
+    options: Options,
+    scene: Scene,
+    gfx: Option<Gfx>,
+    cursor: Option<Vec2>,
+    pouring: bool,
+    pushing: bool,
+    frames: u32,
+    last_frame: Option<Instant>,
+    frame_time: f32,
+    /// Set when the app stops with an error (or a blank capture).
+    pub error: Option<String>,
+}
+
+fn render_config(scene: &Scene) -> RenderConfig {
+    RenderConfig {
+        radius: scene.render_radius(),
+        clear: Some(BACKGROUND),
+        color_mode: if scene.color_by_speed {
+            ColorMode::Speed {
+                slow: [0.02, 0.12, 0.45, 1.0],
+                fast: [0.55, 0.8, 1.0, 1.0],
+                max_speed: 3.0,
+            }
+        } else {
+            ColorMode::Fill
+        },
+        ..RenderConfig::default()
+    }
+}
+
+impl App {
+    /// A demo with the given options.
+    pub fn new(options: Options) -> Result<Self, sph2d::Error> {
+        let scene = Scene::new(options.particles)?;
+        Ok(Self {
+            options,
+            scene,
+            gfx: None,
+            cursor: None,
+            pouring: false,
+            pushing: false,
+            frames: 0,
+            last_frame: None,
+            frame_time: 1.0 / 60.0,
+            error: None,
+        })
+    }
+
+    fn fail(&mut self, event_loop: &ActiveEventLoop, message: String) {
+        log(&message);
+        self.error = Some(message);
+        event_loop.exit();
+    }
+
+    fn init_gfx(&mut self, event_loop: &ActiveEventLoop) -> Result<(), String> {
+        let attributes = Window::default_attributes()
+            .with_title("sph2d — dam break")
+            .with_inner_size(LogicalSize::new(960.0, 640.0));
+        let window = Arc::new(
+            event_loop
+                .create_window(attributes)
+                .map_err(|e| e.to_string())?,
+        );
+        let instance = wgpu::Instance::new(
+            wgpu::InstanceDescriptor::new_with_display_handle(Box::new(
+                event_loop.owned_display_handle(),
+            ))
+            .with_env(),
+        );
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|e| format!("cannot create a surface: {e}"))?;
+        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
+            compatible_surface: Some(&surface),
+            ..Default::default()
+        }))
+        .map_err(|e| format!("no GPU adapter for this window: {e}"))?;
+        let info = adapter.get_info();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("sph2d demo"),
+            required_features: wgpu::Features::empty(),
+            // What Android's GLES 3 gives, so the desktop demo proves the same path.
+            required_limits:
+                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
+            ..Default::default()
+        }))
+        .map_err(|e| format!("no device: {e}"))?;
+        let size = window.inner_size();
+        let mut config = surface
+            .get_default_config(&adapter, size.width.max(1), size.height.max(1))
+            .ok_or("the surface is not supported by the adapter")?;
+        // Prefer an sRGB format so the linear colours are encoded correctly.
+        let caps = surface.get_capabilities(&adapter);
+        if let Some(&f) = caps.formats.iter().find(|f| f.is_srgb()) {
+            config.format = f;
+        }
+        config.usage |= wgpu::TextureUsages::RENDER_ATTACHMENT;
+        surface.configure(&device, &config);
+        let mut renderer =
+            FluidRenderer::new(&device, &queue, config.format, render_config(&self.scene))
+                .map_err(|e| e.to_string())?;
+        renderer.resize(config.width, config.height);
+        let overlay = TextOverlay::new(&device, config.format);
+        log(&format!(
+            "sph2d demo on {} ({:?}), {} particles",
+            info.name,
+            info.backend,
+            self.scene.world.particles().len()
+        ));
+        self.gfx = Some(Gfx {
+            window,
+            surface,
+            device,
+            queue,
+            config,
+            renderer,
+            overlay,
+            adapter_name: format!("{} ({:?})", info.name, info.backend),
+        });
+        Ok(())
+    }
+
+    fn camera(&self, size: (u32, u32)) -> Camera2d {
+        let (min, max) = self.scene.bounds();
+        let aspect = size.0.max(1) as f32 / size.1.max(1) as f32;
+        Camera2d::fit(min, max, aspect, 0.02).expect("the tank is a valid box")
+    }
+
+    fn cursor_world(&self) -> Option<Vec2> {
+        let gfx = self.gfx.as_ref()?;
+        let size = (gfx.config.width, gfx.config.height);
+        let px = self.cursor?;
+        Some(
+            self.camera(size)
+                .screen_to_world(px, Vec2::new(size.0 as f32, size.1 as f32)),
+        )
+    }
+
+    fn act(&mut self, event_loop: &ActiveEventLoop, action: Action) {
+        if let Err(e) = self.scene.apply(action) {
+            self.fail(event_loop, format!("{action:?}: {e}"));
+        }
+    }
+
+    fn frame(&mut self, event_loop: &ActiveEventLoop) {
+        let now = Instant::now();
+        let capture = self.options.frames.is_some();
+        let dt = match (capture, self.last_frame) {
+            (true, _) | (false, None) => CAPTURE_DT,
+            (false, Some(t)) => (now - t).as_secs_f32(),
+        };
+        self.last_frame = Some(now);
+        self.frame_time += 0.05 * (dt - self.frame_time);
+        if let Some(at) = self.cursor_world() {
+            if self.pouring {
+                self.act(event_loop, Action::Pour(at));
+            }
+            if self.pushing {
+                self.act(event_loop, Action::Push(at));
+            }
+        }
+        if let Err(e) = self.scene.update(dt) {
+            return self.fail(event_loop, format!("step failed: {e}"));
+        }
+        self.frames += 1;
+        let last = self.options.frames.is_some_and(|n| self.frames >= n);
+        if let Err(e) = self.draw(last) {
+            return self.fail(event_loop, e);
+        }
+        if last {
+            event_loop.exit();
+        }
+    }
+
+    fn overlay_lines(&self) -> [String; 3] {
+        let fps = 1.0 / self.frame_time.max(1e-6);
+        let step_ms = self.scene.last_step.as_secs_f64() * 1e3;
+        let p = self.scene.world.params();
+        [
+            format!(
+                "FPS {fps:.0}  STEP {step_ms:.2} MS  PARTICLES {}  SUBSTEPS {}  {:?}{}",
+                self.scene.world.particles().len(),
+                p.substeps,
+                p.relaxation,
+                if self.scene.paused { "  PAUSED" } else { "" }
+            ),
+            "LMB/TOUCH POUR  RMB PUSH  R RESET  ARROWS TILT  SPACE PAUSE".to_string(),
+            "1 COLOUR BY SPEED  2 SOLVER  3 QUALITY (SUBSTEPS 4/2)".to_string(),
+        ]
+    }
+
+    /// Draws one frame; with `capture`, also into an offscreen texture saved as the
+    /// screenshot.
+    fn draw(&mut self, capture: bool) -> Result<(), String> {
+        let lines = self.overlay_lines();
+        let config_wanted = render_config(&self.scene);
+        let size = match &self.gfx {
+            Some(g) => (g.config.width, g.config.height),
+            None => return Ok(()),
+        };
+        let camera = self.camera(size);
+        let Some(gfx) = self.gfx.as_mut() else {
+            return Ok(());
+        };
+        if size.0 == 0 || size.1 == 0 {
+            return Ok(()); // minimised
+        }
+        if gfx.renderer.config() != &config_wanted {
+            gfx.renderer
+                .set_config(config_wanted)
+                .map_err(|e| e.to_string())?;
+        }
+        gfx.renderer
+            .prepare(&gfx.queue, self.scene.world.particles(), &camera)
+            .map_err(|e| e.to_string())?;
+        let line_refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+        gfx.overlay
+            .set_text(
+                &gfx.queue,
+                &line_refs,
+                [8.0, 8.0],
+                2.0,
+                [0.9, 0.9, 0.9, 1.0],
+                size,
+            )
+            .map_err(|e| e.to_string())?;
+        let frame = match gfx.surface.get_current_texture() {
+            wgpu::CurrentSurfaceTexture::Success(t) => Some(t),
+            wgpu::CurrentSurfaceTexture::Suboptimal(t) => {
+                // Draw this one, reconfigure for the next.
+                gfx.surface.configure(&gfx.device, &gfx.config);
+                Some(t)
+            }
+            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+                gfx.surface.configure(&gfx.device, &gfx.config);
+                None
+            }
+            // Timeout, occluded, validation: skip this frame.
+            _ => None,
+        };
+        let mut encoder = gfx.device.create_command_encoder(&Default::default());
+        if let Some(frame) = &frame {
+            let view = frame.texture.create_view(&Default::default());
+            gfx.renderer.render(&mut encoder, &view);
+            gfx.overlay.render(&mut encoder, &view);
+        }
+        let shot = if capture && self.options.screenshot.is_some() {
+            let texture = gfx.device.create_texture(&wgpu::TextureDescriptor {
+                label: Some("screenshot"),
+                size: wgpu::Extent3d {
+                    width: size.0,
+                    height: size.1,
+                    depth_or_array_layers: 1,
+                },
+                mip_level_count: 1,
+                sample_count: 1,
+                dimension: wgpu::TextureDimension::D2,
+                format: gfx.config.format,
+                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+                view_formats: &[],
+            });
+            let view = texture.create_view(&Default::default());
+            gfx.renderer.render(&mut encoder, &view);
+            gfx.overlay.render(&mut encoder, &view);
+            Some(texture)
+        } else {
+            None
+        };
+        gfx.queue.submit([encoder.finish()]);
+        if let Some(frame) = frame {
+            gfx.window.pre_present_notify();
+            gfx.queue.present(frame);
+        }
+        if let (Some(texture), Some(path)) = (shot, self.options.screenshot.clone()) {
+            let mut rgba = render::read_texture_rgba8(&gfx.device, &gfx.queue, &texture)
+                .map_err(|e| e.to_string())?;
+            if matches!(
+                gfx.config.format,
+                wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
+            ) {
+                for px in rgba.chunks_mut(4) {
+                    px.swap(0, 2);
+                }
+            }
+            save_png(&path, size, &rgba)?;
+            let liquid = liquid_fraction(&rgba);
+            log(&format!(
+                "saved {} ({}×{}, {:.1}% liquid, on {})",
+                path.display(),
+                size.0,
+                size.1,
+                100.0 * liquid,
+                gfx.adapter_name
+            ));
+            if liquid < 0.01 {
+                return Err(format!(
+                    "the screenshot is blank ({:.3}% liquid pixels)",
+                    100.0 * liquid
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Fraction of pixels noticeably bluer than the background: the liquid.
+fn liquid_fraction(rgba: &[u8]) -> f64 {
+    let blue = rgba
+        .chunks(4)
+        .filter(|p| p[2] > 80 && p[2] as u16 > p[0] as u16 + 20)
+        .count();
+    blue as f64 / (rgba.len() / 4).max(1) as f64
+}
+
+fn save_png(path: &std::path::Path, size: (u32, u32), rgba: &[u8]) -> Result<(), String> {
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| e.to_string())?;
+    }
+    let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), size.0, size.1);
+    enc.set_color(png::ColorType::Rgba);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()
+        .and_then(|mut w| w.write_image_data(rgba))
+        .map_err(|e| e.to_string())
+}
+
+fn log(message: &str) {
+    eprintln!("{message}");
+}
+
+impl ApplicationHandler for App {
+    fn resumed(&mut self, event_loop: &ActiveEventLoop) {
+        event_loop.set_control_flow(ControlFlow::Poll);
+        if self.gfx.is_none() {
+            if let Err(e) = self.init_gfx(event_loop) {
+                self.fail(event_loop, e);
+            }
+        }
+    }
+
+    fn suspended(&mut self, _event_loop: &ActiveEventLoop) {
+        // Android destroys the native window on suspend; a new one comes with `resumed`.
+        self.gfx = None;
+    }
+
+    fn window_event(&mut self, event_loop: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        match event {
+            WindowEvent::CloseRequested => event_loop.exit(),
+            WindowEvent::Resized(size) => {
+                if let Some(gfx) = self.gfx.as_mut() {
+                    gfx.config.width = size.width;
+                    gfx.config.height = size.height;
+                    gfx.renderer.resize(size.width, size.height);
+                    if size.width > 0 && size.height > 0 {
+                        gfx.surface.configure(&gfx.device, &gfx.config);
+                    }
+                }
+            }
+            WindowEvent::CursorMoved { position, .. } => {
+                self.cursor = Some(Vec2::new(position.x as f32, position.y as f32));
+            }
+            WindowEvent::MouseInput { state, button, .. } => {
+                let down = state == ElementState::Pressed;
+                match button {
+                    MouseButton::Left => self.pouring = down,
+                    MouseButton::Right => self.pushing = down,
+                    _ => {}
+                }
+            }
+            WindowEvent::Touch(touch) => {
+                let PhysicalPosition { x, y } = touch.location;
+                self.cursor = Some(Vec2::new(x as f32, y as f32));
+                self.pouring = matches!(touch.phase, TouchPhase::Started | TouchPhase::Moved);
+            }
+            WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
+                let action = match event.logical_key.as_ref() {
+                    Key::Named(NamedKey::ArrowLeft) => Some(Action::Tilt(-TILT_STEP)),
+                    Key::Named(NamedKey::ArrowRight) => Some(Action::Tilt(TILT_STEP)),
+                    Key::Named(NamedKey::ArrowUp) | Key::Named(NamedKey::ArrowDown) => {
+                        Some(Action::SetGravityDirection(Vec2::NEG_Y))
+                    }
+                    Key::Named(NamedKey::Space) => Some(Action::TogglePause),
+                    Key::Named(NamedKey::Escape) => {
+                        event_loop.exit();
+                        None
+                    }
+                    Key::Character("r") | Key::Character("R") => Some(Action::Reset),
+                    Key::Character(c) => c.parse::<u8>().ok().map(Action::Toggle),
+                    _ => None,
+                };
+                if let Some(action) = action {
+                    self.act(event_loop, action);
+                }
+            }
+            WindowEvent::RedrawRequested => self.frame(event_loop),
+            _ => {}
+        }
+    }
+
+    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+        if let Some(gfx) = &self.gfx {
+            gfx.window.request_redraw();
+        }
+    }
+}

@@ -1,0 +1,224 @@
+use bytemuck::{Pod, Zeroable};
+use wgpu::util::DeviceExt;
+
+use super::font::glyph;
+use crate::error::{check_range, Error};
+
+/// WGSL source of the text overlay.
+pub const TEXT_WGSL: &str = include_str!("../../shaders/text.wgsl");
+
+/// `TextUniforms` in `shaders/text.wgsl`.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Pod, Zeroable)]
+pub struct TextUniforms {
+    /// Target size in pixels.
+    pub target_size: [f32; 2],
+    /// Side of one glyph cell in pixels.
+    pub cell: f32,
+    /// Padding.
+    pub pad: f32,
+    /// Text colour, linear RGBA.
+    pub color: [f32; 4],
+}
+
+/// A debug text overlay (FPS, step time, particle count) in a built-in 5×7 bitmap font,
+/// drawn over the caller's target. Same guest rules as
+/// [`FluidRenderer`](super::FluidRenderer): the caller's device, encoder and view, WebGL2
+/// limits, instance vertex buffers.
+pub struct TextOverlay {
+    device: wgpu::Device,
+    pipeline: wgpu::RenderPipeline,
+    uniforms: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    cells: wgpu::Buffer,
+    capacity: usize,
+    count: u32,
+    staging: Vec<[f32; 2]>,
+}
+
+impl std::fmt::Debug for TextOverlay {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("TextOverlay")
+            .field("cells", &self.count)
+            .finish_non_exhaustive()
+    }
+}
+
+impl TextOverlay {
+    /// An overlay drawing into targets of `format`.
+    pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("sph2d text"),
+            source: wgpu::ShaderSource::Wgsl(TEXT_WGSL.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph2d text"),
+            entries: &[wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+                ty: wgpu::BindingType::Buffer {
+                    ty: wgpu::BufferBindingType::Uniform,
+                    has_dynamic_offset: false,
+                    min_binding_size: None,
+                },
+                count: None,
+            }],
+        });
+        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sph2d text uniforms"),
+            contents: bytemuck::bytes_of(&TextUniforms::default()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sph2d text"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniforms.as_entire_binding(),
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("sph2d text"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some("sph2d text"),
+            layout: Some(&pipeline_layout),
+            vertex: wgpu::VertexState {
+                module: &module,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &[Some(wgpu::VertexBufferLayout {
+                    array_stride: 8,
+                    step_mode: wgpu::VertexStepMode::Instance,
+                    attributes: &wgpu::vertex_attr_array![0 => Float32x2],
+                })],
+            },
+            primitive: wgpu::PrimitiveState::default(),
+            depth_stencil: None,
+            multisample: wgpu::MultisampleState::default(),
+            fragment: Some(wgpu::FragmentState {
+                module: &module,
+                entry_point: Some("fs_main"),
+                compilation_options: Default::default(),
+                targets: &[Some(wgpu::ColorTargetState {
+                    format,
+                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
+                    write_mask: wgpu::ColorWrites::ALL,
+                })],
+            }),
+            multiview_mask: None,
+            cache: None,
+        });
+        Self {
+            device: device.clone(),
+            pipeline,
+            uniforms,
+            bind_group,
+            cells: device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("sph2d text cells"),
+                size: 16,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            }),
+            capacity: 0,
+            count: 0,
+            staging: Vec::new(),
+        }
+    }
+
+    /// Sets the text for the next [`render`](Self::render): `lines` top to bottom from
+    /// pixel `origin` (top-left, y down) of a target `target_size` pixels large, each glyph
+    /// cell `cell` pixels square (a glyph is 6×8 cells with spacing).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a cell size outside (0, 256] or a colour component
+    /// outside [0, 1].
+    pub fn set_text(
+        &mut self,
+        queue: &wgpu::Queue,
+        lines: &[&str],
+        origin: [f32; 2],
+        cell: f32,
+        color: [f32; 4],
+        target_size: (u32, u32),
+    ) -> Result<(), Error> {
+        check_range(
+            "cell",
+            cell,
+            0.0,
+            false,
+            256.0,
+            "a cell size in (0, 256] pixels",
+        )?;
+        for c in color {
+            check_range("color", c, 0.0, true, 1.0, "colour components in [0, 1]")?;
+        }
+        self.staging.clear();
+        for (row, line) in lines.iter().enumerate() {
+            for (col, ch) in line.chars().enumerate() {
+                let bits = glyph(ch);
+                let x0 = origin[0] + col as f32 * 6.0 * cell;
+                let y0 = origin[1] + row as f32 * 9.0 * cell;
+                for (gy, bits) in bits.iter().enumerate() {
+                    for gx in 0..5 {
+                        if bits & (0x10 >> gx) != 0 {
+                            self.staging
+                                .push([x0 + gx as f32 * cell, y0 + gy as f32 * cell]);
+                        }
+                    }
+                }
+            }
+        }
+        let n = self.staging.len();
+        if n > self.capacity {
+            self.capacity = n.next_power_of_two();
+            self.cells = self.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some("sph2d text cells"),
+                size: (self.capacity * 8) as u64,
+                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+        }
+        if n > 0 {
+            queue.write_buffer(&self.cells, 0, bytemuck::cast_slice(&self.staging));
+        }
+        self.count = n as u32;
+        let u = TextUniforms {
+            target_size: [target_size.0.max(1) as f32, target_size.1.max(1) as f32],
+            cell,
+            pad: 0.0,
+            color,
+        };
+        queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        Ok(())
+    }
+
+    /// Draws the text over `target` (its content is kept).
+    pub fn render(&self, encoder: &mut wgpu::CommandEncoder, target: &wgpu::TextureView) {
+        if self.count == 0 {
+            return;
+        }
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some("sph2d text"),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_vertex_buffer(0, self.cells.slice(..));
+        pass.draw(0..6, 0..self.count);
+    }
+}
