@@ -1,5 +1,5 @@
-//! Criterion benchmark of the metaball renderer (feature `render`): prepare + both passes
-//! + GPU completion for 1k, 16k and 64k particles at 960×640, on whatever adapter wgpu
+//! Criterion benchmark of the metaball renderer (feature `render`): prepare, both passes
+//! and GPU completion for 1k, 16k and 64k particles at 960×640, on whatever adapter wgpu
 //! picks (Mesa's software lavapipe on CI machines: compare figures only with each other).
 //! Also prints the bytes uploaded per frame.
 //!
@@ -19,8 +19,8 @@ fn device() -> Option<(wgpu::Device, wgpu::Queue, String)> {
     let adapter = pollster::block_on(instance.request_adapter(&Default::default())).ok()?;
     let info = adapter.get_info();
     let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-        required_limits: wgpu::Limits::downlevel_webgl2_defaults()
-            .using_resolution(adapter.limits()),
+        required_limits:
+            wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
         ..Default::default()
     }))
     .ok()?;
@@ -61,7 +61,9 @@ fn render(c: &mut Criterion) {
     let view = target.create_view(&Default::default());
     let camera = Camera2d::fit(Vec2::ZERO, Vec2::new(3.0, 2.0), 1.5, 0.0).unwrap();
     let mut group = c.benchmark_group("render-960x640");
-    group.sample_size(10).measurement_time(Duration::from_secs(4));
+    group
+        .sample_size(10)
+        .measurement_time(Duration::from_secs(4));
     for (n, label) in [(1_000, "1k"), (16_000, "16k"), (64_000, "64k")] {
         let (particles, radius) = pool(n);
         for scale in [1.0f32, 0.5] {

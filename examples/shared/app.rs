@@ -35,6 +35,7 @@ pub struct Options {
 }
 
 struct Gfx {
+    instance: wgpu::Instance,
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
     device: wgpu::Device,
@@ -157,6 +158,7 @@ impl App {
             self.scene.world.particles().len()
         ));
         self.gfx = Some(Gfx {
+            instance,
             window,
             surface,
             device,
@@ -273,14 +275,24 @@ impl App {
                 size,
             )
             .map_err(|e| e.to_string())?;
+        let mut reconfigure = false;
         let frame = match gfx.surface.get_current_texture() {
             wgpu::CurrentSurfaceTexture::Success(t) => Some(t),
             wgpu::CurrentSurfaceTexture::Suboptimal(t) => {
-                // Draw this one, reconfigure for the next.
-                gfx.surface.configure(&gfx.device, &gfx.config);
+                // Draw this one; reconfigure once it is presented (configuring while a
+                // surface texture is alive is not allowed).
+                reconfigure = true;
                 Some(t)
             }
-            wgpu::CurrentSurfaceTexture::Outdated | wgpu::CurrentSurfaceTexture::Lost => {
+            wgpu::CurrentSurfaceTexture::Outdated => {
+                gfx.surface.configure(&gfx.device, &gfx.config);
+                None
+            }
+            wgpu::CurrentSurfaceTexture::Lost => {
+                gfx.surface = gfx
+                    .instance
+                    .create_surface(gfx.window.clone())
+                    .map_err(|e| format!("cannot recreate the lost surface: {e}"))?;
                 gfx.surface.configure(&gfx.device, &gfx.config);
                 None
             }
@@ -319,6 +331,9 @@ impl App {
         if let Some(frame) = frame {
             gfx.window.pre_present_notify();
             gfx.queue.present(frame);
+        }
+        if reconfigure {
+            gfx.surface.configure(&gfx.device, &gfx.config);
         }
         if let (Some(texture), Some(path)) = (shot, self.options.screenshot.clone()) {
             let mut rgba = render::read_texture_rgba8(&gfx.device, &gfx.queue, &texture)

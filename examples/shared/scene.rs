@@ -169,7 +169,7 @@ impl Scene {
         let at = at.clamp(margin, TANK - margin);
         // Alternate the lattice phase so a held pour does not stack particles exactly.
         self.pour_count += 1;
-        let jitter = if self.pour_count % 2 == 0 {
+        let jitter = if self.pour_count.is_multiple_of(2) {
             0.5 * spacing
         } else {
             0.0

@@ -101,3 +101,47 @@ impl Camera2d {
         )
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fit_shows_the_whole_box_and_maps_corners_inside_clip_space() {
+        let (min, max) = (Vec2::new(-1.0, 2.0), Vec2::new(5.0, 4.0));
+        for aspect in [0.5, 1.0, 3.0, 10.0] {
+            let c = Camera2d::fit(min, max, aspect, 0.0).unwrap();
+            let a = c.world_to_clip(min);
+            let b = c.world_to_clip(max);
+            assert!(
+                a.cmpge(Vec2::splat(-1.0 - 1e-5)).all() && b.cmple(Vec2::splat(1.0 + 1e-5)).all()
+            );
+            // One axis fills the view exactly.
+            assert!(
+                ((b - a).max_element() - 2.0).abs() < 1e-4,
+                "{aspect}: {a} {b}"
+            );
+        }
+        assert!(Camera2d::fit(min, min, 1.0, 0.0).is_err());
+        assert!(Camera2d::fit(min, max, 0.0, 0.0).is_err());
+    }
+
+    #[test]
+    fn screen_to_world_inverts_world_to_clip() {
+        let c = Camera2d {
+            center: Vec2::new(3.0, -1.0),
+            zoom: 0.25,
+            aspect: 1.5,
+        };
+        let size = Vec2::new(600.0, 400.0);
+        // Top-left pixel corner is clip (-1, 1); bottom-right is (1, -1).
+        assert!(
+            (c.world_to_clip(c.screen_to_world(Vec2::ZERO, size)) - Vec2::new(-1.0, 1.0)).length()
+                < 1e-5
+        );
+        assert!(
+            (c.world_to_clip(c.screen_to_world(size, size)) - Vec2::new(1.0, -1.0)).length() < 1e-5
+        );
+        assert!((c.screen_to_world(size / 2.0, size) - c.center).length() < 1e-5);
+    }
+}

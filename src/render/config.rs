@@ -151,3 +151,71 @@ impl RenderConfig {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn disc_radius_is_where_the_bump_equals_the_threshold() {
+        let c = RenderConfig::default();
+        let s = c.disc_radius() / c.radius;
+        assert!(((1.0 - s * s).powi(3) - c.threshold).abs() < 1e-5);
+        let above = RenderConfig {
+            threshold: 2.0,
+            ..c
+        };
+        assert_eq!(above.disc_radius(), 0.0);
+    }
+
+    #[test]
+    fn validation_names_the_bad_field() {
+        let bad = |c: RenderConfig| match c.validate() {
+            Err(Error::InvalidParameter { name, .. }) => name,
+            other => panic!("{other:?}"),
+        };
+        let d = RenderConfig::default();
+        assert!(d.validate().is_ok());
+        assert_eq!(bad(RenderConfig { radius: 0.0, ..d }), "radius");
+        assert_eq!(
+            bad(RenderConfig {
+                threshold: f32::INFINITY,
+                ..d
+            }),
+            "threshold"
+        );
+        assert_eq!(
+            bad(RenderConfig {
+                resolution_scale: 0.01,
+                ..d
+            }),
+            "resolution_scale"
+        );
+        assert_eq!(
+            bad(RenderConfig {
+                fill: [2.0, 0.0, 0.0, 1.0],
+                ..d
+            }),
+            "fill"
+        );
+        assert_eq!(
+            bad(RenderConfig {
+                clear: Some([0.0, -1.0, 0.0, 1.0]),
+                ..d
+            }),
+            "clear"
+        );
+        let speed = ColorMode::Speed {
+            slow: [0.0; 4],
+            fast: [1.0; 4],
+            max_speed: f32::NAN,
+        };
+        assert_eq!(
+            bad(RenderConfig {
+                color_mode: speed,
+                ..d
+            }),
+            "max_speed"
+        );
+    }
+}

@@ -1,0 +1,110 @@
+//! The demo's shared scene and input actions (`examples/shared/scene.rs`, used by the
+//! desktop demo and the Android app), tested on the host without a window.
+
+#[path = "../examples/shared/scene.rs"]
+#[allow(dead_code)]
+mod scene;
+
+use scene::{Action, Scene, GRAVITY, TANK};
+use sph2d::glam::Vec2;
+use sph2d::Relaxation;
+
+fn inside(s: &Scene) -> bool {
+    s.world
+        .particles()
+        .positions()
+        .iter()
+        .all(|p| p.is_finite() && p.x >= 0.0 && p.y >= 0.0 && p.x <= TANK.x && p.y <= TANK.y)
+}
+
+#[test]
+fn initial_column_has_the_requested_particles() {
+    for n in [500, 2000, 6000] {
+        let s = Scene::new(n).unwrap();
+        let len = s.world.particles().len() as f32;
+        assert!((len / n as f32 - 1.0).abs() < 0.1, "{n}: {len}");
+        assert!(inside(&s));
+    }
+}
+
+#[test]
+fn pouring_adds_particles_up_to_the_budget_and_stays_inside() {
+    let mut s = Scene::new(500).unwrap();
+    let before = s.world.particles().len();
+    s.apply(Action::Pour(Vec2::new(1.5, 1.5))).unwrap();
+    assert!(s.world.particles().len() > before);
+    // A point outside the tank pours just inside it.
+    s.apply(Action::Pour(Vec2::new(-10.0, 50.0))).unwrap();
+    assert!(inside(&s));
+    for _ in 0..2000 {
+        s.apply(Action::Pour(Vec2::new(1.5, 1.0))).unwrap();
+    }
+    assert_eq!(s.world.particles().len(), s.max_particles);
+    for _ in 0..30 {
+        s.update(1.0 / 60.0).unwrap();
+    }
+    assert!(inside(&s));
+}
+
+#[test]
+fn push_drives_particles_away_from_the_point() {
+    let mut s = Scene::new(2000).unwrap();
+    let at = Vec2::new(0.4, 0.4);
+    s.apply(Action::Push(at)).unwrap();
+    let p = s.world.particles();
+    let mut outward = 0.0;
+    let mut count = 0;
+    for (x, v) in p.positions().iter().zip(p.velocities()) {
+        let d = *x - at;
+        if d.length() < scene::PUSH_RADIUS {
+            outward += v.dot(d.normalize_or_zero());
+            count += 1;
+        }
+    }
+    assert!(
+        count > 50 && outward / count as f32 > 0.5,
+        "{count} {outward}"
+    );
+}
+
+#[test]
+fn gravity_follows_tilt_and_accelerometer_and_ignores_a_zero_vector() {
+    let mut s = Scene::new(500).unwrap();
+    s.apply(Action::SetGravityDirection(Vec2::new(3.0, 0.0)))
+        .unwrap();
+    assert!((s.world.params().gravity - Vec2::new(GRAVITY, 0.0)).length() < 1e-4);
+    s.apply(Action::SetGravityDirection(Vec2::ZERO)).unwrap();
+    s.apply(Action::SetGravityDirection(Vec2::new(f32::NAN, 1.0)))
+        .unwrap();
+    assert!((s.world.params().gravity - Vec2::new(GRAVITY, 0.0)).length() < 1e-4);
+    s.apply(Action::Tilt(std::f32::consts::FRAC_PI_2)).unwrap();
+    assert!((s.world.params().gravity - Vec2::new(0.0, GRAVITY)).length() < 1e-3);
+    s.apply(Action::Reset).unwrap();
+    assert!((s.world.params().gravity - Vec2::new(0.0, -GRAVITY)).length() < 1e-4);
+}
+
+#[test]
+fn pause_reset_and_toggles() {
+    let mut s = Scene::new(500).unwrap();
+    let n = s.world.particles().len();
+    s.apply(Action::TogglePause).unwrap();
+    let before = s.world.particles().positions().to_vec();
+    s.update(1.0 / 60.0).unwrap();
+    assert_eq!(before, s.world.particles().positions());
+    s.apply(Action::TogglePause).unwrap();
+    s.update(1.0 / 60.0).unwrap();
+    assert_ne!(before, s.world.particles().positions());
+    s.apply(Action::Pour(Vec2::new(2.0, 1.5))).unwrap();
+    s.apply(Action::Reset).unwrap();
+    assert_eq!(s.world.particles().len(), n);
+    assert_eq!(s.world.params().relaxation, Relaxation::Jacobi);
+    s.apply(Action::Toggle(2)).unwrap();
+    assert_eq!(s.world.params().relaxation, Relaxation::GaussSeidel);
+    let colour = s.color_by_speed;
+    s.apply(Action::Toggle(1)).unwrap();
+    assert_ne!(colour, s.color_by_speed);
+    s.apply(Action::Toggle(9)).unwrap();
+    // A long frame is clamped, not simulated in one go.
+    s.update(5.0).unwrap();
+    assert!(inside(&s));
+}
