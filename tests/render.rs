@@ -32,6 +32,7 @@ fn open(backends: wgpu::Backends) -> Result<Gpu, String> {
     }))
     .map_err(|e| format!("no {backends:?} adapter: {e}"))?;
     let info = adapter.get_info();
+    FluidRenderer::check_support(&adapter).map_err(|e| format!("{}: {e}", info.name))?;
     // The renderer promises to run within WebGL2 / GLES 3.0 limits with no optional
     // features: ask for exactly that.
     let limits = wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits());

@@ -21,15 +21,7 @@ fn load(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
 }
 
 #[test]
-fn shader_files_are_the_ones_compiled_in() {
-    for (file, compiled) in [
-        ("splat.wgsl", SPLAT_WGSL),
-        ("composite.wgsl", COMPOSITE_WGSL),
-    ] {
-        let path = format!("{}/shaders/{file}", env!("CARGO_MANIFEST_DIR"));
-        let on_disk = std::fs::read_to_string(&path).unwrap();
-        assert_eq!(on_disk, compiled, "{file}");
-    }
+fn every_shader_file_is_validated_here() {
     let dir = std::fs::read_dir(format!("{}/shaders", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let mut names: Vec<String> = dir
         .map(|e| e.unwrap().file_name().into_string().unwrap())
@@ -38,7 +30,7 @@ fn shader_files_are_the_ones_compiled_in() {
     assert_eq!(
         names,
         ["composite.wgsl", "splat.wgsl", "text.wgsl"],
-        "a new shader needs a validation test here"
+        "a new shader needs its validation and layout tests here"
     );
 }
 

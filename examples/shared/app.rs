@@ -126,6 +126,7 @@ impl App {
         }))
         .map_err(|e| format!("no GPU adapter for this window: {e}"))?;
         let info = adapter.get_info();
+        FluidRenderer::check_support(&adapter).map_err(|e| e.to_string())?;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("sph2d demo"),
             required_features: wgpu::Features::empty(),

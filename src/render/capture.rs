@@ -13,11 +13,16 @@ pub fn read_texture_rgba8(
     queue: &wgpu::Queue,
     texture: &wgpu::Texture,
 ) -> Result<Vec<u8>, Error> {
-    if texture.format().block_copy_size(None) != Some(4) {
+    use wgpu::TextureFormat as F;
+    let eight_bit = matches!(
+        texture.format(),
+        F::Rgba8Unorm | F::Rgba8UnormSrgb | F::Bgra8Unorm | F::Bgra8UnormSrgb
+    );
+    if !eight_bit || texture.depth_or_array_layers() != 1 {
         return Err(Error::InvalidParameter {
             name: "texture",
-            value: texture.format().block_copy_size(None).unwrap_or(0) as f64,
-            expected: "a texture with 4 bytes per texel (Rgba8/Bgra8)",
+            value: texture.depth_or_array_layers() as f64,
+            expected: "a single-layer Rgba8 or Bgra8 2D texture",
         });
     }
     let (width, height) = (texture.width(), texture.height());

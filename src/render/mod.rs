@@ -12,8 +12,12 @@
 //!
 //! The renderer is a guest in the game's wgpu setup: it takes the caller's device, queue,
 //! encoder and target view. It stays within WebGL2 / GLES 3.0 limits
-//! (`Limits::downlevel_webgl2_defaults()`, no optional features): particle data goes
-//! through instance vertex buffers, never storage buffers. Buffers grow by doubling and are
+//! (`Limits::downlevel_webgl2_defaults()`, no optional features, no independent blending):
+//! particle data goes through instance vertex buffers, never storage buffers. The one
+//! thing it needs beyond core GLES 3.0 is rendering and blending into half-float targets
+//! (`EXT_color_buffer_half_float` or `EXT_color_buffer_float`, present on nearly every
+//! GLES 3 device and WebGL2 browser); [`FluidRenderer::check_support`] tells before you
+//! create one, and [`FluidRenderer::new`] returns an error instead of panicking without it. Buffers grow by doubling and are
 //! reused, so the upload is 8 bytes per particle (12 with colours) and nothing else grows
 //! with the scene.
 //!
@@ -53,6 +57,8 @@ pub use text::{TextOverlay, TextUniforms, TEXT_WGSL};
 /// Re-export of the wgpu version the renderer is built on.
 pub use wgpu;
 
+use std::future::Future;
+
 use glam::Vec2;
 use wgpu::util::DeviceExt;
 
@@ -81,6 +87,8 @@ const COLOR_BYTES: usize = 4;
 
 struct Targets {
     size: (u32, u32),
+    /// Whether the colour target has the field's size (colour modes) or is a 1×1 stand-in.
+    full_color: bool,
     field_view: wgpu::TextureView,
     color_view: wgpu::TextureView,
     composite: wgpu::BindGroup,
@@ -143,11 +151,35 @@ fn instance_buffer(device: &wgpu::Device, label: &str, bytes: usize) -> wgpu::Bu
 }
 
 impl FluidRenderer {
+    /// Whether `adapter` can run the renderer: the field formats ([`FIELD_FORMAT`],
+    /// [`COLOR_FORMAT`]) must be renderable, blendable and filterable.
+    ///
+    /// # Errors
+    /// [`Error::Gpu`] naming the missing capability.
+    pub fn check_support(adapter: &wgpu::Adapter) -> Result<(), Error> {
+        for format in [FIELD_FORMAT, COLOR_FORMAT] {
+            let f = adapter.get_texture_format_features(format);
+            let usages =
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+            let flags = wgpu::TextureFormatFeatureFlags::BLENDABLE
+                | wgpu::TextureFormatFeatureFlags::FILTERABLE;
+            if !f.allowed_usages.contains(usages) || !f.flags.contains(flags) {
+                return Err(Error::Gpu(format!(
+                    "{format:?} must be renderable, blendable and filterable on this adapter \
+                     (GLES: EXT_color_buffer_half_float or EXT_color_buffer_float)"
+                )));
+            }
+        }
+        Ok(())
+    }
+
     /// A renderer drawing into targets of `format` on the caller's device. Call
     /// [`resize`](Self::resize) with the target's size before the first frame.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] from [`RenderConfig::validate`].
+    /// [`Error::InvalidParameter`] from [`RenderConfig::validate`]; [`Error::Gpu`] when the
+    /// device rejects a pipeline (half-float targets not renderable or blendable, see
+    /// [`check_support`](Self::check_support), or `format` not a blendable colour format).
     pub fn new(
         device: &wgpu::Device,
         queue: &wgpu::Queue,
@@ -156,6 +188,15 @@ impl FluidRenderer {
     ) -> Result<Self, Error> {
         config.validate()?;
         let _ = queue;
+        let scope = device.push_error_scope(wgpu::ErrorFilter::Validation);
+        let renderer = Self::create(device, format, config);
+        match pop_now(scope) {
+            Some(e) => Err(Error::Gpu(e.to_string())),
+            None => Ok(renderer),
+        }
+    }
+
+    fn create(device: &wgpu::Device, format: wgpu::TextureFormat, config: RenderConfig) -> Self {
         let splat_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some("sph2d splat"),
             source: wgpu::ShaderSource::Wgsl(SPLAT_WGSL.into()),
@@ -245,7 +286,9 @@ impl FluidRenderer {
         let field_target = Some(wgpu::ColorTargetState {
             format: FIELD_FORMAT,
             blend: Some(additive()),
-            write_mask: wgpu::ColorWrites::RED,
+            // ALL, not RED: targets with different write masks need independent blending,
+            // which WebGL2 and GLES < 3.2 lack. R16Float ignores the other channels anyway.
+            write_mask: wgpu::ColorWrites::ALL,
         });
         let color_target = Some(wgpu::ColorTargetState {
             format: COLOR_FORMAT,
@@ -321,7 +364,7 @@ impl FluidRenderer {
             min_filter: wgpu::FilterMode::Linear,
             ..Default::default()
         });
-        Ok(Self {
+        Self {
             device: device.clone(),
             config,
             target_size: (0, 0),
@@ -342,7 +385,7 @@ impl FluidRenderer {
             staging_pos: Vec::new(),
             staging_color: Vec::new(),
             uploaded: 0,
-        })
+        }
     }
 
     /// The settings.
@@ -350,7 +393,9 @@ impl FluidRenderer {
         &self.config
     }
 
-    /// Replaces the settings (the field is reallocated if the resolution scale changed).
+    /// Replaces the settings. They reach the GPU with the next [`prepare`](Self::prepare)
+    /// (the field is reallocated at the next [`render`](Self::render) if its resolution or
+    /// the colour mode needs it).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] from [`RenderConfig::validate`]; the old settings stay.
@@ -524,10 +569,15 @@ impl FluidRenderer {
 
     fn ensure_targets(&mut self) {
         let size = self.field_size();
-        if self.targets.as_ref().is_some_and(|t| t.size == size) {
+        let full_color = self.config.color_mode != ColorMode::Fill;
+        if self
+            .targets
+            .as_ref()
+            .is_some_and(|t| t.size == size && t.full_color == full_color)
+        {
             return;
         }
-        let texture = |label, format| {
+        let texture = |label, format, size: (u32, u32)| {
             self.device
                 .create_texture(&wgpu::TextureDescriptor {
                     label: Some(label),
@@ -546,8 +596,9 @@ impl FluidRenderer {
                 })
                 .create_view(&Default::default())
         };
-        let field_view = texture("sph2d field", FIELD_FORMAT);
-        let color_view = texture("sph2d colour field", COLOR_FORMAT);
+        let field_view = texture("sph2d field", FIELD_FORMAT, size);
+        let color_size = if full_color { size } else { (1, 1) };
+        let color_view = texture("sph2d colour field", COLOR_FORMAT, color_size);
         let composite = self.device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sph2d composite"),
             layout: &self.composite_layout,
@@ -572,6 +623,7 @@ impl FluidRenderer {
         });
         self.targets = Some(Targets {
             size,
+            full_color,
             field_view,
             color_view,
             composite,
@@ -653,6 +705,17 @@ impl FluidRenderer {
         pass.set_pipeline(&self.composite_pipeline);
         pass.set_bind_group(0, &targets.composite, &[]);
         pass.draw(0..3, 0..1);
+    }
+}
+
+/// Resolves an error scope's future without an executor: wgpu-core backends resolve it
+/// immediately; where it is still pending (the browser's WebGPU), no error is reported.
+fn pop_now(scope: wgpu::ErrorScopeGuard) -> Option<wgpu::Error> {
+    let mut future = std::pin::pin!(scope.pop());
+    let mut cx = std::task::Context::from_waker(std::task::Waker::noop());
+    match future.as_mut().poll(&mut cx) {
+        std::task::Poll::Ready(e) => e,
+        std::task::Poll::Pending => None,
     }
 }
 

@@ -130,7 +130,7 @@ impl TextOverlay {
 
     /// Sets the text for the next [`render`](Self::render): `lines` top to bottom from
     /// pixel `origin` (top-left, y down) of a target `target_size` pixels large, each glyph
-    /// cell `cell` pixels square (a glyph is 6×8 cells with spacing).
+    /// cell `cell` pixels square (a glyph advances 6 cells; lines are 9 cells apart).
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for a cell size outside (0, 256] or a colour component
