@@ -295,7 +295,8 @@ impl FluidParams {
     /// unit: a finer (`factor < 1`) or coarser liquid in the same scene. Lengths and
     /// stiffnesses (whose displacements scale with `h`) are multiplied by `factor`, the
     /// quadratic viscosity divided by it; gravity and the unit stay. Particle count for a
-    /// given volume goes as `1/factor²`, and so does the cost.
+    /// given volume goes as `1/factor²`, and so does the cost. A factor that is not finite
+    /// and positive gives parameters that [`validate`](Self::validate) rejects.
     #[must_use]
     pub fn with_resolution(&self, factor: f32) -> Self {
         Self {

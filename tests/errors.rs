@@ -204,3 +204,21 @@ fn bad_walls_are_rejected() {
         "friction"
     );
 }
+
+#[test]
+fn with_resolution_scales_lengths_keeps_gravity_and_bad_factors_fail_validation() {
+    let d = FluidParams::default();
+    let fine = d.with_resolution(0.5);
+    assert_eq!(fine.interaction_radius, 0.5 * d.interaction_radius);
+    assert_eq!(fine.stiffness, 0.5 * d.stiffness);
+    assert_eq!(fine.viscosity_quadratic, 2.0 * d.viscosity_quadratic);
+    assert_eq!(fine.gravity, d.gravity);
+    assert!(fine.validate().is_ok());
+    assert!((fine.rest_spacing() / d.rest_spacing() - 0.5).abs() < 1e-5);
+    for bad in [0.0, -1.0, f32::NAN] {
+        assert!(matches!(
+            d.with_resolution(bad).validate(),
+            Err(sph2d::Error::InvalidParameter { .. })
+        ));
+    }
+}
