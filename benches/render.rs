@@ -9,7 +9,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use sph2d::glam::Vec2;
-use sph2d::render::{Camera2d, FluidRenderer, RenderConfig};
+use sph2d::render::{create_target, Camera2d, FluidRenderer, RenderConfig};
 use sph2d::Particles;
 
 const SIZE: (u32, u32) = (960, 640);
@@ -44,20 +44,13 @@ fn render(c: &mut Criterion) {
     };
     eprintln!("render bench on {name}");
     let format = wgpu::TextureFormat::Rgba8UnormSrgb;
-    let target = device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("bench target"),
-        size: wgpu::Extent3d {
-            width: SIZE.0,
-            height: SIZE.1,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+    let target = create_target(
+        &device,
+        "bench target",
+        SIZE,
         format,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-        view_formats: &[],
-    });
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    );
     let view = target.create_view(&Default::default());
     let camera = Camera2d::fit(Vec2::ZERO, Vec2::new(3.0, 2.0), 1.5, 0.0).unwrap();
     let mut group = c.benchmark_group("render-960x640");

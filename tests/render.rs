@@ -11,7 +11,9 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use sph2d::glam::Vec2;
-use sph2d::render::{self, read_texture_rgba8, Camera2d, ColorMode, FluidRenderer, RenderConfig};
+use sph2d::render::{
+    self, create_target, read_texture_rgba8, Camera2d, ColorMode, FluidRenderer, RenderConfig,
+};
 use sph2d::{Container, Error, FluidParams, FluidWorld, Particles};
 
 const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
@@ -100,6 +102,11 @@ impl Image {
     fn covered(&self, x: u32, y: u32) -> bool {
         self.alpha(x, y) >= 128
     }
+    /// Radius in pixels of a disc with the covered area.
+    fn disc_radius_px(&self) -> f32 {
+        let covered = self.rgba.chunks(4).filter(|p| p[3] >= 128).count();
+        (covered as f32 / std::f32::consts::PI).sqrt()
+    }
     fn save(&self, path: &std::path::Path) {
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         let file = std::fs::File::create(path).unwrap();
@@ -161,20 +168,13 @@ fn render_with(
 }
 
 fn draw(gpu: &Gpu, renderer: &mut FluidRenderer, size: u32) -> Image {
-    let texture = gpu.device.create_texture(&wgpu::TextureDescriptor {
-        label: Some("target"),
-        size: wgpu::Extent3d {
-            width: size,
-            height: size,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
-        format: FORMAT,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-        view_formats: &[],
-    });
+    let texture = create_target(
+        &gpu.device,
+        "target",
+        (size, size),
+        FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+    );
     let view = texture.create_view(&Default::default());
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     renderer.render(&mut encoder, &view);
@@ -259,13 +259,9 @@ fn one_particle_draws_a_disc_of_the_documented_radius() {
         ..white()
     };
     let img = render_with(gpu, config, size, &unit_camera(), &[Vec2::ZERO], None);
-    let covered = (0..size)
-        .flat_map(|y| (0..size).map(move |x| (x, y)))
-        .filter(|&(x, y)| img.covered(x, y))
-        .count();
-    // One world unit is size/2 pixels.
     let expected_r = config.disc_radius() * size as f32 / 2.0;
-    let measured_r = (covered as f32 / std::f32::consts::PI).sqrt();
+    let measured_r = img.disc_radius_px();
+    eprintln!("disc radius {measured_r:.2} px, expected {expected_r:.2} px");
     assert!(
         (measured_r - expected_r).abs() < 1.0,
         "{}: disc radius {measured_r} px, expected {expected_r} px",
@@ -306,6 +302,10 @@ fn coverage_matches_cpu_field_and_threshold() {
     );
     let all = agree as f64 / total;
     let inside = union_agree as f64 / union as f64;
+    eprintln!(
+        "{}: CPU agreement {all:.4} overall, {inside:.4} on covered pixels",
+        gpu.name
+    );
     assert!(
         all >= 0.99 && inside >= 0.98,
         "{}: agreement {all:.4} overall, {inside:.4} on covered pixels",
@@ -323,9 +323,9 @@ fn lower_resolution_field_keeps_the_shape() {
         ..white()
     };
     let img = render_with(gpu, config, size, &unit_camera(), &[Vec2::ZERO], None);
-    let covered = img.rgba.chunks(4).filter(|p| p[3] >= 128).count();
     let expected_r = config.disc_radius() * size as f32 / 2.0;
-    let measured_r = (covered as f32 / std::f32::consts::PI).sqrt();
+    let measured_r = img.disc_radius_px();
+    eprintln!("disc radius {measured_r:.2} px, expected {expected_r:.2} px");
     assert!(
         (measured_r - expected_r).abs() < 2.0,
         "{measured_r} vs {expected_r}"
@@ -387,23 +387,14 @@ fn zero_size_target_skips_the_frame() {
     let mut p = Particles::new();
     p.spawn(Vec2::ZERO, Vec2::ZERO).unwrap();
     renderer.prepare(&gpu.queue, &p, &unit_camera()).unwrap();
-    let view = gpu
-        .device
-        .create_texture(&wgpu::TextureDescriptor {
-            label: None,
-            size: wgpu::Extent3d {
-                width: 1,
-                height: 1,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-            view_formats: &[],
-        })
-        .create_view(&Default::default());
+    let view = create_target(
+        &gpu.device,
+        "1x1",
+        (1, 1),
+        FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT,
+    )
+    .create_view(&Default::default());
     let mut encoder = gpu.device.create_command_encoder(&Default::default());
     renderer.render(&mut encoder, &view);
     gpu.queue.submit([encoder.finish()]);
@@ -554,6 +545,11 @@ fn golden_image() {
         )
     });
     let (frac, diff) = compare(&actual, &golden);
+    eprintln!(
+        "{}: {:.3}% of pixels differ from the golden image",
+        gpu.name,
+        frac * 100.0
+    );
     if frac > 0.005 {
         actual.save(&out_dir().join("dam_break.actual.png"));
         diff.save(&out_dir().join("dam_break.diff.png"));
@@ -576,6 +572,10 @@ fn vulkan_and_gl_agree() {
     let a = golden_scene(vk);
     let b = golden_scene(gl);
     let (frac, diff) = compare(&a, &b);
+    eprintln!(
+        "Vulkan vs GL: {:.3}% of pixels differ by more than {PIXEL_TOLERANCE}",
+        frac * 100.0
+    );
     if frac > 0.005 {
         a.save(&out_dir().join("backends.vulkan.png"));
         b.save(&out_dir().join("backends.gl.png"));

@@ -97,58 +97,62 @@ fn wgsl_layout(source: &str, name: &str) -> (u32, u32, Vec<(String, u32)>) {
     (*span, layouter[handle].alignment * 1, offsets)
 }
 
+/// Checks the WGSL struct `name` against the Rust struct `T` (size, alignment, padding to
+/// 16 bytes, and each named member's offset).
+fn assert_layout<T>(source: &str, name: &str, expect: &[(&str, usize)]) {
+    let (size, align, offsets) = wgsl_layout(source, name);
+    assert_eq!(size as usize, size_of::<T>(), "{name} size");
+    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
+    assert!(align as usize >= align_of::<T>(), "{name} alignment");
+    for &(member, offset) in expect {
+        let found = offsets
+            .iter()
+            .find(|(n, _)| n == member)
+            .unwrap_or_else(|| panic!("{name} has no member {member}"));
+        assert_eq!(found.1 as usize, offset, "{name}.{member}");
+    }
+}
+
 #[test]
 fn splat_uniforms_match_wgsl() {
-    let (size, align, offsets) = wgsl_layout(SPLAT_WGSL, "SplatUniforms");
-    assert_eq!(size as usize, size_of::<SplatUniforms>());
-    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
-    assert!(align as usize >= align_of::<SplatUniforms>());
-    let expect = [
-        ("center", offset_of!(SplatUniforms, center)),
-        ("scale", offset_of!(SplatUniforms, scale)),
-        ("radius", offset_of!(SplatUniforms, radius)),
-        ("_pad0", offset_of!(SplatUniforms, pad)),
-    ];
-    for (name, offset) in expect {
-        let found = offsets.iter().find(|(n, _)| n == name).unwrap();
-        assert_eq!(found.1 as usize, offset, "SplatUniforms.{name}");
-    }
+    assert_layout::<SplatUniforms>(
+        SPLAT_WGSL,
+        "SplatUniforms",
+        &[
+            ("center", offset_of!(SplatUniforms, center)),
+            ("scale", offset_of!(SplatUniforms, scale)),
+            ("radius", offset_of!(SplatUniforms, radius)),
+            ("_pad0", offset_of!(SplatUniforms, pad)),
+        ],
+    );
 }
 
 #[test]
 fn composite_uniforms_match_wgsl() {
-    let (size, align, offsets) = wgsl_layout(COMPOSITE_WGSL, "CompositeUniforms");
-    assert_eq!(size as usize, size_of::<CompositeUniforms>());
-    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
-    assert!(align as usize >= align_of::<CompositeUniforms>());
-    let expect = [
-        ("fill", offset_of!(CompositeUniforms, fill)),
-        ("rim", offset_of!(CompositeUniforms, rim)),
-        ("threshold", offset_of!(CompositeUniforms, threshold)),
-        ("rim_width", offset_of!(CompositeUniforms, rim_width)),
-        ("mode", offset_of!(CompositeUniforms, mode)),
-        ("_pad", offset_of!(CompositeUniforms, pad)),
-    ];
-    for (name, offset) in expect {
-        let found = offsets.iter().find(|(n, _)| n == name).unwrap();
-        assert_eq!(found.1 as usize, offset, "CompositeUniforms.{name}");
-    }
+    assert_layout::<CompositeUniforms>(
+        COMPOSITE_WGSL,
+        "CompositeUniforms",
+        &[
+            ("fill", offset_of!(CompositeUniforms, fill)),
+            ("rim", offset_of!(CompositeUniforms, rim)),
+            ("threshold", offset_of!(CompositeUniforms, threshold)),
+            ("rim_width", offset_of!(CompositeUniforms, rim_width)),
+            ("mode", offset_of!(CompositeUniforms, mode)),
+            ("_pad", offset_of!(CompositeUniforms, pad)),
+        ],
+    );
 }
 
 #[test]
 fn text_uniforms_match_wgsl() {
-    let (size, align, offsets) = wgsl_layout(TEXT_WGSL, "TextUniforms");
-    assert_eq!(size as usize, size_of::<TextUniforms>());
-    assert_eq!(size % 16, 0, "uniform blocks are padded to 16 bytes");
-    assert!(align as usize >= align_of::<TextUniforms>());
-    let expect = [
-        ("target_size", offset_of!(TextUniforms, target_size)),
-        ("cell", offset_of!(TextUniforms, cell)),
-        ("_pad", offset_of!(TextUniforms, pad)),
-        ("color", offset_of!(TextUniforms, color)),
-    ];
-    for (name, offset) in expect {
-        let found = offsets.iter().find(|(n, _)| n == name).unwrap();
-        assert_eq!(found.1 as usize, offset, "TextUniforms.{name}");
-    }
+    assert_layout::<TextUniforms>(
+        TEXT_WGSL,
+        "TextUniforms",
+        &[
+            ("target_size", offset_of!(TextUniforms, target_size)),
+            ("cell", offset_of!(TextUniforms, cell)),
+            ("_pad", offset_of!(TextUniforms, pad)),
+            ("color", offset_of!(TextUniforms, color)),
+        ],
+    );
 }

@@ -307,20 +307,13 @@ impl App {
             gfx.overlay.render(&mut encoder, &view);
         }
         let shot = if capture && self.options.screenshot.is_some() {
-            let texture = gfx.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("screenshot"),
-                size: wgpu::Extent3d {
-                    width: size.0,
-                    height: size.1,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: gfx.config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-                view_formats: &[],
-            });
+            let texture = render::create_target(
+                &gfx.device,
+                "screenshot",
+                size,
+                gfx.config.format,
+                wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+            );
             let view = texture.create_view(&Default::default());
             gfx.renderer.render(&mut encoder, &view);
             gfx.overlay.render(&mut encoder, &view);

@@ -47,12 +47,14 @@ mod camera;
 mod capture;
 mod config;
 mod font;
+mod gpu;
 mod text;
 pub mod uniforms;
 
 pub use camera::Camera2d;
 pub use capture::read_texture_rgba8;
 pub use config::{ColorMode, RenderConfig};
+pub use gpu::create_target;
 pub use text::{TextOverlay, TextUniforms, TEXT_WGSL};
 /// Re-export of the wgpu version the renderer is built on.
 pub use wgpu;
@@ -64,6 +66,7 @@ use wgpu::util::DeviceExt;
 
 use crate::error::Error;
 use crate::particles::Particles;
+use gpu::{instance_buffer, over, pipeline, uniform_entry};
 use uniforms::{CompositeUniforms, SplatUniforms};
 
 /// WGSL source of the splat pass.
@@ -141,15 +144,6 @@ fn additive() -> wgpu::BlendState {
     }
 }
 
-fn instance_buffer(device: &wgpu::Device, label: &str, bytes: usize) -> wgpu::Buffer {
-    device.create_buffer(&wgpu::BufferDescriptor {
-        label: Some(label),
-        size: bytes.max(16) as u64,
-        usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-        mapped_at_creation: false,
-    })
-}
-
 impl FluidRenderer {
     /// Whether `adapter` can run the renderer: the field formats ([`FIELD_FORMAT`],
     /// [`COLOR_FORMAT`]) must be renderable, blendable and filterable.
@@ -205,16 +199,6 @@ impl FluidRenderer {
             label: Some("sph2d composite"),
             source: wgpu::ShaderSource::Wgsl(COMPOSITE_WGSL.into()),
         });
-        let uniform_entry = |binding, visibility| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: false,
-                min_binding_size: None,
-            },
-            count: None,
-        };
         let splat_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("sph2d splat"),
             entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
@@ -295,69 +279,33 @@ impl FluidRenderer {
             blend: Some(additive()),
             write_mask: wgpu::ColorWrites::ALL,
         });
-        let splat_pipeline =
-            |label, vs, fs, buffers: &[Option<wgpu::VertexBufferLayout<'_>>], targets| {
-                device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                    label: Some(label),
-                    layout: Some(&splat_pipeline_layout),
-                    vertex: wgpu::VertexState {
-                        module: &splat_module,
-                        entry_point: Some(vs),
-                        compilation_options: Default::default(),
-                        buffers,
-                    },
-                    primitive: wgpu::PrimitiveState::default(),
-                    depth_stencil: None,
-                    multisample: wgpu::MultisampleState::default(),
-                    fragment: Some(wgpu::FragmentState {
-                        module: &splat_module,
-                        entry_point: Some(fs),
-                        compilation_options: Default::default(),
-                        targets,
-                    }),
-                    multiview_mask: None,
-                    cache: None,
-                })
-            };
-        let field_pipeline = splat_pipeline(
+        let field_pipeline = pipeline(
+            device,
             "sph2d splat field",
-            "vs_field",
-            "fs_field",
+            &splat_pipeline_layout,
+            &splat_module,
+            ("vs_field", "fs_field"),
             &[Some(position_layout.clone())],
             std::slice::from_ref(&field_target),
         );
-        let color_pipeline = splat_pipeline(
+        let color_pipeline = pipeline(
+            device,
             "sph2d splat colour",
-            "vs_color",
-            "fs_color",
+            &splat_pipeline_layout,
+            &splat_module,
+            ("vs_color", "fs_color"),
             &[Some(position_layout), Some(color_layout)],
             &[field_target.clone(), color_target],
         );
-        let composite_pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("sph2d composite"),
-            layout: Some(&composite_pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &composite_module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &composite_module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let composite_pipeline = pipeline(
+            device,
+            "sph2d composite",
+            &composite_pipeline_layout,
+            &composite_module,
+            ("vs_main", "fs_main"),
+            &[],
+            &[over(format)],
+        );
         let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
             label: Some("sph2d field"),
             mag_filter: wgpu::FilterMode::Linear,
@@ -577,24 +525,9 @@ impl FluidRenderer {
         {
             return;
         }
-        let texture = |label, format, size: (u32, u32)| {
-            self.device
-                .create_texture(&wgpu::TextureDescriptor {
-                    label: Some(label),
-                    size: wgpu::Extent3d {
-                        width: size.0,
-                        height: size.1,
-                        depth_or_array_layers: 1,
-                    },
-                    mip_level_count: 1,
-                    sample_count: 1,
-                    dimension: wgpu::TextureDimension::D2,
-                    format,
-                    usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                        | wgpu::TextureUsages::TEXTURE_BINDING,
-                    view_formats: &[],
-                })
-                .create_view(&Default::default())
+        let usage = wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING;
+        let texture = |label, format, size| {
+            create_target(&self.device, label, size, format, usage).create_view(&Default::default())
         };
         let field_view = texture("sph2d field", FIELD_FORMAT, size);
         let color_size = if full_color { size } else { (1, 1) };
@@ -654,17 +587,14 @@ impl FluidRenderer {
             })
         };
         {
-            let color_attachments = if self.colored {
-                vec![
-                    attachment(&targets.field_view),
-                    attachment(&targets.color_view),
-                ]
-            } else {
-                vec![attachment(&targets.field_view)]
-            };
+            let both = [
+                attachment(&targets.field_view),
+                attachment(&targets.color_view),
+            ];
+            let color_attachments = if self.colored { &both[..] } else { &both[..1] };
             let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
                 label: Some("sph2d splat"),
-                color_attachments: &color_attachments,
+                color_attachments,
                 depth_stencil_attachment: None,
                 timestamp_writes: None,
                 occlusion_query_set: None,

@@ -2,6 +2,7 @@ use bytemuck::{Pod, Zeroable};
 use wgpu::util::DeviceExt;
 
 use super::font::glyph;
+use super::gpu::{instance_buffer, over, pipeline, uniform_entry};
 use crate::error::{check_range, Error};
 
 /// WGSL source of the text overlay.
@@ -53,16 +54,7 @@ impl TextOverlay {
         });
         let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
             label: Some("sph2d text"),
-            entries: &[wgpu::BindGroupLayoutEntry {
-                binding: 0,
-                visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-                ty: wgpu::BindingType::Buffer {
-                    ty: wgpu::BufferBindingType::Uniform,
-                    has_dynamic_offset: false,
-                    min_binding_size: None,
-                },
-                count: None,
-            }],
+            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
         });
         let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
             label: Some("sph2d text uniforms"),
@@ -82,46 +74,25 @@ impl TextOverlay {
             bind_group_layouts: &[Some(&layout)],
             immediate_size: 0,
         });
-        let pipeline = device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-            label: Some("sph2d text"),
-            layout: Some(&pipeline_layout),
-            vertex: wgpu::VertexState {
-                module: &module,
-                entry_point: Some("vs_main"),
-                compilation_options: Default::default(),
-                buffers: &[Some(wgpu::VertexBufferLayout {
-                    array_stride: 8,
-                    step_mode: wgpu::VertexStepMode::Instance,
-                    attributes: &wgpu::vertex_attr_array![0 => Float32x2],
-                })],
-            },
-            primitive: wgpu::PrimitiveState::default(),
-            depth_stencil: None,
-            multisample: wgpu::MultisampleState::default(),
-            fragment: Some(wgpu::FragmentState {
-                module: &module,
-                entry_point: Some("fs_main"),
-                compilation_options: Default::default(),
-                targets: &[Some(wgpu::ColorTargetState {
-                    format,
-                    blend: Some(wgpu::BlendState::PREMULTIPLIED_ALPHA_BLENDING),
-                    write_mask: wgpu::ColorWrites::ALL,
-                })],
-            }),
-            multiview_mask: None,
-            cache: None,
-        });
+        let pipeline = pipeline(
+            device,
+            "sph2d text",
+            &pipeline_layout,
+            &module,
+            ("vs_main", "fs_main"),
+            &[Some(wgpu::VertexBufferLayout {
+                array_stride: 8,
+                step_mode: wgpu::VertexStepMode::Instance,
+                attributes: &wgpu::vertex_attr_array![0 => Float32x2],
+            })],
+            &[over(format)],
+        );
         Self {
             device: device.clone(),
             pipeline,
             uniforms,
             bind_group,
-            cells: device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("sph2d text cells"),
-                size: 16,
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            }),
+            cells: instance_buffer(device, "sph2d text cells", 0),
             capacity: 0,
             count: 0,
             staging: Vec::new(),
@@ -174,12 +145,7 @@ impl TextOverlay {
         let n = self.staging.len();
         if n > self.capacity {
             self.capacity = n.next_power_of_two();
-            self.cells = self.device.create_buffer(&wgpu::BufferDescriptor {
-                label: Some("sph2d text cells"),
-                size: (self.capacity * 8) as u64,
-                usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-                mapped_at_creation: false,
-            });
+            self.cells = instance_buffer(&self.device, "sph2d text cells", self.capacity * 8);
         }
         if n > 0 {
             queue.write_buffer(&self.cells, 0, bytemuck::cast_slice(&self.staging));
