@@ -70,6 +70,34 @@ where
     }
 }
 
+/// `out[i] = f(i, &mut other[i])` for every `i`; the slices have the same length.
+#[inline]
+pub(crate) fn map_into_with<A, B, F>(out: &mut [A], other: &mut [B], f: F)
+where
+    A: Send,
+    B: Send,
+    F: Fn(usize, &mut B) -> A + Sync + Send,
+{
+    debug_assert!(out.len() == other.len());
+    #[cfg(feature = "parallel")]
+    if out.len() > CHUNK {
+        use rayon::prelude::*;
+        out.par_chunks_mut(CHUNK)
+            .zip(other.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(c, (ca, cb))| {
+                let base = c * CHUNK;
+                for (k, (oa, ob)) in ca.iter_mut().zip(cb.iter_mut()).enumerate() {
+                    *oa = f(base + k, ob);
+                }
+            });
+        return;
+    }
+    for (i, (oa, ob)) in out.iter_mut().zip(other.iter_mut()).enumerate() {
+        *oa = f(i, ob);
+    }
+}
+
 /// `f(i, &mut out[i])` for every `i`.
 #[inline]
 pub(crate) fn update<T, F>(out: &mut [T], f: F)

@@ -164,6 +164,46 @@ impl SpatialHash {
         })
     }
 
+    /// Calls `f(i)` once for every particle `i` whose cell (from the last
+    /// [`build`](Self::build)) overlaps the rectangle `min..=max`, in a deterministic order.
+    /// Every particle whose build position lies in the rectangle is visited; some just
+    /// outside it may be too (callers test the exact shape).
+    ///
+    /// Cost: the cells of the rectangle, or one pass over all particles when the rectangle
+    /// spans more cells than there are particles. A non-finite or empty rectangle visits
+    /// nothing.
+    pub fn for_each_in_rect(&self, min: Vec2, max: Vec2, mut f: impl FnMut(usize)) {
+        if !(min.is_finite() && max.is_finite()) || min.x > max.x || min.y > max.y {
+            return;
+        }
+        let (x0, y0) = self.cell_of(min);
+        let (x1, y1) = self.cell_of(max);
+        let cells = (x1 as i64 - x0 as i64 + 1) as u64 * (y1 as i64 - y0 as i64 + 1) as u64;
+        let in_rect = |(cx, cy): (i32, i32)| cx >= x0 && cx <= x1 && cy >= y0 && cy <= y1;
+        if cells > self.cell.len() as u64 || x1 < x0 || y1 < y0 {
+            // Large (or wrapped) rectangles: one pass over the particles is cheaper.
+            for (i, &(cx, cy, _)) in self.cell.iter().enumerate() {
+                if in_rect((cx, cy)) {
+                    f(i);
+                }
+            }
+            return;
+        }
+        for cy in y0..=y1 {
+            for cx in x0..=x1 {
+                for k in self.bucket_range(self.bucket_of_cell(cx, cy)) {
+                    let i = self.sorted[k] as usize;
+                    // Buckets are shared by cells that hash alike: keep only this cell's
+                    // particles, so each particle is visited once.
+                    let (px, py, _) = self.cell[i];
+                    if (px, py) == (cx, cy) {
+                        f(i);
+                    }
+                }
+            }
+        }
+    }
+
     /// Heap bytes held (capacities), for memory reports.
     pub fn heap_bytes(&self) -> usize {
         (self.cell_start.capacity() + self.sorted.capacity()) * 4

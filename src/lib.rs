@@ -34,6 +34,7 @@
 //! |------------|---------|--------------|
 //! | `parallel` | yes     | stages run on rayon's thread pool (results identical without it) |
 //! | `render`   | no      | [`render`]: the wgpu metaball renderer and its WGSL shaders |
+//! | `rapier`   | no      | [`coupling`]: rapier2d colliders as geometry, two-way impulses |
 //!
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.
@@ -72,10 +73,13 @@
 
 pub mod accuracy;
 mod container;
+#[cfg(feature = "rapier")]
+pub mod coupling;
 mod error;
 mod exec;
 mod grid;
 mod neighbors;
+mod obstacles;
 mod params;
 mod particles;
 #[cfg(feature = "render")]
@@ -87,6 +91,7 @@ pub use container::{Container, HalfPlane};
 pub use error::Error;
 pub use grid::SpatialHash;
 pub use neighbors::{Neighbors, MAX_NEIGHBORS};
+pub use obstacles::{BoundaryView, Obstacles, SubstepView};
 pub use params::{
     lattice_density, FluidParams, Quality, Relaxation, DEFAULT_REST_DENSITY,
     MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS,

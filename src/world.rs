@@ -9,9 +9,11 @@ use crate::container::Container;
 use crate::error::{check_range, Error};
 use crate::grid::SpatialHash;
 use crate::neighbors::Neighbors;
+use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
 use crate::params::{FluidParams, Relaxation};
 use crate::particles::Particles;
 use crate::step;
+use crate::step::BoundarySample;
 
 /// Smallest accepted frame time. Below it `Δx/Δt` loses the velocity to f32 round-off.
 /// Unit: s.
@@ -34,6 +36,8 @@ pub enum Stage {
     Predict,
     /// Double density relaxation.
     Relax,
+    /// Collisions with [`Obstacles`] (only in [`FluidWorld::step_with`]).
+    Obstacles,
     /// Container collisions.
     Collide,
     /// Velocity from positions.
@@ -42,13 +46,14 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in execution order.
-    pub const ALL: [Stage; 8] = [
+    pub const ALL: [Stage; 9] = [
         Stage::Hash,
         Stage::Neighbors,
         Stage::Gravity,
         Stage::Viscosity,
         Stage::Predict,
         Stage::Relax,
+        Stage::Obstacles,
         Stage::Collide,
         Stage::Velocity,
     ];
@@ -62,6 +67,7 @@ impl Stage {
             Stage::Viscosity => "viscosity",
             Stage::Predict => "predict",
             Stage::Relax => "relax",
+            Stage::Obstacles => "obstacles",
             Stage::Collide => "collide",
             Stage::Velocity => "velocity",
         }
@@ -73,7 +79,7 @@ impl Stage {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepStats {
     /// Wall-clock time per stage, indexed like [`Stage::ALL`].
-    pub stage_time: [Duration; 8],
+    pub stage_time: [Duration; 9],
     /// Substeps run.
     pub substeps: u32,
     /// Directed neighbour pairs in the last substep.
@@ -119,6 +125,9 @@ pub struct FluidWorld {
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
     relax_coeffs: Vec<[f32; 3]>,
+    /// Boundary samples and pushes; allocated only when an obstacle hook uses them.
+    boundary: Vec<BoundarySample>,
+    boundary_push: Vec<Vec2>,
     stats: StepStats,
     substeps_run: u64,
 }
@@ -138,6 +147,8 @@ impl FluidWorld {
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
             relax_coeffs: Vec::new(),
+            boundary: Vec::new(),
+            boundary_push: Vec::new(),
             stats: StepStats::default(),
             substeps_run: 0,
         })
@@ -199,6 +210,8 @@ impl FluidWorld {
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
             + (p.density.capacity() + p.near_density.capacity()) * 4
             + self.relax_coeffs.capacity() * 12
+            + self.boundary.capacity() * std::mem::size_of::<BoundarySample>()
+            + self.boundary_push.capacity() * v2
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
     }
@@ -217,6 +230,45 @@ impl FluidWorld {
     ///
     /// In both cases nothing was changed.
     pub fn step(&mut self, frame_dt: f32) -> Result<&StepStats, Error> {
+        self.step_inner(frame_dt, None)
+    }
+
+    /// [`step`](Self::step), with `obstacles` resolved in every substep after the
+    /// relaxation and before the container walls (Clavet et al. 2005, Algorithm 6).
+    /// `sph2d::coupling::RapierCoupling` (feature `rapier`) calls this for rapier
+    /// colliders.
+    ///
+    /// # Errors
+    /// As [`step`](Self::step).
+    pub fn step_with(
+        &mut self,
+        frame_dt: f32,
+        obstacles: &mut dyn Obstacles,
+    ) -> Result<&StepStats, Error> {
+        self.step_inner(frame_dt, Some(obstacles))
+    }
+
+    /// The number of substeps the next `step(frame_dt)` will run: the configured count, or
+    /// the adaptive one (see [`FluidParams::adaptive_substeps`]).
+    pub fn substeps_for(&self, frame_dt: f32) -> u32 {
+        if self.params.adaptive_substeps.is_some() {
+            let v2 = self
+                .particles
+                .vel
+                .iter()
+                .map(|v| v.length_squared())
+                .fold(0.0, f32::max);
+            self.params.substeps_for(frame_dt, v2.sqrt())
+        } else {
+            self.params.substeps
+        }
+    }
+
+    fn step_inner(
+        &mut self,
+        frame_dt: f32,
+        mut obstacles: Option<&mut dyn Obstacles>,
+    ) -> Result<&StepStats, Error> {
         check_range(
             "frame_dt",
             frame_dt,
@@ -227,32 +279,27 @@ impl FluidWorld {
         )?;
         self.particles.check_state()?;
         self.stats = StepStats::default();
-        let substeps = if self.params.adaptive_substeps.is_some() {
-            let v2 = self
-                .particles
-                .vel
-                .iter()
-                .map(|v| v.length_squared())
-                .fold(0.0, f32::max);
-            self.params.substeps_for(frame_dt, v2.sqrt())
-        } else {
-            self.params.substeps
-        };
+        let substeps = self.substeps_for(frame_dt);
         let dt = frame_dt / substeps as f32;
-        for _ in 0..substeps {
-            self.substep(dt);
+        for index in 0..substeps {
+            let hook: Option<(&mut dyn Obstacles, u32, u32)> = match obstacles {
+                Some(ref mut o) => Some((&mut **o, index, substeps)),
+                None => None,
+            };
+            self.substep(dt, hook);
         }
         Ok(&self.stats)
     }
 
     /// One substep: the stages of Algorithm 1 in order, each timed.
-    fn substep(&mut self, dt: f32) {
+    fn substep(&mut self, dt: f32, mut obstacles: Option<(&mut dyn Obstacles, u32, u32)>) {
         let params = &self.params;
         let h = params.interaction_radius;
         let stats = &mut self.stats;
         let particles = &mut self.particles;
         let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
         let relax_coeffs = &mut self.relax_coeffs;
+        let (boundary, boundary_push) = (&mut self.boundary, &mut self.boundary_push);
         scratch.resize(particles.len(), Vec2::ZERO);
 
         timed(stats, Stage::Hash, || {
@@ -289,12 +336,59 @@ impl FluidWorld {
         timed(stats, Stage::Predict, || {
             step::predict_positions(&mut particles.pos, &mut particles.prev, &particles.vel, dt)
         });
+        let mut use_boundary = false;
+        if let (Some((hook, index, count)), Relaxation::Jacobi) = (
+            obstacles.as_mut().filter(|o| o.0.wants_boundary()),
+            params.relaxation,
+        ) {
+            timed(stats, Stage::Obstacles, || {
+                boundary.clear();
+                boundary.resize(particles.len(), BoundarySample::NONE);
+                use_boundary = hook.boundary(BoundaryView {
+                    positions: &particles.pos,
+                    previous: &particles.prev,
+                    grid,
+                    params,
+                    index: *index,
+                    count: *count,
+                    samples: boundary,
+                });
+                boundary_push.clear();
+                if use_boundary {
+                    boundary_push.resize(particles.len(), Vec2::ZERO);
+                }
+            });
+        }
         timed(stats, Stage::Relax, || match params.relaxation {
+            Relaxation::Jacobi if use_boundary => step::relax_jacobi_with_boundary(
+                particles,
+                neighbors,
+                params,
+                dt,
+                scratch,
+                relax_coeffs,
+                boundary,
+                boundary_push,
+            ),
             Relaxation::Jacobi => {
                 step::relax_jacobi(particles, neighbors, params, dt, scratch, relax_coeffs)
             }
             Relaxation::GaussSeidel => step::relax_gauss_seidel(particles, neighbors, params, dt),
         });
+        if let Some((obstacles, index, count)) = obstacles {
+            timed(stats, Stage::Obstacles, || {
+                obstacles.collide(SubstepView {
+                    positions: &mut particles.pos,
+                    previous: &particles.prev,
+                    grid,
+                    params,
+                    dt,
+                    index,
+                    count,
+                    boundary_push,
+                })
+            });
+        }
         timed(stats, Stage::Collide, || {
             step::collide_container(&mut particles.pos, &particles.prev, &self.container, dt)
         });

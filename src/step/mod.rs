@@ -15,7 +15,9 @@ mod viscosity;
 pub use collide::collide_container;
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;
-pub use relax::{relax_gauss_seidel, relax_jacobi, MAX_DISPLACEMENT};
+pub use relax::{
+    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, BoundarySample, MAX_DISPLACEMENT,
+};
 pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;
 

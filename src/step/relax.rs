@@ -20,6 +20,51 @@ pub const MAX_DISPLACEMENT: f32 = 0.2;
 /// still decays by half per iteration.
 const LIMITER_TARGET: f32 = 1.5;
 
+/// What a solid surface near a particle adds to its relaxation (boundary density): the
+/// kernel sums over virtual particles filling the solid beyond the surface, given by an
+/// [`Obstacles`](crate::Obstacles) hook for [`relax_jacobi_with_boundary`].
+///
+/// Without it, a particle at a solid surface sees only half a neighbourhood, so its density
+/// and pressure are too low and it transmits less than the liquid's pressure to the solid
+/// (bodies float too low or too high, depending on the time step). Filling the solid with
+/// virtual particles whose pressure mirrors the particle's own (Akinci et al. 2012, for
+/// SPH; here for Clavet's relaxation) restores the full neighbourhood. The virtual
+/// particles push the particle along `normal`.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct BoundarySample {
+    /// `Σ(1−q)²` over the virtual particles (density).
+    pub rho: f32,
+    /// `Σ(1−q)³` (near-density).
+    pub near: f32,
+    /// `Σ(1−q)`, for the stability limiter.
+    pub sum_a: f32,
+    /// `Σ(1−q)⁴`, for the stability limiter.
+    pub sum_a4: f32,
+    /// Number of virtual particles within `h`.
+    pub count: f32,
+    /// `Σ(1−q)·cos θ`, with `θ` the angle between `−normal` and the direction to the
+    /// virtual particle: the pressure push's magnitude per unit pressure.
+    pub push: f32,
+    /// `Σ(1−q)²·cos θ`: the near-pressure push per unit near-pressure.
+    pub near_push: f32,
+    /// Unit normal of the surface, pointing from the solid to the particle.
+    pub normal: Vec2,
+}
+
+impl BoundarySample {
+    /// No surface within `h`.
+    pub const NONE: Self = Self {
+        rho: 0.0,
+        near: 0.0,
+        sum_a: 0.0,
+        sum_a4: 0.0,
+        count: 0.0,
+        push: 0.0,
+        near_push: 0.0,
+        normal: Vec2::ZERO,
+    };
+}
+
 /// Kernel sums of particle `i` over its neighbours within `h`, with `a = 1 − q`.
 #[derive(Default)]
 struct KernelSums {
@@ -122,6 +167,65 @@ pub fn relax_jacobi(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
 ) {
+    relax_jacobi_impl::<false>(
+        particles,
+        neighbors,
+        params,
+        dt,
+        scratch,
+        coeffs,
+        &[],
+        &mut [],
+    );
+}
+
+/// [`relax_jacobi`] with solid boundaries: `boundary[i]` adds the virtual particles of a
+/// solid near particle `i` to its kernel sums, and they push it along the surface normal
+/// with the mirrored pressure, `Δxᵢ += Δt²·Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the pair
+/// term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). The push of each
+/// iteration is added to `pushed[i]`, so the caller can give the solid the opposite
+/// momentum. The samples are taken once per substep: with several iterations they lag
+/// behind the particles' motion.
+#[allow(clippy::too_many_arguments)]
+pub fn relax_jacobi_with_boundary(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+    scratch: &mut Vec<Vec2>,
+    coeffs: &mut Vec<[f32; 3]>,
+    boundary: &[BoundarySample],
+    pushed: &mut [Vec2],
+) {
+    assert_eq!(
+        boundary.len(),
+        particles.len(),
+        "one boundary sample per particle"
+    );
+    assert_eq!(
+        pushed.len(),
+        particles.len(),
+        "one push accumulator per particle"
+    );
+    relax_jacobi_impl::<true>(
+        particles, neighbors, params, dt, scratch, coeffs, boundary, pushed,
+    );
+}
+
+/// The Jacobi relaxation, with (`B`) or without boundary samples; `B = false` compiles the
+/// boundary terms out.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn relax_jacobi_impl<const B: bool>(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+    scratch: &mut Vec<Vec2>,
+    coeffs: &mut Vec<[f32; 3]>,
+    boundary: &[BoundarySample],
+    pushed: &mut [Vec2],
+) {
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
     let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
@@ -141,7 +245,16 @@ pub fn relax_jacobi(
                 &mut particles.near_density,
                 coeffs,
                 |i| {
-                    let sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+                    #[allow(unused_mut)]
+                    let mut sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+                    if B {
+                        let b = &boundary[i];
+                        sums.rho += b.rho;
+                        sums.near += b.near;
+                        sums.sum_a += b.sum_a;
+                        sums.sum_a4 += b.sum_a4;
+                        sums.count += b.count;
+                    }
                     let (rho, near) = (sums.rho, sums.near);
                     let p = k * (rho - rho0);
                     let pn = k_near * near;
@@ -152,7 +265,7 @@ pub fn relax_jacobi(
         }
         let pos = &particles.pos;
         let coeffs = &*coeffs;
-        exec::map_into(scratch, |i| {
+        let displace = |i: usize| -> (Vec2, Vec2) {
             let xi = pos[i];
             let [p_i, pn_i, lim_i] = coeffs[i];
             let pair = |j: usize| -> Vec2 {
@@ -204,8 +317,31 @@ pub fn relax_jacobi(
             for &j in quads.remainder() {
                 dx += pair(j as usize);
             }
-            xi + (scale * dx).clamp_length_max(max_dx)
-        });
+            if B {
+                // The virtual particles of the solid, with the mirrored pressure.
+                let b = &boundary[i];
+                let wall = (2.0 * lim_i * (p_i * b.push + pn_i * b.near_push)) * b.normal;
+                let total = scale * (dx + wall);
+                let clamped = total.clamp_length_max(max_dx);
+                let share = if total == clamped {
+                    1.0
+                } else {
+                    clamped.length() / total.length()
+                };
+                (xi + clamped, (scale * share) * wall)
+            } else {
+                (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
+            }
+        };
+        if B {
+            exec::map_into_with(scratch, pushed, |i, acc| {
+                let (x, push) = displace(i);
+                *acc += push;
+                x
+            });
+        } else {
+            exec::map_into(scratch, |i| displace(i).0);
+        }
         std::mem::swap(&mut particles.pos, scratch);
     }
 }

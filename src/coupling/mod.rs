@@ -1,0 +1,16 @@
+//! Two-way coupling with rigid-body engines (feature `rapier`).
+//!
+//! [`RapierCoupling`] makes every rapier collider collision geometry for the liquid and
+//! returns the particles' impulses to the dynamic bodies, so bodies float, sink, push
+//! liquid and are pushed by it.
+//!
+//! # References
+//! - S. Clavet, P. Beaudoin, P. Poulin. *Particle-based Viscoelastic Fluid Simulation*.
+//!   SCA 2005. §6 and Algorithm 6 (particle–body interaction: advance bodies, collision
+//!   impulses `I = vₙ − μ·vₜ` to particles and bodies, extraction).
+
+mod rapier;
+
+pub use self::rapier::{
+    CouplingParams, CouplingReport, RapierCoupling, SkipReason, SkippedCollider,
+};

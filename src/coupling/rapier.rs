@@ -1,0 +1,989 @@
+//! rapier2d colliders as the liquid's collision geometry, with the particles' impulses
+//! returned to dynamic bodies (Clavet et al. 2005, §6, Algorithm 6).
+
+use std::collections::HashMap;
+
+use glam::Vec2;
+use parry2d::bounding_volume::{Aabb, BoundingVolume};
+use parry2d::math::Pose;
+use parry2d::query::{DefaultQueryDispatcher, Ray};
+use parry2d::shape::{Segment, Shape, TypedShape};
+use rapier2d::dynamics::{RigidBodyHandle, RigidBodySet};
+use rapier2d::geometry::{BroadPhaseBvh, Collider, ColliderHandle, ColliderSet, InteractionGroups};
+use rapier2d::pipeline::QueryFilter;
+
+use crate::error::{check_range, Error};
+use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
+use crate::step::BoundarySample;
+use crate::world::FluidWorld;
+
+/// Passes over the shapes a particle touches. Extraction from one shape can push a particle
+/// into another where shapes meet (a corner of segments, a body against a floor); repeated
+/// passes converge to the corner, as the container's alternating projections do.
+const PASSES: usize = 4;
+
+/// Settings of a [`RapierCoupling`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CouplingParams {
+    /// Mass per unit area of the liquid, in the units of rapier's collider density (kg/m²
+    /// in 2D). A particle's mass is this times the squared
+    /// [`rest_spacing`](crate::FluidParams::rest_spacing). A body floats when its density
+    /// is below this. Default: `1000` (water, SI units); with pixel units use kg/px².
+    pub liquid_density: f32,
+    /// Friction `μ` between liquid and bodies in `[0, 1]`, the `μ` of Clavet's impulse
+    /// `I = vₙ − μ·vₜ`: `0` slides freely, `1` stops tangential motion relative to the body.
+    /// Default: `0.1`.
+    pub friction: f32,
+    /// How far outside a surface particles are placed, as a fraction of the interaction
+    /// radius `h`. It keeps each particle's next motion segment starting clearly on one side
+    /// of thin shapes (segments, polylines, heightfields), so the sweep test always sees a
+    /// crossing. Range `(0, 0.5]`. Default: `0.02`.
+    pub skin: f32,
+    /// Which colliders the liquid sees: a collider takes part when
+    /// `groups.test_and(collider.collision_groups())`. Sensors never do. Default: all.
+    pub groups: InteractionGroups,
+    /// Whether the particles' impulses are applied to dynamic bodies (`false`: bodies move
+    /// the liquid but feel nothing). Default: `true`.
+    pub two_way: bool,
+    /// Whether solids count in the density of the particles near them (boundary density,
+    /// see [`BoundarySample`]). Without it a particle at a surface sees half a
+    /// neighbourhood and presses on the body with too little pressure, so buoyancy is off
+    /// by up to a third and depends on the time step; it costs one point projection per
+    /// particle within `h` of a body per substep. Needs
+    /// [`Relaxation::Jacobi`](crate::Relaxation::Jacobi) (the default). Default: `true`.
+    pub boundary_density: bool,
+}
+
+impl Default for CouplingParams {
+    fn default() -> Self {
+        Self {
+            liquid_density: 1000.0,
+            friction: 0.1,
+            skin: 0.02,
+            groups: InteractionGroups::all(),
+            two_way: true,
+            boundary_density: true,
+        }
+    }
+}
+
+impl CouplingParams {
+    /// Checks every field against its documented range.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range(
+            "liquid_density",
+            self.liquid_density,
+            0.0,
+            false,
+            1e12,
+            "a liquid mass per unit area > 0 (1000 for water in kg/m²)",
+        )?;
+        check_range(
+            "friction",
+            self.friction,
+            0.0,
+            true,
+            1.0,
+            "a friction coefficient in [0, 1]",
+        )?;
+        check_range(
+            "skin",
+            self.skin,
+            0.0,
+            false,
+            0.5,
+            "a fraction of the interaction radius in (0, 0.5]",
+        )
+    }
+}
+
+/// Why a collider was left out of a step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SkipReason {
+    /// Its pose has a NaN or infinite component.
+    NonFinitePose,
+    /// Its shape is degenerate (zero or NaN radius or extents, a non-finite bounding box).
+    DegenerateShape,
+}
+
+/// A collider left out of a step, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SkippedCollider {
+    /// The collider.
+    pub handle: ColliderHandle,
+    /// Why.
+    pub reason: SkipReason,
+}
+
+/// What the last [`RapierCoupling::step`] did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CouplingReport {
+    /// Colliders near the liquid (their swept bounding box meets the liquid's).
+    pub colliders: usize,
+    /// Collision pieces built from them (a polyline or heightfield gives one per segment
+    /// near the liquid, a compound one per part).
+    pub pieces: usize,
+    /// Particle–piece pairs tested, summed over substeps.
+    pub candidates: usize,
+    /// Particle–piece pairs that moved a particle, summed over substeps.
+    pub contacts: usize,
+    /// Colliders left out (NaN pose, degenerate shape); they are skipped, never a panic.
+    pub skipped: Vec<SkippedCollider>,
+    /// Total impulse given to dynamic bodies this step. Unit: kg·m/s.
+    pub impulse: Vec2,
+}
+
+/// One collider taking part in this step.
+#[derive(Debug, Clone)]
+struct Entry {
+    handle: ColliderHandle,
+    /// The dynamic body that receives the impulses, if any.
+    body: Option<RigidBodyHandle>,
+    /// Collider pose at the start and at the end of the frame.
+    start: Pose,
+    end: Pose,
+    /// The body's world centre of mass (end of frame), for torques.
+    com: Vec2,
+    impulse: Vec2,
+    torque: f32,
+}
+
+#[derive(Debug, Clone, Copy)]
+enum PieceKind {
+    /// The collider's own shape.
+    Whole,
+    /// Part `k` of a compound.
+    Part(u32),
+    /// One segment of a polyline or heightfield.
+    Segment(Segment),
+}
+
+/// A convex-or-simple part of a collider, with its pose in the collider's frame and its
+/// world bounding box swept over the frame.
+#[derive(Debug, Clone)]
+struct Piece {
+    entry: u32,
+    kind: PieceKind,
+    local: Pose,
+    /// Whether the shape has an inside (a ball, a box) or is a curve (a segment).
+    solid: bool,
+    aabb: Aabb,
+}
+
+/// The state the substep hook needs.
+#[derive(Debug, Default)]
+struct State {
+    entries: Vec<Entry>,
+    pieces: Vec<Piece>,
+    /// Per piece, its world pose at the start and at the end of the current substep.
+    poses: Vec<(Pose, Pose)>,
+    pairs: Vec<(u32, u32)>,
+    /// This substep's boundary samples: particle, entry, contact point (world).
+    touching: Vec<(u32, u32, Vec2)>,
+    /// Per particle: index into `touching`, or `u32::MAX`.
+    nearest: Vec<u32>,
+    /// Per particle: distance to the nearest surface found so far.
+    best: Vec<f32>,
+    table: BoundaryTable,
+    params: CouplingParams,
+    mass: f32,
+    candidates: usize,
+    contacts: usize,
+}
+
+/// Makes every rapier collider — ball, cuboid, capsule, convex polygon, triangle, segment,
+/// polyline, heightfield, compound, half-space — collision geometry for a [`FluidWorld`],
+/// and applies the particles' impulses to dynamic bodies (two-way coupling).
+///
+/// # Order of calls per frame (Clavet et al. 2005, Algorithm 6)
+/// 1. advance the bodies: rapier's own step, unchanged;
+/// 2. step the liquid against the bodies' new poses with [`step`](Self::step): in every
+///    substep, particles that hit a collider get the zero-restitution friction impulse and
+///    are extracted; the impulses are summed per body and applied to the dynamic ones at the
+///    end, so rapier's next step feels them.
+///
+/// ```
+/// use rapier2d::prelude::*;
+/// use sph2d::coupling::{CouplingParams, RapierCoupling};
+/// use sph2d::glam::Vec2;
+/// use sph2d::{Container, FluidParams, FluidWorld};
+///
+/// let params = FluidParams::default();
+/// let s = params.rest_spacing();
+/// let mut fluid = FluidWorld::new(params, Container::aabb(Vec2::ZERO, Vec2::new(2.0, 2.0))?)?;
+/// fluid.particles_mut().spawn_block(Vec2::ZERO, Vec2::new(2.0, 0.4), s)?;
+///
+/// let mut physics = PhysicsWorld::new(); // gravity −9.81 m/s², as the liquid's
+/// let dt = physics.integration_parameters.dt;
+/// let crate_box = physics.insert_body(RigidBodyBuilder::dynamic().translation(Vec2::new(1.0, 0.8)));
+/// physics.insert_collider(ColliderBuilder::cuboid(0.1, 0.1).density(500.0), Some(crate_box));
+///
+/// let mut coupling = RapierCoupling::new(CouplingParams::default())?;
+/// for _frame in 0..60 {
+///     physics.step(); // 1. bodies
+///     coupling.step(&mut fluid, dt, &mut physics.bodies, &physics.colliders)?; // 2. liquid
+/// }
+/// assert!(physics.bodies[crate_box].translation().y > 0.3, "a wooden box floats");
+/// # Ok::<(), sph2d::Error>(())
+/// ```
+/// Use the same gravity in rapier and in [`FluidParams`](crate::FluidParams).
+///
+/// # Method
+/// A collider moves from its pose at the previous call to its pose now; each substep sees
+/// it interpolated between the two. Every particle near a piece of it is tested with its
+/// motion *relative to the piece* over the substep (a ray from the start to the end of the
+/// motion, in the piece's frame), so a fast particle cannot cross a thin shape and a fast
+/// body cannot pass through particles between substeps. On a crossing the particle is put
+/// at the contact point, `skin·h` outside, with its remaining tangential motion kept and
+/// `μ` times its tangential relative motion removed: Clavet's impulse `I = vₙ − μ·vₜ` with
+/// zero restitution. A particle found inside a solid shape is extracted to the nearest
+/// point of its surface (parry point projection). The position change `Δx` is the
+/// particle's momentum change `m·Δx/Δt`; its opposite goes to the body at the contact
+/// point, so momentum is conserved and buoyancy comes out of the liquid's own pressure.
+///
+/// # Cost
+/// Colliders whose swept bounding box misses the liquid's are skipped after one box test
+/// each (or not visited at all with [`step_with_broad_phase`](Self::step_with_broad_phase),
+/// which asks rapier's BVH). For the rest, only particles in the spatial-hash cells under
+/// each piece's box are tested: no loop over all particles × all colliders.
+///
+/// # Limits
+/// Curves (segments, polylines, heightfields) have no inside: a particle spawned on the
+/// wrong side of one stays there. Liquid does not push static or kinematic bodies.
+#[derive(Debug, Default)]
+pub struct RapierCoupling {
+    state: State,
+    last_pose: HashMap<ColliderHandle, Pose>,
+    seen: Vec<(ColliderHandle, Pose)>,
+    candidates_buf: Vec<ColliderHandle>,
+    report: CouplingReport,
+}
+
+impl RapierCoupling {
+    /// A coupling with the given settings.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`CouplingParams::validate`].
+    pub fn new(params: CouplingParams) -> Result<Self, Error> {
+        params.validate()?;
+        Ok(Self {
+            state: State {
+                params,
+                ..State::default()
+            },
+            ..Self::default()
+        })
+    }
+
+    /// The settings.
+    pub fn params(&self) -> &CouplingParams {
+        &self.state.params
+    }
+
+    /// Replaces the settings.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`]; the old settings stay in force then.
+    pub fn set_params(&mut self, params: CouplingParams) -> Result<(), Error> {
+        params.validate()?;
+        self.state.params = params;
+        Ok(())
+    }
+
+    /// What the last step did.
+    pub fn report(&self) -> &CouplingReport {
+        &self.report
+    }
+
+    /// Forgets every collider's previous pose, so the next step does not sweep colliders
+    /// from where they were (call it after teleporting bodies).
+    pub fn reset_poses(&mut self) {
+        self.last_pose.clear();
+    }
+
+    /// Steps `fluid` by `frame_dt` against every collider in `colliders`, then applies the
+    /// particles' impulses to the dynamic bodies in `bodies`. Call it after rapier's
+    /// `PhysicsPipeline::step` (see the type's docs).
+    ///
+    /// # Errors
+    /// As [`FluidWorld::step`]; then no impulse is applied and the liquid is unchanged.
+    pub fn step(
+        &mut self,
+        fluid: &mut FluidWorld,
+        frame_dt: f32,
+        bodies: &mut RigidBodySet,
+        colliders: &ColliderSet,
+    ) -> Result<&CouplingReport, Error> {
+        let fluid_box = liquid_box(fluid, frame_dt);
+        self.prepare(fluid, bodies, colliders.iter(), fluid_box);
+        self.run(fluid, frame_dt, bodies, colliders)
+    }
+
+    /// [`step`](Self::step), asking rapier's broad phase (its BVH, as updated by the last
+    /// `PhysicsPipeline::step`) for the colliders near the liquid instead of visiting all.
+    /// Worth it with many colliders far from the liquid.
+    ///
+    /// # Errors
+    /// As [`step`](Self::step).
+    pub fn step_with_broad_phase(
+        &mut self,
+        fluid: &mut FluidWorld,
+        frame_dt: f32,
+        bodies: &mut RigidBodySet,
+        colliders: &ColliderSet,
+        broad_phase: &BroadPhaseBvh,
+    ) -> Result<&CouplingReport, Error> {
+        let fluid_box = liquid_box(fluid, frame_dt);
+        let mut handles = std::mem::take(&mut self.candidates_buf);
+        handles.clear();
+        if let Some(b) = fluid_box {
+            let query = broad_phase.as_query_pipeline(
+                &DefaultQueryDispatcher,
+                bodies,
+                colliders,
+                QueryFilter::default(),
+            );
+            handles.extend(query.intersect_aabb_conservative(b).map(|(h, _)| h));
+        }
+        // The BVH's order depends on its history; sort for a deterministic result.
+        handles.sort_unstable_by_key(|h| h.into_raw_parts());
+        let iter = handles
+            .iter()
+            .filter_map(|&h| colliders.get(h).map(|c| (h, c)));
+        self.prepare(fluid, bodies, iter, fluid_box);
+        self.candidates_buf = handles;
+        self.run(fluid, frame_dt, bodies, colliders)
+    }
+
+    fn run(
+        &mut self,
+        fluid: &mut FluidWorld,
+        frame_dt: f32,
+        bodies: &mut RigidBodySet,
+        colliders: &ColliderSet,
+    ) -> Result<&CouplingReport, Error> {
+        let mut hook = Hook {
+            state: &mut self.state,
+            colliders,
+        };
+        fluid.step_with(frame_dt, &mut hook)?;
+        self.finish(bodies);
+        Ok(&self.report)
+    }
+
+    /// Builds this step's entries and pieces from the colliders near the liquid.
+    fn prepare<'c>(
+        &mut self,
+        fluid: &FluidWorld,
+        bodies: &RigidBodySet,
+        colliders: impl Iterator<Item = (ColliderHandle, &'c Collider)>,
+        fluid_box: Option<Aabb>,
+    ) {
+        let state = &mut self.state;
+        state.entries.clear();
+        state.pieces.clear();
+        state.candidates = 0;
+        state.contacts = 0;
+        state.mass = state.params.liquid_density * fluid.params().rest_spacing().powi(2);
+        self.report = CouplingReport::default();
+        self.seen.clear();
+        for (handle, collider) in colliders {
+            if collider.is_sensor()
+                || !collider.is_enabled()
+                || !state.params.groups.test_and(collider.collision_groups())
+            {
+                continue;
+            }
+            let end = *collider.position();
+            if !end.is_finite() {
+                self.report.skipped.push(SkippedCollider {
+                    handle,
+                    reason: SkipReason::NonFinitePose,
+                });
+                continue;
+            }
+            if is_degenerate(collider.shape()) {
+                self.report.skipped.push(SkippedCollider {
+                    handle,
+                    reason: SkipReason::DegenerateShape,
+                });
+                continue;
+            }
+            self.seen.push((handle, end));
+            let Some(fluid_box) = fluid_box else { continue };
+            let start = self.last_pose.get(&handle).copied().unwrap_or(end);
+            let shape = collider.shape();
+            let swept = shape.compute_aabb(&start).merged(&shape.compute_aabb(&end));
+            if !swept.intersects(&fluid_box) {
+                continue;
+            }
+            let body = collider
+                .parent()
+                .and_then(|b| bodies.get(b).map(|rb| (b, rb)))
+                .filter(|(_, rb)| rb.is_dynamic() && rb.is_enabled());
+            let entry = state.entries.len() as u32;
+            let before = state.pieces.len();
+            add_pieces(&mut state.pieces, entry, shape, start, end, &fluid_box);
+            if state.pieces.len() == before {
+                continue;
+            }
+            state.entries.push(Entry {
+                handle,
+                body: body.map(|(b, _)| b),
+                start,
+                end,
+                com: body.map_or(end.translation, |(_, rb)| rb.center_of_mass()),
+                impulse: Vec2::ZERO,
+                torque: 0.0,
+            });
+        }
+        self.report.colliders = state.entries.len();
+        self.report.pieces = state.pieces.len();
+    }
+
+    /// Applies the summed impulses to the dynamic bodies and remembers the poses.
+    fn finish(&mut self, bodies: &mut RigidBodySet) {
+        let state = &mut self.state;
+        self.report.candidates = state.candidates;
+        self.report.contacts = state.contacts;
+        if state.params.two_way {
+            for e in &state.entries {
+                let Some(rb) = e.body.and_then(|b| bodies.get_mut(b)) else {
+                    continue;
+                };
+                if e.impulse != Vec2::ZERO || e.torque != 0.0 {
+                    rb.apply_impulse(e.impulse, true);
+                    rb.apply_torque_impulse(e.torque, true);
+                    self.report.impulse += e.impulse;
+                }
+            }
+        }
+        self.last_pose.clear();
+        self.last_pose.extend(self.seen.iter().copied());
+    }
+}
+
+/// The box the liquid can reach this frame: its particles' bounds, grown by the fastest
+/// particle's travel and one radius. `None` without particles.
+fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<Aabb> {
+    let p = fluid.particles();
+    if p.is_empty() {
+        return None;
+    }
+    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+    for &x in p.positions() {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    let v2 = p
+        .velocities()
+        .iter()
+        .map(|v| v.length_squared())
+        .fold(0.0f32, f32::max);
+    let margin = v2.sqrt() * frame_dt.abs().min(1.0) + fluid.params().interaction_radius;
+    let b = Aabb::new(lo, hi).loosened(margin);
+    (b.mins.is_finite() && b.maxs.is_finite()).then_some(b)
+}
+
+/// Whether a shape is too degenerate to collide with (and might give NaN in queries).
+fn is_degenerate(shape: &dyn Shape) -> bool {
+    let ok = |v: f32| v.is_finite() && v >= 0.0;
+    let bad = match shape.as_typed_shape() {
+        TypedShape::Ball(b) => !(b.radius.is_finite() && b.radius > 0.0),
+        TypedShape::Cuboid(c) => {
+            let e = c.half_extents;
+            !(ok(e.x) && ok(e.y)) || e.max_element() <= 0.0
+        }
+        TypedShape::Capsule(c) => {
+            !(c.radius.is_finite()
+                && c.radius > 0.0
+                && c.segment.a.is_finite()
+                && c.segment.b.is_finite())
+        }
+        TypedShape::Segment(s) => !(s.a.is_finite() && s.b.is_finite()) || s.a == s.b,
+        // Unbounded: its box is infinite by nature.
+        TypedShape::HalfSpace(hs) => return !hs.normal.is_finite(),
+        _ => false,
+    };
+    if bad {
+        return true;
+    }
+    let b = shape.compute_local_aabb();
+    !(b.mins.is_finite() && b.maxs.is_finite())
+}
+
+/// Adds the pieces of `shape` (of collider `entry`) whose swept box meets `fluid_box`.
+fn add_pieces(
+    pieces: &mut Vec<Piece>,
+    entry: u32,
+    shape: &dyn Shape,
+    start: Pose,
+    end: Pose,
+    fluid_box: &Aabb,
+) {
+    let mut push = |kind: PieceKind, part: &dyn Shape, local: Pose, solid: bool| {
+        let swept = part
+            .compute_aabb(&(start * local))
+            .merged(&part.compute_aabb(&(end * local)));
+        // Half-spaces and other unbounded shapes: only the part over the liquid matters.
+        let aabb = Aabb::new(
+            swept.mins.max(fluid_box.mins),
+            swept.maxs.min(fluid_box.maxs),
+        );
+        if aabb.mins.x <= aabb.maxs.x && aabb.mins.y <= aabb.maxs.y {
+            pieces.push(Piece {
+                entry,
+                kind,
+                local,
+                solid,
+                aabb,
+            });
+        }
+    };
+    match shape.as_typed_shape() {
+        TypedShape::Compound(c) => {
+            for (k, (local, part)) in c.shapes().iter().enumerate() {
+                let solid = !matches!(part.as_typed_shape(), TypedShape::Segment(_));
+                push(PieceKind::Part(k as u32), part.as_ref(), *local, solid);
+            }
+        }
+        TypedShape::Polyline(p) => {
+            for s in p.segments() {
+                push(PieceKind::Segment(s), &s, Pose::IDENTITY, false);
+            }
+        }
+        TypedShape::HeightField(hf) => {
+            for s in hf.segments() {
+                push(PieceKind::Segment(s), &s, Pose::IDENTITY, false);
+            }
+        }
+        TypedShape::Segment(_) => push(PieceKind::Whole, shape, Pose::IDENTITY, false),
+        _ => push(PieceKind::Whole, shape, Pose::IDENTITY, true),
+    }
+}
+
+/// The substep hook: borrows the coupling state and the colliders for one fluid step.
+struct Hook<'a> {
+    state: &'a mut State,
+    colliders: &'a ColliderSet,
+}
+
+impl State {
+    /// World poses of every piece at the start and end of substep `index` of `count`.
+    fn substep_poses(&mut self, index: u32, count: u32) {
+        let (t0, t1) = (
+            index as f32 / count as f32,
+            (index + 1) as f32 / count as f32,
+        );
+        self.poses.clear();
+        for piece in &self.pieces {
+            let e = &self.entries[piece.entry as usize];
+            self.poses.push((
+                e.start.lerp(&e.end, t0) * piece.local,
+                e.start.lerp(&e.end, t1) * piece.local,
+            ));
+        }
+    }
+}
+
+/// The longest motion of any particle this substep.
+fn max_travel(positions: &[Vec2], previous: &[Vec2]) -> f32 {
+    positions
+        .iter()
+        .zip(previous)
+        .map(|(x, p)| (*x - *p).length_squared())
+        .fold(0.0f32, f32::max)
+        .sqrt()
+}
+
+impl Obstacles for Hook<'_> {
+    fn wants_boundary(&self) -> bool {
+        self.state.params.boundary_density && !self.state.pieces.is_empty()
+    }
+
+    fn boundary(&mut self, view: BoundaryView<'_>) -> bool {
+        let state = &mut *self.state;
+        let h = view.params.interaction_radius;
+        let spacing = view.params.rest_spacing();
+        if state.table.h != h || state.table.spacing != spacing {
+            state.table = BoundaryTable::new(h, spacing);
+        }
+        state.substep_poses(view.index, view.count);
+        let reach = Vec2::splat(h + max_travel(view.positions, view.previous));
+        state.touching.clear();
+        state.nearest.clear();
+        state.nearest.resize(view.positions.len(), u32::MAX);
+        state.best.clear();
+        state.best.resize(view.positions.len(), f32::INFINITY);
+        for (k, piece) in state.pieces.iter().enumerate() {
+            let Some(shape) = piece_shape(piece, &state.entries, self.colliders) else {
+                continue;
+            };
+            let (_, p1) = &state.poses[k];
+            let b = piece.aabb;
+            let (pos, nearest, touching, best) = (
+                view.positions,
+                &mut state.nearest,
+                &mut state.touching,
+                &mut state.best,
+            );
+            let samples = &mut *view.samples;
+            let table = &state.table;
+            view.grid
+                .for_each_in_rect(b.mins - reach, b.maxs + reach, |i| {
+                    let x = pos[i];
+                    if x.x < b.mins.x - h
+                        || x.x > b.maxs.x + h
+                        || x.y < b.mins.y - h
+                        || x.y > b.maxs.y + h
+                    {
+                        return;
+                    }
+                    let l = p1.inverse_transform_point(x);
+                    let proj = shape.project_local_point(l, false);
+                    let off = l - proj.point;
+                    let inside = piece.solid && proj.is_inside;
+                    let d = if inside { 0.0 } else { off.length() };
+                    // `d` is finite here (NaN poses were skipped), so plain comparisons do.
+                    if d >= h || d >= best[i] || d.is_nan() {
+                        return;
+                    }
+                    let n_local = if inside { -off } else { off };
+                    let Some(n_local) = n_local.try_normalize() else {
+                        return;
+                    };
+                    best[i] = d;
+                    let mut sample = table.sample(d);
+                    sample.normal = p1.transform_vector(n_local);
+                    samples[i] = sample;
+                    let contact = p1.transform_point(proj.point);
+                    if nearest[i] == u32::MAX {
+                        nearest[i] = touching.len() as u32;
+                        touching.push((i as u32, piece.entry, contact));
+                    } else {
+                        touching[nearest[i] as usize] = (i as u32, piece.entry, contact);
+                    }
+                });
+        }
+        true
+    }
+
+    fn collide(&mut self, view: SubstepView<'_>) {
+        let state = &mut *self.state;
+        if state.pieces.is_empty() {
+            return;
+        }
+        let h = view.params.interaction_radius;
+        let skin = state.params.skin * h;
+        let impulse_per_dx = state.mass / view.dt;
+        // The solids' share of the relaxation: the opposite momentum goes to their bodies.
+        if !view.boundary_push.is_empty() {
+            for &(i, entry, contact) in &state.touching {
+                let j = -impulse_per_dx * view.boundary_push[i as usize];
+                let e = &mut state.entries[entry as usize];
+                e.impulse += j;
+                e.torque += (contact - e.com).perp_dot(j);
+            }
+        } else {
+            state.substep_poses(view.index, view.count);
+        }
+        // Every particle whose motion this substep meets a piece's box, grown by the skin
+        // and by the motion's length: resolving a contact moves a particle by at most about
+        // that, possibly onto a neighbouring piece (the other side of a corner).
+        let travel = max_travel(view.positions, view.previous);
+        let reach = Vec2::splat(2.0 * travel + skin);
+        state.pairs.clear();
+        for (k, piece) in state.pieces.iter().enumerate() {
+            let b = piece.aabb;
+            let pairs = &mut state.pairs;
+            let (pos, prev) = (&*view.positions, view.previous);
+            view.grid
+                .for_each_in_rect(b.mins - reach, b.maxs + reach, |i| {
+                    let grow = (pos[i] - prev[i]).length() + skin;
+                    let (lo, hi) = (pos[i].min(prev[i]) - grow, pos[i].max(prev[i]) + grow);
+                    if lo.x <= b.maxs.x && hi.x >= b.mins.x && lo.y <= b.maxs.y && hi.y >= b.mins.y
+                    {
+                        pairs.push((i as u32, k as u32));
+                    }
+                });
+        }
+        state.pairs.sort_unstable();
+        state.candidates += state.pairs.len();
+
+        let mu = state.params.friction;
+        let mut start = 0;
+        while start < state.pairs.len() {
+            let i = state.pairs[start].0 as usize;
+            let mut end = start + 1;
+            while end < state.pairs.len() && state.pairs[end].0 as usize == i {
+                end += 1;
+            }
+            let prev = view.previous[i];
+            let mut x = view.positions[i];
+            let group = &state.pairs[start..end];
+            let mut settled = false;
+            for pass in 0..=PASSES {
+                let mut moved = None;
+                for &(_, k) in group {
+                    let piece = &state.pieces[k as usize];
+                    let Some(shape) = piece_shape(piece, &state.entries, self.colliders) else {
+                        continue;
+                    };
+                    let segment = match &piece.kind {
+                        PieceKind::Segment(s) => Some(s),
+                        _ => shape.as_segment(),
+                    };
+                    let (p0, p1) = &state.poses[k as usize];
+                    let Some((mut new_x, mut contact)) =
+                        resolve(shape, segment, piece.solid, p0, p1, prev, x, skin, mu)
+                    else {
+                        continue;
+                    };
+                    if pass == PASSES {
+                        // Still in contact after every pass: caught where shapes meet at an
+                        // acute angle. Stop the particle where it started, carried along
+                        // with this piece (it was clear there).
+                        new_x = p1.transform_point(p0.inverse_transform_point(prev));
+                        contact = new_x;
+                    }
+                    let j = -impulse_per_dx * (new_x - x);
+                    let e = &mut state.entries[piece.entry as usize];
+                    e.impulse += j;
+                    e.torque += (contact - e.com).perp_dot(j);
+                    x = new_x;
+                    moved = Some(k);
+                    state.contacts += 1;
+                    if pass == PASSES {
+                        break;
+                    }
+                }
+                if moved.is_none() {
+                    settled = true;
+                    break;
+                }
+            }
+            let _ = settled;
+            view.positions[i] = x;
+            start = end;
+        }
+    }
+}
+
+/// The shape of a piece, looked up in this step's colliders.
+fn piece_shape<'a>(
+    piece: &'a Piece,
+    entries: &[Entry],
+    colliders: &'a ColliderSet,
+) -> Option<&'a dyn Shape> {
+    match &piece.kind {
+        PieceKind::Segment(s) => Some(s as &dyn Shape),
+        PieceKind::Whole => colliders
+            .get(entries[piece.entry as usize].handle)
+            .map(|c| c.shape()),
+        PieceKind::Part(k) => colliders
+            .get(entries[piece.entry as usize].handle)
+            .and_then(|c| c.shape().as_compound())
+            .and_then(|c| c.shapes().get(*k as usize))
+            .map(|(_, s)| s.as_ref()),
+    }
+}
+
+/// Resolves one particle against one piece moving from pose `p0` to `p1` over the substep,
+/// for the particle's motion `prev → x`. Returns the corrected position and the contact
+/// point (world), or `None` when the particle is clear.
+#[allow(clippy::too_many_arguments)]
+fn resolve(
+    shape: &dyn Shape,
+    segment: Option<&Segment>,
+    solid: bool,
+    p0: &Pose,
+    p1: &Pose,
+    prev: Vec2,
+    x: Vec2,
+    skin: f32,
+    mu: f32,
+) -> Option<(Vec2, Vec2)> {
+    // Work in the piece's frame: `l0 → l1` is the motion relative to the piece.
+    let l0 = p0.inverse_transform_point(prev);
+    let l1 = p1.inverse_transform_point(x);
+    let d = l1 - l0;
+    let tiny = skin * 1e-3;
+    let tangential = |n: Vec2| d - d.dot(n) * n;
+    // A crossing of the surface between the two ends (the sweep): a ray that starts
+    // outside hits at a positive time. Starting inside a solid shape gives time 0.
+    let crossing = if let Some(seg) = segment {
+        segment_crossing(seg, l0, l1, skin)
+    } else if d.length_squared() > tiny * tiny {
+        shape
+            .cast_local_ray_and_get_normal(&Ray::new(l0, d), 1.0, true)
+            .filter(|hit| hit.time_of_impact > 0.0 && hit.normal.is_finite())
+            .map(|hit| {
+                // Take the normal on the side the particle came from.
+                let n = if hit.normal.dot(d) > 0.0 {
+                    -hit.normal
+                } else {
+                    hit.normal
+                };
+                (hit.time_of_impact, n)
+            })
+    } else {
+        None
+    };
+    if let Some((toi, n)) = crossing {
+        let c = l0 + d * toi;
+        let rest = l1 - c;
+        let slide = rest - rest.dot(n) * n;
+        let out = c + n * skin + slide - mu * tangential(n);
+        return Some((p1.transform_point(out), p1.transform_point(c)));
+    }
+    let proj = shape.project_local_point(l1, false);
+    let to_surface = proj.point - l1;
+    let dist = to_surface.length();
+    if !dist.is_finite() {
+        return None;
+    }
+    if solid && proj.is_inside {
+        // Extraction: to the nearest surface point, `skin` outside.
+        let n = if dist > tiny {
+            to_surface / dist
+        } else {
+            (l1 - shape.compute_local_aabb().center())
+                .try_normalize()
+                .unwrap_or(Vec2::Y)
+        };
+        let out = proj.point + n * skin - mu * tangential(n);
+        return Some((p1.transform_point(out), p1.transform_point(proj.point)));
+    }
+    if dist < 0.5 * skin {
+        // Touching: keep the particle `skin` off the surface, on the side it came from.
+        let n = if dist > tiny {
+            -to_surface / dist
+        } else {
+            (l0 - proj.point).try_normalize().unwrap_or(Vec2::Y)
+        };
+        let friction = if d.dot(n) < 0.0 {
+            mu * tangential(n)
+        } else {
+            Vec2::ZERO
+        };
+        let out = proj.point + n * skin - friction;
+        return Some((p1.transform_point(out), p1.transform_point(proj.point)));
+    }
+    None
+}
+
+/// Where the motion `l0 → l1` crosses the segment: `(t, n)` with the crossing at
+/// `l0 + t·(l1 − l0)` and `n` the segment's normal on the side of `l0`.
+///
+/// A side-change test rather than a ray cast, with the segment extended by `skin` at both
+/// ends: a motion through the shared vertex of two segments of a polyline then counts as
+/// crossing both instead of slipping between them through round-off.
+fn segment_crossing(seg: &Segment, l0: Vec2, l1: Vec2, skin: f32) -> Option<(f32, Vec2)> {
+    let e = seg.b - seg.a;
+    let len2 = e.length_squared();
+    if len2 <= 0.0 {
+        return None;
+    }
+    let n = e.perp() / len2.sqrt();
+    let (s0, s1) = ((l0 - seg.a).dot(n), (l1 - seg.a).dot(n));
+    // Strictly from one side to the other (or onto the segment).
+    if s0 == 0.0 || (s0 > 0.0) == (s1 > 0.0) && s1 != 0.0 {
+        return None;
+    }
+    let t = (s0 / (s0 - s1)).clamp(0.0, 1.0);
+    let c = l0 + (l1 - l0) * t;
+    let u = (c - seg.a).dot(e) / len2;
+    let margin = skin / len2.sqrt();
+    if u < -margin || u > 1.0 + margin {
+        return None;
+    }
+    Some((t, if s0 > 0.0 { n } else { -n }))
+}
+
+/// Rows of virtual particles per side of the tabulated range.
+const TABLE_SIZE: usize = 64;
+/// Horizontal offsets of the virtual lattice averaged over.
+const TABLE_OFFSETS: usize = 8;
+
+/// The kernel sums of a solid's virtual particles as a function of the distance `d` from
+/// the surface, tabulated over `[0, h]` for [`BoundarySample`].
+///
+/// The solid is filled with a square lattice at the rest spacing `s`, its first row `s/2`
+/// beyond the surface: a particle `s/2` off the surface then sees the neighbourhood it
+/// would have inside the liquid, so it rests there, and a body displaces exactly its own
+/// area. Sums are averaged over the lattice's offset along the surface.
+#[derive(Debug, Clone, Default)]
+struct BoundaryTable {
+    h: f32,
+    spacing: f32,
+    rows: Vec<BoundarySample>,
+}
+
+impl BoundaryTable {
+    fn new(h: f32, spacing: f32) -> Self {
+        let mut rows = Vec::with_capacity(TABLE_SIZE + 1);
+        let reach = (h / spacing).ceil() as i32 + 1;
+        for t in 0..=TABLE_SIZE {
+            let d = h * t as f32 / TABLE_SIZE as f32;
+            let mut s = BoundarySample::NONE;
+            for o in 0..TABLE_OFFSETS {
+                let u = o as f32 / TABLE_OFFSETS as f32;
+                for row in 0..reach {
+                    let y = d + spacing * (0.5 + row as f32);
+                    for col in -reach..=reach {
+                        let x = spacing * (col as f32 + u);
+                        let r = (x * x + y * y).sqrt();
+                        if r >= h {
+                            continue;
+                        }
+                        let a = 1.0 - r / h;
+                        let cos = y / r;
+                        s.rho += a * a;
+                        s.near += a * a * a;
+                        s.sum_a += a;
+                        s.sum_a4 += a * a * a * a;
+                        s.count += 1.0;
+                        s.push += a * cos;
+                        s.near_push += a * a * cos;
+                    }
+                }
+            }
+            let w = 1.0 / TABLE_OFFSETS as f32;
+            for v in [
+                &mut s.rho,
+                &mut s.near,
+                &mut s.sum_a,
+                &mut s.sum_a4,
+                &mut s.count,
+                &mut s.push,
+                &mut s.near_push,
+            ] {
+                *v *= w;
+            }
+            rows.push(s);
+        }
+        Self { h, spacing, rows }
+    }
+
+    /// The sums at distance `d` (linear interpolation; zero at and beyond `h`).
+    fn sample(&self, d: f32) -> BoundarySample {
+        let t = (d / self.h).clamp(0.0, 1.0) * TABLE_SIZE as f32;
+        let k = (t as usize).min(TABLE_SIZE - 1);
+        let f = t - k as f32;
+        let (a, b) = (&self.rows[k], &self.rows[k + 1]);
+        let mix = |x: f32, y: f32| x + (y - x) * f;
+        BoundarySample {
+            rho: mix(a.rho, b.rho),
+            near: mix(a.near, b.near),
+            sum_a: mix(a.sum_a, b.sum_a),
+            sum_a4: mix(a.sum_a4, b.sum_a4),
+            count: mix(a.count, b.count),
+            push: mix(a.push, b.push),
+            near_push: mix(a.near_push, b.near_push),
+            normal: Vec2::ZERO,
+        }
+    }
+}

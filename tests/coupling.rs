@@ -1,0 +1,649 @@
+//! rapier coupling: colliders as geometry, impulses back to bodies, the hard cases.
+#![cfg(feature = "rapier")]
+
+use rapier2d::prelude::*;
+use sph2d::coupling::{CouplingParams, RapierCoupling, SkipReason};
+use sph2d::glam::Vec2;
+use sph2d::{Container, FluidParams, FluidWorld};
+
+const DT: f32 = 1.0 / 60.0;
+
+/// A rapier world, a liquid and the coupling, stepped in the documented order.
+struct Scene {
+    physics: PhysicsWorld,
+    fluid: FluidWorld,
+    coupling: RapierCoupling,
+}
+
+impl Scene {
+    fn new(fluid: FluidWorld) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.integration_parameters.dt = DT;
+        physics.gravity = fluid.params().gravity;
+        Self {
+            physics,
+            fluid,
+            coupling: RapierCoupling::new(CouplingParams::default()).unwrap(),
+        }
+    }
+
+    /// One frame: bodies first, then the liquid against their new poses.
+    fn step(&mut self) {
+        self.physics.step();
+        let p = &mut self.physics;
+        self.coupling
+            .step(&mut self.fluid, DT, &mut p.bodies, &p.colliders)
+            .unwrap();
+        let n = self.fluid.particles().len();
+        let pos = self.fluid.particles().positions();
+        assert!(pos.iter().all(|x| x.is_finite()), "non-finite position");
+        assert_eq!(pos.len(), n);
+    }
+
+    fn fixed(&mut self, collider: ColliderBuilder) -> ColliderHandle {
+        self.physics.colliders.insert(collider)
+    }
+
+    fn body(&mut self, body: RigidBodyBuilder, collider: ColliderBuilder) -> RigidBodyHandle {
+        let b = self.physics.bodies.insert(body);
+        let p = &mut self.physics;
+        p.colliders.insert_with_parent(collider, b, &mut p.bodies);
+        b
+    }
+
+    /// How deep the deepest particle is inside any solid collider (0 when none is).
+    fn max_penetration(&self) -> f32 {
+        let mut worst = 0.0f32;
+        for (_, c) in self.physics.colliders.iter() {
+            if c.is_sensor() || c.shape().as_polyline().is_some() {
+                continue;
+            }
+            for &x in self.fluid.particles().positions() {
+                let proj = c.shape().project_point(c.position(), x, false);
+                if proj.is_inside {
+                    worst = worst.max((proj.point - x).length());
+                }
+            }
+        }
+        worst
+    }
+}
+
+fn params() -> FluidParams {
+    FluidParams::default()
+}
+
+/// A pool of water `depth` deep in a tank `width` wide (walls from the container).
+fn pool(width: f32, depth: f32) -> FluidWorld {
+    let p = params();
+    let s = p.rest_spacing();
+    let tank = Container::aabb(Vec2::ZERO, Vec2::new(width, 4.0))
+        .unwrap()
+        .with_friction(0.1)
+        .unwrap();
+    let mut w = FluidWorld::new(p, tank).unwrap();
+    w.particles_mut()
+        .spawn_block(Vec2::splat(0.5 * s), Vec2::new(width - 0.5 * s, depth), s)
+        .unwrap();
+    w
+}
+
+/// Mean height of the free surface away from `x_avoid ± half`: the top particle of each
+/// column of width `h`, plus half a spacing.
+fn surface_height(fluid: &FluidWorld, x_avoid: f32, half: f32) -> f32 {
+    let h = fluid.params().interaction_radius;
+    let mut tops: std::collections::BTreeMap<i32, f32> = Default::default();
+    for &x in fluid.particles().positions() {
+        if (x.x - x_avoid).abs() < half + 2.0 * h {
+            continue;
+        }
+        let k = (x.x / h).floor() as i32;
+        let t = tops.entry(k).or_insert(f32::MIN);
+        *t = t.max(x.y);
+    }
+    let mean = tops.values().sum::<f32>() / tops.len() as f32;
+    mean + 0.5 * fluid.params().rest_spacing()
+}
+
+/// Archimedes: a box of density `ratio·ρ` floats with `ratio` of its height under the
+/// free surface. Measured at the defaults (4 substeps, 1 iteration): 0.30, 0.55 and 0.85
+/// for ratios 0.3, 0.5 and 0.7. Deeper boxes sit too deep because a settled Clavet liquid
+/// packs into a lattice that carries some shear, so its pressure under a body is not quite
+/// hydrostatic; the error depends on the solver settings (see `CouplingParams`). The
+/// tolerance is 0.16 of the height.
+#[test]
+fn floating_box_submerges_by_its_density_ratio() {
+    let mut results = Vec::new();
+    for ratio in [0.3f32, 0.5, 0.7] {
+        let mut scene = Scene::new(pool(3.0, 0.6));
+        for _ in 0..60 {
+            scene.step();
+        }
+        let (hx, hy) = (0.25, 0.15);
+        let b = scene.body(
+            RigidBodyBuilder::dynamic()
+                .translation(Vec2::new(1.5, 0.6 + hy + 0.05))
+                .lock_rotations(),
+            ColliderBuilder::cuboid(hx, hy).density(1000.0 * ratio),
+        );
+        let (mut y, mut surface) = (0.0, 0.0);
+        for f in 0..480 {
+            scene.step();
+            if f >= 360 {
+                y += scene.physics.bodies[b].translation().y / 120.0;
+                surface += surface_height(&scene.fluid, 1.5, hx) / 120.0;
+            }
+        }
+        let submerged = ((surface - (y - hy)) / (2.0 * hy)).clamp(0.0, 1.0);
+        eprintln!("density ratio {ratio}: submerged fraction {submerged:.3}, surface {surface:.3}, box centre {y:.3}");
+        results.push((ratio, submerged));
+        assert!(
+            scene.physics.bodies[b].linvel().length() < 0.2,
+            "box still moving: {:?}",
+            scene.physics.bodies[b].linvel()
+        );
+    }
+    for (ratio, submerged) in results {
+        assert!(
+            (submerged - ratio).abs() < 0.16,
+            "density ratio {ratio}: submerged fraction {submerged}"
+        );
+    }
+}
+
+#[test]
+fn heavy_box_sinks_and_light_box_floats() {
+    let mut scene = Scene::new(pool(2.0, 0.6));
+    for _ in 0..60 {
+        scene.step();
+    }
+    let heavy = scene.body(
+        RigidBodyBuilder::dynamic().translation(Vec2::new(0.6, 0.9)),
+        ColliderBuilder::cuboid(0.1, 0.1).density(3000.0),
+    );
+    let light = scene.body(
+        RigidBodyBuilder::dynamic().translation(Vec2::new(1.4, 0.9)),
+        ColliderBuilder::ball(0.1).density(300.0),
+    );
+    for _ in 0..300 {
+        scene.step();
+    }
+    let yh = scene.physics.bodies[heavy].translation().y;
+    let yl = scene.physics.bodies[light].translation().y;
+    assert!(yh < 0.2, "heavy box should rest on the floor, at {yh}");
+    assert!(yl > 0.5, "light ball should float, at {yl}");
+    assert!(scene.max_penetration() < 0.05 * params().interaction_radius);
+}
+
+#[test]
+fn impulses_have_the_right_sign() {
+    // A jet moving +x hits a free box: the box is pushed +x; the liquid loses x-momentum.
+    let p = FluidParams {
+        gravity: Vec2::ZERO,
+        ..params()
+    };
+    let s = p.rest_spacing();
+    let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+    let ids = fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(-0.5, -0.1), Vec2::new(-0.2, 0.1), s)
+        .unwrap();
+    for i in ids {
+        fluid.particles_mut().velocities_mut()[i] = Vec2::new(3.0, 0.0);
+    }
+    let mut scene = Scene::new(fluid);
+    scene.physics.gravity = Vec2::ZERO;
+    let b = scene.body(
+        RigidBodyBuilder::dynamic().translation(Vec2::new(0.2, 0.0)),
+        ColliderBuilder::cuboid(0.1, 0.2).density(500.0),
+    );
+    let momentum = |f: &FluidWorld| f.particles().velocities().iter().map(|v| v.x).sum::<f32>();
+    let before = momentum(&scene.fluid);
+    let mut total = Vec2::ZERO;
+    for _ in 0..30 {
+        scene.step();
+        total += scene.coupling.report().impulse;
+    }
+    let v = scene.physics.bodies[b].linvel();
+    assert!(v.x > 0.1, "box should be pushed +x, has {v:?}");
+    assert!(total.x > 0.0);
+    assert!(
+        momentum(&scene.fluid) < before,
+        "the liquid must lose x-momentum"
+    );
+}
+
+#[test]
+fn thin_walls_stop_particles_faster_than_h_per_substep() {
+    let p = FluidParams {
+        gravity: Vec2::ZERO,
+        ..params()
+    };
+    let h = p.interaction_radius;
+    let s = p.rest_spacing();
+    let thickness = 0.05 * h;
+    let speed = 3.0 * h * 240.0; // three radii per substep (1/240 s)
+                                 // A closed box, so the splash cannot go round the ends of the walls.
+    let tank = Container::aabb(Vec2::new(-0.8, -0.5), Vec2::new(0.8, 0.5)).unwrap();
+    let mut fluid = FluidWorld::new(p, tank.clone()).unwrap();
+    let ids = fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(-0.6, -0.3), Vec2::new(-0.3, 0.3), s)
+        .unwrap();
+    for i in ids {
+        fluid.particles_mut().velocities_mut()[i] = Vec2::new(speed, 0.0);
+    }
+    let mut scene = Scene::new(fluid);
+    scene.physics.gravity = Vec2::ZERO;
+    // A thin box wall at x = 0 and, behind it, a polyline wall at x = 0.3 (a curve: no inside).
+    scene.fixed(ColliderBuilder::cuboid(0.5 * thickness, 1.0));
+    scene.fixed(ColliderBuilder::polyline(
+        vec![Vec2::new(0.3, -1.0), Vec2::new(0.3, 1.0)],
+        None,
+    ));
+    for _ in 0..60 {
+        scene.step();
+        let crossed = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| x.x > -0.5 * thickness)
+            .count();
+        assert_eq!(crossed, 0, "{crossed} particles crossed the thin wall");
+    }
+    // Now from the other side: particles between the walls thrown at the polyline.
+    let mut scene2 = {
+        let p = FluidParams {
+            gravity: Vec2::ZERO,
+            ..params()
+        };
+        let mut fluid = FluidWorld::new(p, tank).unwrap();
+        let ids = fluid
+            .particles_mut()
+            .spawn_block(Vec2::new(0.05, -0.3), Vec2::new(0.2, 0.3), s)
+            .unwrap();
+        for i in ids {
+            fluid.particles_mut().velocities_mut()[i] = Vec2::new(speed, 0.0);
+        }
+        Scene::new(fluid)
+    };
+    scene2.physics.gravity = Vec2::ZERO;
+    scene2.fixed(ColliderBuilder::polyline(
+        vec![Vec2::new(0.3, -1.0), Vec2::new(0.3, 1.0)],
+        None,
+    ));
+    for _ in 0..60 {
+        scene2.step();
+        let crossed = scene2
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| x.x > 0.3)
+            .count();
+        assert_eq!(crossed, 0, "{crossed} particles crossed the polyline");
+    }
+}
+
+#[test]
+fn fast_kinematic_paddle_sweeps_through_liquid() {
+    let mut scene = Scene::new(pool(2.0, 0.5));
+    let h = params().interaction_radius;
+    let paddle = scene.body(
+        RigidBodyBuilder::kinematic_position_based().translation(Vec2::new(0.2, 0.3)),
+        ColliderBuilder::cuboid(0.05 * h, 0.25),
+    );
+    let n = scene.fluid.particles().len();
+    // 6 m/s: 0.1 m per frame, more than h per frame and a quarter of h per substep.
+    for frame in 0..120 {
+        let t = frame as f32 * DT;
+        let x = 1.0 + 0.8 * (t * 7.5).sin();
+        scene.physics.bodies[paddle].set_next_kinematic_translation(Vec2::new(x, 0.3));
+        scene.step();
+        assert!(scene.max_penetration() < 0.05 * h, "frame {frame}");
+    }
+    assert_eq!(scene.fluid.particles().len(), n);
+    let vmax = scene
+        .fluid
+        .particles()
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0, f32::max);
+    assert!(vmax < 30.0, "paddle blew the liquid apart: {vmax} m/s");
+}
+
+#[test]
+fn particles_spawned_inside_a_body_are_pushed_out_gently() {
+    let mut scene = Scene::new(pool(2.0, 0.4));
+    scene.fixed(ColliderBuilder::cuboid(0.3, 0.15).translation(Vec2::new(1.0, 0.2)));
+    let h = params().interaction_radius;
+    assert!(
+        scene.max_penetration() > h,
+        "the scene should start with particles inside"
+    );
+    for _ in 0..30 {
+        scene.step();
+    }
+    assert!(scene.max_penetration() < 0.05 * h);
+    let vmax = scene
+        .fluid
+        .particles()
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0, f32::max);
+    assert!(vmax < 10.0, "extraction exploded: {vmax} m/s");
+}
+
+#[test]
+fn a_body_removed_mid_simulation_is_tolerated() {
+    let mut scene = Scene::new(pool(2.0, 0.5));
+    let b = scene.body(
+        RigidBodyBuilder::dynamic().translation(Vec2::new(1.0, 0.7)),
+        ColliderBuilder::ball(0.15).density(400.0),
+    );
+    for _ in 0..60 {
+        scene.step();
+    }
+    assert!(scene.coupling.report().colliders >= 1);
+    scene.physics.remove_body_with_colliders(b, true);
+    for _ in 0..60 {
+        scene.step();
+    }
+    assert_eq!(scene.coupling.report().colliders, 0);
+}
+
+/// Every particle above the floor curve `floor(x)`, allowing `tol`.
+fn all_above(fluid: &FluidWorld, floor: impl Fn(f32) -> f32, tol: f32) -> Result<(), String> {
+    for (i, x) in fluid.particles().positions().iter().enumerate() {
+        if x.y < floor(x.x) - tol {
+            return Err(format!(
+                "particle {i} at {x} is below the floor {}",
+                floor(x.x)
+            ));
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn liquid_rests_on_heightfield_and_polyline_floors() {
+    for kind in ["heightfield", "polyline"] {
+        let p = params();
+        let s = p.rest_spacing();
+        // No container floor: only the rapier floor holds the liquid (side walls keep it).
+        let walls = Container::unbounded()
+            .with_half_plane(sph2d::HalfPlane::new(Vec2::new(-1.0, 0.0), Vec2::X).unwrap())
+            .with_half_plane(sph2d::HalfPlane::new(Vec2::new(1.0, 0.0), -Vec2::X).unwrap());
+        let mut fluid = FluidWorld::new(p, walls).unwrap();
+        fluid
+            .particles_mut()
+            .spawn_block(Vec2::new(-0.9, 0.4), Vec2::new(0.9, 0.8), s)
+            .unwrap();
+        let mut scene = Scene::new(fluid);
+        // A wavy floor y = 0.1·sin(3x) over [-1, 1].
+        let floor = |x: f32| 0.1 * (3.0 * x.clamp(-1.0, 1.0)).sin();
+        // The floor reaches under the side walls, as a level's floor would.
+        let xs: Vec<f32> = (0..=48).map(|k| -1.2 + k as f32 * 0.05).collect();
+        match kind {
+            "heightfield" => {
+                let heights: Vec<f32> = xs.iter().map(|&x| floor(x)).collect();
+                scene.fixed(ColliderBuilder::heightfield(heights, Vec2::new(2.4, 1.0)));
+            }
+            _ => {
+                let pts = xs.iter().map(|&x| Vec2::new(x, floor(x))).collect();
+                scene.fixed(ColliderBuilder::polyline(pts, None));
+            }
+        }
+        // Piecewise-linear floor as the colliders see it.
+        let lin = |x: f32| {
+            let k = (((x + 1.2) / 0.05).floor() as usize).min(47);
+            let (x0, x1) = (xs[k], xs[k + 1]);
+            let t = (x - x0) / (x1 - x0);
+            floor(x0) * (1.0 - t) + floor(x1) * t
+        };
+        for frame in 0..240 {
+            scene.step();
+            if let Err(e) = all_above(&scene.fluid, lin, 1e-3) {
+                panic!("{kind}, frame {frame}: {e}");
+            }
+        }
+    }
+}
+
+#[test]
+fn sharp_corner_of_a_segment_container_does_not_leak() {
+    // A V of two segments at 20° to each other: the container is only the polyline.
+    let p = params();
+    let s = p.rest_spacing();
+    let half = 10f32.to_radians();
+    let (l, r) = (
+        Vec2::new(-half.sin(), half.cos()) * 1.5,
+        Vec2::new(half.sin(), half.cos()) * 1.5,
+    );
+    let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+    fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(-0.12, 0.9), Vec2::new(0.12, 1.3), s)
+        .unwrap();
+    let n = fluid.particles().len();
+    let mut scene = Scene::new(fluid);
+    scene.fixed(ColliderBuilder::polyline(vec![l, Vec2::ZERO, r], None));
+    let inside_v = |x: Vec2| x.x.abs() <= x.y * half.tan() + 1e-3;
+    for frame in 0..300 {
+        scene.step();
+        let out = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| !inside_v(**x))
+            .count();
+        let bad: Vec<_> = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| !inside_v(**x))
+            .collect();
+        assert_eq!(
+            out, 0,
+            "frame {frame}: {out} particles leaked out of the V: {bad:?}"
+        );
+    }
+    assert_eq!(scene.fluid.particles().len(), n);
+}
+
+#[test]
+fn concave_compound_container_holds_liquid() {
+    // A U of three boxes in one compound collider on a fixed body.
+    let p = params();
+    let s = p.rest_spacing();
+    let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+    fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(-0.4, 0.1), Vec2::new(0.4, 0.6), s)
+        .unwrap();
+    let mut scene = Scene::new(fluid);
+    let wall = SharedShape::cuboid(0.05, 0.5);
+    let floor = SharedShape::cuboid(0.55, 0.05);
+    scene.fixed(ColliderBuilder::compound(vec![
+        (Pose::translation(-0.5, 0.5), wall.clone()),
+        (Pose::translation(0.5, 0.5), wall),
+        (Pose::translation(0.0, 0.0), floor),
+    ]));
+    for _ in 0..240 {
+        scene.step();
+    }
+    let pos = scene.fluid.particles().positions();
+    assert!(pos.iter().all(|x| x.x.abs() < 0.45 + 0.01 && x.y > 0.04));
+    assert!(scene.max_penetration() < 0.05 * params().interaction_radius);
+}
+
+#[test]
+fn a_floating_body_at_rest_stays_at_rest() {
+    let mut scene = Scene::new(pool(2.0, 0.6));
+    for _ in 0..60 {
+        scene.step();
+    }
+    let b = scene.body(
+        RigidBodyBuilder::dynamic()
+            .translation(Vec2::new(1.0, 0.65))
+            .lock_rotations(),
+        ColliderBuilder::cuboid(0.2, 0.1).density(500.0),
+    );
+    for _ in 0..300 {
+        scene.step();
+    }
+    // Over the next 5 s: no drift, and the jitter of the contacts does not grow (no energy
+    // gain): mean squared speed of the second half no more than that of the first.
+    // The contacts make the body buzz at the frame rate (about 0.1 m/s for this 40 kg/m
+    // box, a millimetre of motion), but it must stay put.
+    let y0 = scene.physics.bodies[b].translation();
+    let mut energy = [0.0f32; 2];
+    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+    for frame in 0..300 {
+        scene.step();
+        let body = &scene.physics.bodies[b];
+        energy[frame / 150] += body.linvel().length_squared() / 150.0;
+        lo = lo.min(body.translation());
+        hi = hi.max(body.translation());
+    }
+    let y1 = scene.physics.bodies[b].translation();
+    let rms = [energy[0].sqrt(), energy[1].sqrt()];
+    eprintln!(
+        "drift over 5 s: {:?}, range {:?}, rms speed {rms:?}",
+        y1 - y0,
+        hi - lo
+    );
+    assert!((y1 - y0).length() < 0.005, "drifted by {:?}", y1 - y0);
+    assert!(
+        (hi - lo).max_element() < 0.01,
+        "wandered over {:?}",
+        hi - lo
+    );
+    assert!(rms[1] < 0.2, "body not at rest: rms speed {} m/s", rms[1]);
+    assert!(rms[1] <= 1.2 * rms[0] + 0.005, "jitter grows: {rms:?}");
+}
+
+#[test]
+fn bad_colliders_are_skipped_and_reported() {
+    let mut scene = Scene::new(pool(1.0, 0.3));
+    let nan = scene.fixed(ColliderBuilder::ball(0.1).translation(Vec2::new(f32::NAN, 0.1)));
+    let zero = scene.fixed(ColliderBuilder::ball(0.0).translation(Vec2::new(0.5, 0.1)));
+    let sensor = scene.fixed(
+        ColliderBuilder::cuboid(0.2, 0.2)
+            .translation(Vec2::new(0.5, 0.1))
+            .sensor(true),
+    );
+    // Filtered out by collision groups.
+    let params = CouplingParams {
+        groups: InteractionGroups::new(Group::GROUP_1, Group::GROUP_1, InteractionTestMode::And),
+        ..Default::default()
+    };
+    scene.coupling.set_params(params).unwrap();
+    scene.fixed(
+        ColliderBuilder::cuboid(0.2, 0.2)
+            .translation(Vec2::new(0.5, 0.1))
+            .collision_groups(InteractionGroups::new(
+                Group::GROUP_2,
+                Group::GROUP_2,
+                InteractionTestMode::And,
+            )),
+    );
+    let _ = sensor;
+    // rapier itself may reject a NaN pose in its own step; the coupling is called alone.
+    let p = &mut scene.physics;
+    let report = scene
+        .coupling
+        .step(&mut scene.fluid, DT, &mut p.bodies, &p.colliders)
+        .unwrap()
+        .clone();
+    let reasons: Vec<_> = report
+        .skipped
+        .iter()
+        .map(|s| (s.handle, s.reason))
+        .collect();
+    assert!(
+        reasons.contains(&(nan, SkipReason::NonFinitePose)),
+        "{reasons:?}"
+    );
+    assert!(
+        reasons.contains(&(zero, SkipReason::DegenerateShape)),
+        "{reasons:?}"
+    );
+    assert_eq!(
+        report.colliders, 0,
+        "sensor and filtered colliders must not collide"
+    );
+    assert!(scene
+        .fluid
+        .particles()
+        .positions()
+        .iter()
+        .all(|x| x.is_finite()));
+}
+
+#[test]
+fn bad_coupling_params_are_rejected() {
+    for bad in [
+        CouplingParams {
+            liquid_density: 0.0,
+            ..Default::default()
+        },
+        CouplingParams {
+            liquid_density: f32::NAN,
+            ..Default::default()
+        },
+        CouplingParams {
+            friction: 1.5,
+            ..Default::default()
+        },
+        CouplingParams {
+            skin: 0.0,
+            ..Default::default()
+        },
+    ] {
+        assert!(RapierCoupling::new(bad).is_err(), "{bad:?}");
+    }
+}
+
+#[test]
+fn broad_phase_path_matches_the_full_scan() {
+    let run = |broad: bool| {
+        let mut scene = Scene::new(pool(2.0, 0.5));
+        scene.body(
+            RigidBodyBuilder::dynamic().translation(Vec2::new(1.0, 0.7)),
+            ColliderBuilder::cuboid(0.15, 0.1).density(500.0),
+        );
+        // Far away: must not be visited by the broad-phase path.
+        for k in 0..20 {
+            scene.fixed(ColliderBuilder::ball(0.1).translation(Vec2::new(50.0 + k as f32, 50.0)));
+        }
+        for _ in 0..60 {
+            scene.physics.step();
+            let p = &mut scene.physics;
+            if broad {
+                scene
+                    .coupling
+                    .step_with_broad_phase(
+                        &mut scene.fluid,
+                        DT,
+                        &mut p.bodies,
+                        &p.colliders,
+                        &p.broad_phase,
+                    )
+                    .unwrap();
+            } else {
+                scene
+                    .coupling
+                    .step(&mut scene.fluid, DT, &mut p.bodies, &p.colliders)
+                    .unwrap();
+            }
+        }
+        scene.fluid.particles().positions().to_vec()
+    };
+    assert_eq!(run(false), run(true));
+}
