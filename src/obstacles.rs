@@ -6,7 +6,7 @@ use glam::Vec2;
 
 use crate::grid::SpatialHash;
 use crate::params::FluidParams;
-use crate::step::BoundarySample;
+use crate::step::Boundary;
 
 /// What an [`Obstacles`] hook sees of one substep, after the relaxation moved the
 /// particles to their predicted positions and before the container walls are applied.
@@ -31,14 +31,14 @@ pub struct SubstepView<'a> {
     pub index: u32,
     /// Substeps in this frame.
     pub count: u32,
-    /// How far the boundary density of this substep (see [`BoundaryView`]) pushed each
-    /// particle away from the solids; empty when [`Obstacles::boundary`] returned `false`.
-    /// Unit: m.
-    pub boundary_push: &'a [Vec2],
+    /// This substep's boundary samples and how far they pushed each particle away from the
+    /// solids ([`Boundary::push`]); `None` without boundary density this substep.
+    pub boundary: Option<&'a Boundary>,
 }
 
 /// What an [`Obstacles`] hook sees before the relaxation of a substep, to report the solid
-/// surfaces near each particle (boundary density, see [`BoundarySample`]).
+/// surfaces near each particle (boundary density, see
+/// [`BoundarySample`](crate::step::BoundarySample)).
 pub struct BoundaryView<'a> {
     /// Predicted positions (the relaxation starts from these). Unit: m.
     pub positions: &'a [Vec2],
@@ -52,9 +52,10 @@ pub struct BoundaryView<'a> {
     pub index: u32,
     /// Substeps in this frame.
     pub count: u32,
-    /// One sample per particle, all [`BoundarySample::NONE`] on entry: fill those of the
-    /// particles within `h` of a solid.
-    pub samples: &'a mut [BoundarySample],
+    /// Empty on entry: [`set`](Boundary::set) a
+    /// [`BoundarySample`](crate::step::BoundarySample) for each particle within
+    /// `h` of a solid.
+    pub boundary: &'a mut Boundary,
 }
 
 /// Collision geometry resolved in every substep of [`FluidWorld::step_with`]
@@ -69,12 +70,11 @@ pub trait Obstacles {
         false
     }
 
-    /// Before the relaxation, when [`wants_boundary`](Self::wants_boundary): fills the boundary samples of particles near solid surfaces
-    /// and returns `true`, or returns `false` (the default) for no boundary density. Used
-    /// with [`Relaxation::Jacobi`](crate::Relaxation::Jacobi) only.
-    fn boundary(&mut self, view: BoundaryView<'_>) -> bool {
+    /// Before the relaxation, when [`wants_boundary`](Self::wants_boundary): sets the
+    /// boundary samples of the particles near solid surfaces. Used with
+    /// [`Relaxation::Jacobi`](crate::Relaxation::Jacobi) only.
+    fn boundary(&mut self, view: BoundaryView<'_>) {
         let _ = view;
-        false
     }
 
     /// Resolves collisions of the particles with this geometry for one substep.

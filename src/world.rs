@@ -13,7 +13,7 @@ use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
 use crate::params::{FluidParams, Relaxation};
 use crate::particles::Particles;
 use crate::step;
-use crate::step::BoundarySample;
+use crate::step::Boundary;
 
 /// Smallest accepted frame time. Below it `Δx/Δt` loses the velocity to f32 round-off.
 /// Unit: s.
@@ -125,9 +125,8 @@ pub struct FluidWorld {
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
     relax_coeffs: Vec<[f32; 3]>,
-    /// Boundary samples and pushes; allocated only when an obstacle hook uses them.
-    boundary: Vec<BoundarySample>,
-    boundary_push: Vec<Vec2>,
+    /// Boundary samples; allocated only when an obstacle hook uses them.
+    boundary: Boundary,
     stats: StepStats,
     substeps_run: u64,
 }
@@ -147,8 +146,7 @@ impl FluidWorld {
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
             relax_coeffs: Vec::new(),
-            boundary: Vec::new(),
-            boundary_push: Vec::new(),
+            boundary: Boundary::new(),
             stats: StepStats::default(),
             substeps_run: 0,
         })
@@ -210,8 +208,7 @@ impl FluidWorld {
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
             + (p.density.capacity() + p.near_density.capacity()) * 4
             + self.relax_coeffs.capacity() * 12
-            + self.boundary.capacity() * std::mem::size_of::<BoundarySample>()
-            + self.boundary_push.capacity() * v2
+            + self.boundary.heap_bytes()
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
     }
@@ -299,7 +296,7 @@ impl FluidWorld {
         let particles = &mut self.particles;
         let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
         let relax_coeffs = &mut self.relax_coeffs;
-        let (boundary, boundary_push) = (&mut self.boundary, &mut self.boundary_push);
+        let boundary = &mut self.boundary;
         scratch.resize(particles.len(), Vec2::ZERO);
 
         timed(stats, Stage::Hash, || {
@@ -342,22 +339,18 @@ impl FluidWorld {
             params.relaxation,
         ) {
             timed(stats, Stage::Obstacles, || {
-                boundary.clear();
-                boundary.resize(particles.len(), BoundarySample::NONE);
-                use_boundary = hook.boundary(BoundaryView {
+                boundary.begin(particles.len());
+                hook.boundary(BoundaryView {
                     positions: &particles.pos,
                     previous: &particles.prev,
                     grid,
                     params,
                     index: *index,
                     count: *count,
-                    samples: boundary,
+                    boundary,
                 });
-                boundary_push.clear();
-                if use_boundary {
-                    boundary_push.resize(particles.len(), Vec2::ZERO);
-                }
             });
+            use_boundary = true;
         }
         timed(stats, Stage::Relax, || match params.relaxation {
             Relaxation::Jacobi if use_boundary => step::relax_jacobi_with_boundary(
@@ -368,7 +361,6 @@ impl FluidWorld {
                 scratch,
                 relax_coeffs,
                 boundary,
-                boundary_push,
             ),
             Relaxation::Jacobi => {
                 step::relax_jacobi(particles, neighbors, params, dt, scratch, relax_coeffs)
@@ -385,7 +377,7 @@ impl FluidWorld {
                     dt,
                     index,
                     count,
-                    boundary_push,
+                    boundary: use_boundary.then_some(&*boundary),
                 })
             });
         }

@@ -647,3 +647,49 @@ fn broad_phase_path_matches_the_full_scan() {
     };
     assert_eq!(run(false), run(true));
 }
+
+/// Mean height above `y = 0` of the particles in the lowest layer of a pool resting on a
+/// fixed box floor, with or without boundary density.
+fn bottom_layer_height(boundary_density: bool) -> f32 {
+    let p = params();
+    let s = p.rest_spacing();
+    let walls = Container::unbounded()
+        .with_half_plane(sph2d::HalfPlane::new(Vec2::new(0.0, 0.0), Vec2::X).unwrap())
+        .with_half_plane(sph2d::HalfPlane::new(Vec2::new(1.0, 0.0), -Vec2::X).unwrap());
+    let mut fluid = FluidWorld::new(p, walls).unwrap();
+    fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(0.5 * s, 0.5 * s), Vec2::new(1.0, 0.3), s)
+        .unwrap();
+    let mut scene = Scene::new(fluid);
+    scene
+        .coupling
+        .set_params(CouplingParams {
+            boundary_density,
+            ..Default::default()
+        })
+        .unwrap();
+    scene.fixed(ColliderBuilder::cuboid(1.0, 0.1).translation(Vec2::new(0.5, -0.1)));
+    for _ in 0..240 {
+        scene.step();
+    }
+    let pos = scene.fluid.particles().positions();
+    let lowest: Vec<f32> = pos.iter().map(|x| x.y).filter(|&y| y < 0.5 * s).collect();
+    lowest.iter().sum::<f32>() / lowest.len() as f32
+}
+
+#[test]
+fn boundary_density_keeps_particles_half_a_spacing_off_a_body() {
+    let s = params().rest_spacing();
+    let with = bottom_layer_height(true);
+    let without = bottom_layer_height(false);
+    eprintln!(
+        "bottom layer at {:.3}·s with boundary density, {:.3}·s without",
+        with / s,
+        without / s
+    );
+    // The virtual particles' first row is s/2 inside the solid: the liquid's first layer
+    // rests about s/2 above the surface, as it would above another layer of liquid.
+    assert!((with / s - 0.5).abs() < 0.2, "{}·s", with / s);
+    assert!(without < 0.5 * with, "{without} vs {with}");
+}

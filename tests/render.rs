@@ -588,3 +588,77 @@ fn vulkan_and_gl_agree() {
         );
     }
 }
+
+#[test]
+fn shapes_cover_their_area_in_world_space() {
+    let Some(gpu) = gpu() else { return };
+    let size = 64;
+    let mut shapes = render::ShapeRenderer::new(&gpu.device, FORMAT);
+    // A 1 × 0.5 rectangle in the lower left and a circle of radius 0.25 in the upper right.
+    shapes.polygon(
+        &[
+            Vec2::new(-0.75, -0.75),
+            Vec2::new(0.25, -0.75),
+            Vec2::new(0.25, -0.25),
+            Vec2::new(-0.75, -0.25),
+        ],
+        [1.0; 4],
+    );
+    shapes.circle(Vec2::new(0.5, 0.5), 0.25, [1.0; 4]);
+    // Bad input is skipped, not drawn and not a panic.
+    shapes.circle(Vec2::new(f32::NAN, 0.0), 0.25, [1.0; 4]);
+    shapes.line(Vec2::ZERO, Vec2::ZERO, 0.1, [1.0; 4]);
+    shapes.polygon(&[Vec2::ZERO, Vec2::X], [1.0; 4]);
+    shapes.prepare(&gpu.queue, &unit_camera()).unwrap();
+    let texture = create_target(
+        &gpu.device,
+        "target",
+        (size, size),
+        FORMAT,
+        wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+    );
+    let view = texture.create_view(&Default::default());
+    let mut encoder = gpu.device.create_command_encoder(&Default::default());
+    // Clear first: shapes draw over what is there.
+    encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+        label: None,
+        color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+            view: &view,
+            depth_slice: None,
+            resolve_target: None,
+            ops: wgpu::Operations {
+                load: wgpu::LoadOp::Clear(wgpu::Color::TRANSPARENT),
+                store: wgpu::StoreOp::Store,
+            },
+        })],
+        ..Default::default()
+    });
+    shapes.render(&mut encoder, &view);
+    gpu.queue.submit([encoder.finish()]);
+    let img = Image {
+        width: size,
+        height: size,
+        rgba: read_texture_rgba8(&gpu.device, &gpu.queue, &texture).unwrap(),
+    };
+    // World y is up, image y is down: the rectangle is at the bottom left.
+    let px = |x: f32, y: f32| {
+        (
+            ((x + 1.0) * 0.5 * size as f32) as u32,
+            ((1.0 - y) * 0.5 * size as f32) as u32,
+        )
+    };
+    let (x, y) = px(-0.25, -0.5);
+    assert!(img.covered(x, y), "rectangle centre not drawn");
+    let (x, y) = px(0.5, 0.5);
+    assert!(img.covered(x, y), "circle centre not drawn");
+    let (x, y) = px(-0.25, 0.5);
+    assert!(!img.covered(x, y), "drawn where nothing is");
+    let covered = img.rgba.chunks(4).filter(|p| p[3] >= 128).count() as f32;
+    let scale = (size as f32 / 2.0).powi(2);
+    let expected = (0.5 + std::f32::consts::PI * 0.0625) * scale;
+    eprintln!("shapes: {covered} px covered, {expected:.0} expected");
+    assert!(
+        (covered - expected).abs() < 0.03 * expected,
+        "{covered} px covered, {expected} expected"
+    );
+}

@@ -8,7 +8,9 @@ use std::mem::{align_of, offset_of, size_of};
 use naga::back::glsl;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use sph2d::render::uniforms::{CompositeUniforms, SplatUniforms};
-use sph2d::render::{TextUniforms, COMPOSITE_WGSL, SPLAT_WGSL, TEXT_WGSL};
+use sph2d::render::{
+    ShapeUniforms, TextUniforms, COMPOSITE_WGSL, SHAPES_WGSL, SPLAT_WGSL, TEXT_WGSL,
+};
 
 fn load(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(source)
@@ -29,7 +31,7 @@ fn every_shader_file_is_validated_here() {
     names.sort();
     assert_eq!(
         names,
-        ["composite.wgsl", "splat.wgsl", "text.wgsl"],
+        ["composite.wgsl", "shapes.wgsl", "splat.wgsl", "text.wgsl"],
         "a new shader needs its validation and layout tests here"
     );
 }
@@ -40,6 +42,7 @@ fn every_entry_point_translates_to_glsl_es_300() {
         ("splat", SPLAT_WGSL),
         ("composite", COMPOSITE_WGSL),
         ("text", TEXT_WGSL),
+        ("shapes", SHAPES_WGSL),
     ] {
         let (module, info) = load(name, source);
         assert!(
@@ -153,6 +156,18 @@ fn text_uniforms_match_wgsl() {
             ("cell", offset_of!(TextUniforms, cell)),
             ("_pad", offset_of!(TextUniforms, pad)),
             ("color", offset_of!(TextUniforms, color)),
+        ],
+    );
+}
+
+#[test]
+fn shape_uniforms_match_wgsl() {
+    assert_layout::<ShapeUniforms>(
+        SHAPES_WGSL,
+        "ShapeUniforms",
+        &[
+            ("center", offset_of!(ShapeUniforms, center)),
+            ("scale", offset_of!(ShapeUniforms, scale)),
         ],
     );
 }

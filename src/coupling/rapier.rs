@@ -14,7 +14,7 @@ use rapier2d::pipeline::QueryFilter;
 
 use crate::error::{check_range, Error};
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
-use crate::step::BoundarySample;
+use crate::step::{BoundarySample, MAX_DISPLACEMENT};
 use crate::world::FluidWorld;
 
 /// Passes over the shapes a particle touches. Extraction from one shape can push a particle
@@ -181,13 +181,9 @@ struct State {
     /// Per piece, its world pose at the start and at the end of the current substep.
     poses: Vec<(Pose, Pose)>,
     pairs: Vec<(u32, u32)>,
-    /// This substep's boundary samples: particle, entry, contact point (world).
-    touching: Vec<(u32, u32, Vec2)>,
-    /// Per particle: index into `touching`, or `u32::MAX`.
-    nearest: Vec<u32>,
-    /// Per particle: distance to the nearest surface found so far.
-    best: Vec<f32>,
     table: BoundaryTable,
+    /// Longest particle motion of this substep before the relaxation, when known.
+    travel: Option<f32>,
     params: CouplingParams,
     mass: f32,
     candidates: usize,
@@ -604,7 +600,7 @@ impl Obstacles for Hook<'_> {
         self.state.params.boundary_density && !self.state.pieces.is_empty()
     }
 
-    fn boundary(&mut self, view: BoundaryView<'_>) -> bool {
+    fn boundary(&mut self, view: BoundaryView<'_>) {
         let state = &mut *self.state;
         let h = view.params.interaction_radius;
         let spacing = view.params.rest_spacing();
@@ -612,26 +608,17 @@ impl Obstacles for Hook<'_> {
             state.table = BoundaryTable::new(h, spacing);
         }
         state.substep_poses(view.index, view.count);
-        let reach = Vec2::splat(h + max_travel(view.positions, view.previous));
-        state.touching.clear();
-        state.nearest.clear();
-        state.nearest.resize(view.positions.len(), u32::MAX);
-        state.best.clear();
-        state.best.resize(view.positions.len(), f32::INFINITY);
+        let travel = max_travel(view.positions, view.previous);
+        state.travel = Some(travel);
+        let reach = Vec2::splat(h + travel);
+        let boundary = view.boundary;
         for (k, piece) in state.pieces.iter().enumerate() {
             let Some(shape) = piece_shape(piece, &state.entries, self.colliders) else {
                 continue;
             };
             let (_, p1) = &state.poses[k];
             let b = piece.aabb;
-            let (pos, nearest, touching, best) = (
-                view.positions,
-                &mut state.nearest,
-                &mut state.touching,
-                &mut state.best,
-            );
-            let samples = &mut *view.samples;
-            let table = &state.table;
+            let (pos, table) = (view.positions, &state.table);
             view.grid
                 .for_each_in_rect(b.mins - reach, b.maxs + reach, |i| {
                     let x = pos[i];
@@ -647,28 +634,21 @@ impl Obstacles for Hook<'_> {
                     let off = l - proj.point;
                     let inside = piece.solid && proj.is_inside;
                     let d = if inside { 0.0 } else { off.length() };
-                    // `d` is finite here (NaN poses were skipped), so plain comparisons do.
-                    if d >= h || d >= best[i] || d.is_nan() {
+                    // The nearest surface wins; `d` is finite (NaN poses were skipped).
+                    let nearer = boundary.get(i).is_none_or(|s| d < s.distance);
+                    if d >= h || !nearer || d.is_nan() {
                         return;
                     }
-                    let n_local = if inside { -off } else { off };
-                    let Some(n_local) = n_local.try_normalize() else {
+                    let Some(n_local) = (if inside { -off } else { off }).try_normalize() else {
                         return;
                     };
-                    best[i] = d;
                     let mut sample = table.sample(d);
                     sample.normal = p1.transform_vector(n_local);
-                    samples[i] = sample;
-                    let contact = p1.transform_point(proj.point);
-                    if nearest[i] == u32::MAX {
-                        nearest[i] = touching.len() as u32;
-                        touching.push((i as u32, piece.entry, contact));
-                    } else {
-                        touching[nearest[i] as usize] = (i as u32, piece.entry, contact);
-                    }
+                    sample.distance = d;
+                    sample.tag = piece.entry;
+                    boundary.set(i, sample);
                 });
         }
-        true
     }
 
     fn collide(&mut self, view: SubstepView<'_>) {
@@ -680,20 +660,27 @@ impl Obstacles for Hook<'_> {
         let skin = state.params.skin * h;
         let impulse_per_dx = state.mass / view.dt;
         // The solids' share of the relaxation: the opposite momentum goes to their bodies.
-        if !view.boundary_push.is_empty() {
-            for &(i, entry, contact) in &state.touching {
-                let j = -impulse_per_dx * view.boundary_push[i as usize];
-                let e = &mut state.entries[entry as usize];
-                e.impulse += j;
-                e.torque += (contact - e.com).perp_dot(j);
+        let travel = match (view.boundary, state.travel.take()) {
+            (Some(boundary), Some(before)) => {
+                for &(i, sample) in boundary.samples() {
+                    let j = -impulse_per_dx * boundary.push(i as usize);
+                    let contact = view.positions[i as usize] - sample.distance * sample.normal;
+                    let e = &mut state.entries[sample.tag as usize];
+                    e.impulse += j;
+                    e.torque += (contact - e.com).perp_dot(j);
+                }
+                // The relaxation moves a particle by at most this much more.
+                let iterations = view.params.relaxation_iterations as f32;
+                before + MAX_DISPLACEMENT * h * iterations
             }
-        } else {
-            state.substep_poses(view.index, view.count);
-        }
+            _ => {
+                state.substep_poses(view.index, view.count);
+                max_travel(view.positions, view.previous)
+            }
+        };
         // Every particle whose motion this substep meets a piece's box, grown by the skin
         // and by the motion's length: resolving a contact moves a particle by at most about
         // that, possibly onto a neighbouring piece (the other side of a corner).
-        let travel = max_travel(view.positions, view.previous);
         let reach = Vec2::splat(2.0 * travel + skin);
         state.pairs.clear();
         for (k, piece) in state.pieces.iter().enumerate() {
@@ -928,7 +915,7 @@ impl BoundaryTable {
         let reach = (h / spacing).ceil() as i32 + 1;
         for t in 0..=TABLE_SIZE {
             let d = h * t as f32 / TABLE_SIZE as f32;
-            let mut s = BoundarySample::NONE;
+            let mut s = BoundarySample::default();
             for o in 0..TABLE_OFFSETS {
                 let u = o as f32 / TABLE_OFFSETS as f32;
                 for row in 0..reach {
@@ -976,6 +963,8 @@ impl BoundaryTable {
         let (a, b) = (&self.rows[k], &self.rows[k + 1]);
         let mix = |x: f32, y: f32| x + (y - x) * f;
         BoundarySample {
+            distance: d,
+            tag: 0,
             rho: mix(a.rho, b.rho),
             near: mix(a.near, b.near),
             sum_a: mix(a.sum_a, b.sum_a),

@@ -48,6 +48,7 @@ mod capture;
 mod config;
 mod font;
 mod gpu;
+mod shapes;
 mod text;
 pub mod uniforms;
 
@@ -55,6 +56,7 @@ pub use camera::Camera2d;
 pub use capture::read_texture_rgba8;
 pub use config::{ColorMode, RenderConfig};
 pub use gpu::create_target;
+pub use shapes::{ShapeRenderer, ShapeUniforms, SHAPES_WGSL};
 pub use text::{TextOverlay, TextUniforms, TEXT_WGSL};
 /// Re-export of the wgpu version the renderer is built on.
 pub use wgpu;

@@ -16,7 +16,8 @@ pub use collide::collide_container;
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;
 pub use relax::{
-    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, BoundarySample, MAX_DISPLACEMENT,
+    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, Boundary, BoundarySample,
+    MAX_DISPLACEMENT,
 };
 pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;

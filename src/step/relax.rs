@@ -49,20 +49,88 @@ pub struct BoundarySample {
     pub near_push: f32,
     /// Unit normal of the surface, pointing from the solid to the particle.
     pub normal: Vec2,
+    /// Distance from the surface. Unit: m.
+    pub distance: f32,
+    /// The hook's own label for the solid (for example which body it belongs to).
+    pub tag: u32,
 }
 
-impl BoundarySample {
-    /// No surface within `h`.
-    pub const NONE: Self = Self {
-        rho: 0.0,
-        near: 0.0,
-        sum_a: 0.0,
-        sum_a4: 0.0,
-        count: 0.0,
-        push: 0.0,
-        near_push: 0.0,
-        normal: Vec2::ZERO,
-    };
+/// The boundary samples of one substep, for the particles near a solid: stored sparsely
+/// (a list plus a per-particle slot index), so a liquid with few particles at solids pays
+/// for those only.
+#[derive(Debug, Clone, Default)]
+pub struct Boundary {
+    samples: Vec<(u32, BoundarySample)>,
+    /// Per particle: its slot in `samples`, or `u32::MAX`.
+    slot: Vec<u32>,
+    /// Per particle: how far the solids pushed it this substep (zero without a sample).
+    push: Vec<Vec2>,
+}
+
+impl Boundary {
+    /// An empty set.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Forgets the previous substep's samples and sizes for `n` particles.
+    pub fn begin(&mut self, n: usize) {
+        for &(i, _) in &self.samples {
+            let i = i as usize;
+            if i < self.slot.len() {
+                self.slot[i] = u32::MAX;
+                self.push[i] = Vec2::ZERO;
+            }
+        }
+        self.samples.clear();
+        self.slot.resize(n, u32::MAX);
+        self.push.resize(n, Vec2::ZERO);
+    }
+
+    /// Sets particle `i`'s sample (replacing an earlier one this substep).
+    ///
+    /// # Panics
+    /// If `i` is not a particle index.
+    pub fn set(&mut self, i: usize, sample: BoundarySample) {
+        match self.slot[i] {
+            u32::MAX => {
+                self.slot[i] = self.samples.len() as u32;
+                self.samples.push((i as u32, sample));
+            }
+            k => self.samples[k as usize].1 = sample,
+        }
+    }
+
+    /// Particle `i`'s sample, if it has one.
+    #[inline]
+    pub fn get(&self, i: usize) -> Option<&BoundarySample> {
+        match self.slot.get(i) {
+            Some(&k) if k != u32::MAX => Some(&self.samples[k as usize].1),
+            _ => None,
+        }
+    }
+
+    /// Every `(particle, sample)` of this substep.
+    pub fn samples(&self) -> &[(u32, BoundarySample)] {
+        &self.samples
+    }
+
+    /// How far the solids pushed particle `i` in this substep's relaxation. Unit: m.
+    pub fn push(&self, i: usize) -> Vec2 {
+        self.push.get(i).copied().unwrap_or(Vec2::ZERO)
+    }
+
+    /// Whether no particle has a sample.
+    pub fn is_empty(&self) -> bool {
+        self.samples.is_empty()
+    }
+
+    /// Heap bytes held (capacities).
+    pub fn heap_bytes(&self) -> usize {
+        self.samples.capacity() * std::mem::size_of::<(u32, BoundarySample)>()
+            + self.slot.capacity() * 4
+            + self.push.capacity() * std::mem::size_of::<Vec2>()
+    }
 }
 
 /// Kernel sums of particle `i` over its neighbours within `h`, with `a = 1 − q`.
@@ -167,26 +235,19 @@ pub fn relax_jacobi(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
 ) {
-    relax_jacobi_impl::<false>(
-        particles,
-        neighbors,
-        params,
-        dt,
-        scratch,
-        coeffs,
-        &[],
-        &mut [],
-    );
+    relax_jacobi_impl::<false>(particles, neighbors, params, dt, scratch, coeffs, None);
 }
 
-/// [`relax_jacobi`] with solid boundaries: `boundary[i]` adds the virtual particles of a
-/// solid near particle `i` to its kernel sums, and they push it along the surface normal
-/// with the mirrored pressure, `Δxᵢ += Δt²·Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the pair
-/// term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). The push of each
-/// iteration is added to `pushed[i]`, so the caller can give the solid the opposite
-/// momentum. The samples are taken once per substep: with several iterations they lag
-/// behind the particles' motion.
-#[allow(clippy::too_many_arguments)]
+/// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
+/// particles of the solid near it to its kernel sums, and they push it along the surface
+/// normal with the mirrored pressure, `Δxᵢ += Δt²·Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the
+/// pair term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). The push of
+/// every iteration is summed in [`Boundary::push`], so the caller can give the solid the
+/// opposite momentum. The samples are taken once per substep: with several iterations they
+/// lag behind the particles' motion.
+///
+/// # Panics
+/// If `boundary` was not [`begun`](Boundary::begin) for this many particles.
 pub fn relax_jacobi_with_boundary(
     particles: &mut Particles,
     neighbors: &Neighbors,
@@ -194,21 +255,21 @@ pub fn relax_jacobi_with_boundary(
     dt: f32,
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
-    boundary: &[BoundarySample],
-    pushed: &mut [Vec2],
+    boundary: &mut Boundary,
 ) {
     assert_eq!(
-        boundary.len(),
+        boundary.slot.len(),
         particles.len(),
-        "one boundary sample per particle"
-    );
-    assert_eq!(
-        pushed.len(),
-        particles.len(),
-        "one push accumulator per particle"
+        "Boundary::begin was not called for this many particles"
     );
     relax_jacobi_impl::<true>(
-        particles, neighbors, params, dt, scratch, coeffs, boundary, pushed,
+        particles,
+        neighbors,
+        params,
+        dt,
+        scratch,
+        coeffs,
+        Some(boundary),
     );
 }
 
@@ -223,9 +284,24 @@ fn relax_jacobi_impl<const B: bool>(
     dt: f32,
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
-    boundary: &[BoundarySample],
-    pushed: &mut [Vec2],
+    boundary: Option<&mut Boundary>,
 ) {
+    // Split borrows: the samples are read by both passes, the pushes written by the second.
+    let (slots, list, mut pushed): (&[u32], &[(u32, BoundarySample)], Option<&mut Vec<Vec2>>) =
+        match boundary {
+            Some(Boundary {
+                samples,
+                slot,
+                push,
+            }) if B => (&slot[..], &samples[..], Some(push)),
+            _ => (&[], &[], None),
+        };
+    let sample_of = |i: usize| -> Option<&BoundarySample> {
+        match slots.get(i) {
+            Some(&k) if B && k != u32::MAX => Some(&list[k as usize].1),
+            _ => None,
+        }
+    };
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
     let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
@@ -247,8 +323,7 @@ fn relax_jacobi_impl<const B: bool>(
                 |i| {
                     #[allow(unused_mut)]
                     let mut sums = kernel_sums(pos, neighbors, i, h2, inv_h);
-                    if B {
-                        let b = &boundary[i];
+                    if let Some(b) = sample_of(i) {
                         sums.rho += b.rho;
                         sums.near += b.near;
                         sums.sum_a += b.sum_a;
@@ -317,9 +392,8 @@ fn relax_jacobi_impl<const B: bool>(
             for &j in quads.remainder() {
                 dx += pair(j as usize);
             }
-            if B {
+            if let Some(b) = sample_of(i) {
                 // The virtual particles of the solid, with the mirrored pressure.
-                let b = &boundary[i];
                 let wall = (2.0 * lim_i * (p_i * b.push + pn_i * b.near_push)) * b.normal;
                 let total = scale * (dx + wall);
                 let clamped = total.clamp_length_max(max_dx);
@@ -333,8 +407,8 @@ fn relax_jacobi_impl<const B: bool>(
                 (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
             }
         };
-        if B {
-            exec::map_into_with(scratch, pushed, |i, acc| {
+        if let Some(push) = pushed.as_deref_mut() {
+            exec::map_into_with(scratch, push, |i, acc| {
                 let (x, push) = displace(i);
                 *acc += push;
                 x
