@@ -1,13 +1,15 @@
-//! The desktop demo: a dam break in a window, drawn by the metaball renderer.
+//! The desktop demo: a dam break in a window, drawn by the metaball renderer, with rapier
+//! bodies floating in it and a rotating paddle.
 //!
 //! ```text
-//! cargo run --release --features render --example desktop -- [--particles N]
+//! cargo run --release --features render,rapier --example desktop -- [--particles N]
 //!     [--frames N --screenshot out.png]
 //! ```
 //!
-//! Left mouse pours, right mouse pushes, R resets, arrow keys tilt gravity, Space pauses,
-//! 1 toggles colour by speed, 2 the relaxation solver, 3 the quality preset. The overlay
-//! shows FPS, step time and particle count. With `--frames N` the demo runs N frames at a
+//! Left mouse pours, right mouse pushes, B or the middle button drops a body, R resets,
+//! arrow keys tilt gravity, Space pauses, 1 toggles colour by speed, 2 the relaxation
+//! solver, 3 the quality preset, 4 the paddle, 5 two-way coupling. The overlay shows FPS,
+//! step time, particle and body counts. With `--frames N` the demo runs N frames at a
 //! fixed 1/60 s and exits; `--screenshot` saves the last one and fails if it shows no
 //! liquid (CI runs this under Xvfb).
 

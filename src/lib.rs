@@ -68,6 +68,8 @@
 //!   Objects*. VMV 2003. (The tile hash.)
 //! - M. Ihmsen et al. *A Parallel SPH Implementation on Multi-Core CPUs*. CGF 2011.
 //!   (Compact hashing, counting sort, z-order.)
+//! - N. Akinci et al. *Versatile Rigid-Fluid Coupling for Incompressible SPH*. SIGGRAPH
+//!   2012. (Boundary density of solids, [`step::BoundarySample`].)
 
 #![warn(missing_docs)]
 

@@ -1,11 +1,12 @@
 //! The demo's shared scene and input actions (`examples/shared/scene.rs`, used by the
 //! desktop demo and the Android app), tested on the host without a window.
+#![cfg(feature = "rapier")]
 
 #[path = "../examples/shared/scene.rs"]
 #[allow(dead_code)]
 mod scene;
 
-use scene::{Action, Scene, GRAVITY, TANK};
+use scene::{Action, BodyShape, Scene, GRAVITY, MAX_BODIES, TANK};
 use sph2d::glam::Vec2;
 use sph2d::Relaxation;
 
@@ -107,4 +108,80 @@ fn pause_reset_and_toggles() {
     // A long frame is clamped, not simulated in one go.
     s.update(5.0).unwrap();
     assert!(inside(&s));
+}
+
+#[test]
+fn bodies_float_sink_and_stay_in_the_tank() {
+    let mut s = Scene::new(3000).unwrap();
+    let start = s.body_count();
+    assert!(start >= 3);
+    for _ in 0..240 {
+        s.update(1.0 / 60.0).unwrap();
+    }
+    assert!(inside(&s));
+    let bodies = s.drawn_bodies();
+    // Wood floats above the floor, the stone rests near it, all stay in the tank.
+    let centre = |b: &scene::DrawnBody| match &b.shape {
+        BodyShape::Polygon(p) => p.iter().copied().sum::<Vec2>() / p.len() as f32,
+        BodyShape::Circle(c, _) => *c,
+    };
+    for b in &bodies {
+        let c = centre(b);
+        assert!(
+            c.x > 0.0 && c.x < TANK.x && c.y > 0.0 && c.y < TANK.y,
+            "{b:?}"
+        );
+    }
+    let wood: Vec<f32> = bodies
+        .iter()
+        .filter(|b| !b.kinematic && b.density < 1000.0)
+        .map(|b| centre(b).y)
+        .collect();
+    let stone: Vec<f32> = bodies
+        .iter()
+        .filter(|b| b.density > 1000.0)
+        .map(|b| centre(b).y)
+        .collect();
+    assert!(!wood.is_empty() && !stone.is_empty());
+    let lowest_wood = wood.iter().copied().fold(f32::MAX, f32::min);
+    let highest_stone = stone.iter().copied().fold(f32::MIN, f32::max);
+    assert!(
+        lowest_wood > highest_stone,
+        "wood at {wood:?} should float above the stone at {stone:?}"
+    );
+    assert_eq!(
+        bodies.iter().filter(|b| b.kinematic).count(),
+        1,
+        "one paddle"
+    );
+}
+
+#[test]
+fn dropping_bodies_is_bounded_and_reset_restores_the_scene() {
+    let mut s = Scene::new(500).unwrap();
+    let start = s.body_count();
+    s.apply(Action::DropBody(Vec2::new(1.5, 1.5))).unwrap();
+    assert_eq!(s.body_count(), start + 1);
+    // Outside the tank: dropped just inside; NaN: ignored.
+    s.apply(Action::DropBody(Vec2::new(-5.0, 9.0))).unwrap();
+    s.apply(Action::DropBody(Vec2::new(f32::NAN, 1.0))).unwrap();
+    assert_eq!(s.body_count(), start + 2);
+    for k in 0..40 {
+        s.apply(Action::DropBody(Vec2::new(0.3 + 0.06 * k as f32, 1.8)))
+            .unwrap();
+    }
+    assert_eq!(s.body_count(), MAX_BODIES);
+    for _ in 0..30 {
+        s.update(1.0 / 60.0).unwrap();
+    }
+    assert!(inside(&s));
+    s.apply(Action::Reset).unwrap();
+    assert_eq!(s.body_count(), start);
+    // The paddle and two-way toggles.
+    assert!(s.paddle_on);
+    s.apply(Action::Toggle(4)).unwrap();
+    assert!(!s.paddle_on);
+    assert!(s.coupling.params().two_way);
+    s.apply(Action::Toggle(5)).unwrap();
+    assert!(!s.coupling.params().two_way);
 }

@@ -6,7 +6,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use sph2d::glam::Vec2;
-use sph2d::render::{self, Camera2d, ColorMode, FluidRenderer, RenderConfig, TextOverlay};
+use sph2d::render::{
+    self, Camera2d, ColorMode, FluidRenderer, RenderConfig, ShapeRenderer, TextOverlay,
+};
 use winit::application::ApplicationHandler;
 use winit::dpi::{LogicalSize, PhysicalPosition};
 use winit::event::{ElementState, MouseButton, TouchPhase, WindowEvent};
@@ -14,7 +16,7 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
-use super::scene::{Action, Scene};
+use super::scene::{Action, BodyShape, Scene};
 
 /// Background (linear RGB).
 const BACKGROUND: [f64; 4] = [0.02, 0.025, 0.035, 1.0];
@@ -42,8 +44,25 @@ struct Gfx {
     queue: wgpu::Queue,
     config: wgpu::SurfaceConfiguration,
     renderer: FluidRenderer,
+    shapes: ShapeRenderer,
     overlay: TextOverlay,
     adapter_name: String,
+}
+
+/// Colour of a body: light wood to dark stone by density, red for the paddle.
+fn body_color(density: f32, kinematic: bool) -> [f32; 4] {
+    if kinematic {
+        return [0.75, 0.2, 0.15, 1.0];
+    }
+    let t = (density / 2500.0).clamp(0.0, 1.0);
+    let wood = [0.62, 0.42, 0.2];
+    let stone = [0.3, 0.3, 0.32];
+    [
+        wood[0] + (stone[0] - wood[0]) * t,
+        wood[1] + (stone[1] - wood[1]) * t,
+        wood[2] + (stone[2] - wood[2]) * t,
+        1.0,
+    ]
 }
 
 /// The demo application: a [`Scene`] in a window.
@@ -152,6 +171,7 @@ impl App {
                 .map_err(|e| e.to_string())?;
         renderer.resize(config.width, config.height);
         let overlay = TextOverlay::new(&device, config.format);
+        let shapes = ShapeRenderer::new(&device, config.format);
         log(&format!(
             "sph2d demo on {} ({:?}), {} particles",
             info.name,
@@ -166,6 +186,7 @@ impl App {
             queue,
             config,
             renderer,
+            shapes,
             overlay,
             adapter_name: format!("{} ({:?})", info.name, info.backend),
         });
@@ -224,20 +245,33 @@ impl App {
         }
     }
 
-    fn overlay_lines(&self) -> [String; 3] {
+    fn overlay_lines(&self) -> [String; 4] {
         let fps = 1.0 / self.frame_time.max(1e-6);
         let step_ms = self.scene.last_step.as_secs_f64() * 1e3;
         let p = self.scene.world.params();
         [
             format!(
-                "FPS {fps:.0}  STEP {step_ms:.2} MS  PARTICLES {}  SUBSTEPS {}  {:?}{}",
+                "FPS {fps:.0}  STEP {step_ms:.2} MS  PARTICLES {}  BODIES {}  SUBSTEPS {}  {:?}{}",
                 self.scene.world.particles().len(),
+                self.scene.body_count(),
                 p.substeps,
                 p.relaxation,
                 if self.scene.paused { "  PAUSED" } else { "" }
             ),
-            "LMB/TOUCH POUR  RMB PUSH  R RESET  ARROWS TILT  SPACE PAUSE".to_string(),
-            "1 COLOUR BY SPEED  2 SOLVER  3 QUALITY (SUBSTEPS 4/2)".to_string(),
+            "LMB/TOUCH POUR  RMB PUSH  B/MMB DROP BODY  R RESET  ARROWS TILT  SPACE PAUSE"
+                .to_string(),
+            "1 COLOUR BY SPEED  2 SOLVER  3 QUALITY (SUBSTEPS 4/2)  4 PADDLE  5 TWO-WAY"
+                .to_string(),
+            format!(
+                "COUPLING: {} BODIES NEAR LIQUID, {} CONTACTS{}",
+                self.scene.coupling.report().colliders,
+                self.scene.coupling.report().contacts,
+                if self.scene.coupling.params().two_way {
+                    ""
+                } else {
+                    "  (ONE-WAY)"
+                }
+            ),
         ]
     }
 
@@ -264,6 +298,17 @@ impl App {
         }
         gfx.renderer
             .prepare(&gfx.queue, self.scene.world.particles(), &camera)
+            .map_err(|e| e.to_string())?;
+        gfx.shapes.clear();
+        for body in self.scene.drawn_bodies() {
+            let color = body_color(body.density, body.kinematic);
+            match &body.shape {
+                BodyShape::Polygon(points) => gfx.shapes.polygon(points, color),
+                BodyShape::Circle(c, r) => gfx.shapes.circle(*c, *r, color),
+            }
+        }
+        gfx.shapes
+            .prepare(&gfx.queue, &camera)
             .map_err(|e| e.to_string())?;
         let line_refs: Vec<&str> = lines.iter().map(String::as_str).collect();
         gfx.overlay
@@ -304,6 +349,7 @@ impl App {
         if let Some(frame) = &frame {
             let view = frame.texture.create_view(&Default::default());
             gfx.renderer.render(&mut encoder, &view);
+            gfx.shapes.render(&mut encoder, &view);
             gfx.overlay.render(&mut encoder, &view);
         }
         let shot = if capture && self.options.screenshot.is_some() {
@@ -316,6 +362,7 @@ impl App {
             );
             let view = texture.create_view(&Default::default());
             gfx.renderer.render(&mut encoder, &view);
+            gfx.shapes.render(&mut encoder, &view);
             gfx.overlay.render(&mut encoder, &view);
             Some(texture)
         } else {
@@ -423,6 +470,11 @@ impl ApplicationHandler for App {
                 match button {
                     MouseButton::Left => self.pouring = down,
                     MouseButton::Right => self.pushing = down,
+                    MouseButton::Middle if down => {
+                        if let Some(at) = self.cursor_world() {
+                            self.act(event_loop, Action::DropBody(at));
+                        }
+                    }
                     _ => {}
                 }
             }
@@ -444,6 +496,10 @@ impl ApplicationHandler for App {
                         None
                     }
                     Key::Character("r") | Key::Character("R") => Some(Action::Reset),
+                    Key::Character("b") | Key::Character("B") => {
+                        let at = self.cursor_world().unwrap_or(Vec2::new(1.5, 1.8));
+                        Some(Action::DropBody(at))
+                    }
                     Key::Character(c) => c.parse::<u8>().ok().map(Action::Toggle),
                     _ => None,
                 };

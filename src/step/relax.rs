@@ -273,6 +273,13 @@ pub fn relax_jacobi_with_boundary(
     );
 }
 
+/// A [`Boundary`] split into its slots, samples and pushes.
+type BoundaryParts<'a> = (
+    &'a [u32],
+    &'a [(u32, BoundarySample)],
+    Option<&'a mut Vec<Vec2>>,
+);
+
 /// The Jacobi relaxation, with (`B`) or without boundary samples; `B = false` compiles the
 /// boundary terms out.
 #[allow(clippy::too_many_arguments)]
@@ -287,15 +294,14 @@ fn relax_jacobi_impl<const B: bool>(
     boundary: Option<&mut Boundary>,
 ) {
     // Split borrows: the samples are read by both passes, the pushes written by the second.
-    let (slots, list, mut pushed): (&[u32], &[(u32, BoundarySample)], Option<&mut Vec<Vec2>>) =
-        match boundary {
-            Some(Boundary {
-                samples,
-                slot,
-                push,
-            }) if B => (&slot[..], &samples[..], Some(push)),
-            _ => (&[], &[], None),
-        };
+    let (slots, list, mut pushed): BoundaryParts<'_> = match boundary {
+        Some(Boundary {
+            samples,
+            slot,
+            push,
+        }) if B => (&slot[..], &samples[..], Some(push)),
+        _ => (&[], &[], None),
+    };
     let sample_of = |i: usize| -> Option<&BoundarySample> {
         match slots.get(i) {
             Some(&k) if B && k != u32::MAX => Some(&list[k as usize].1),
