@@ -693,3 +693,101 @@ fn boundary_density_keeps_particles_half_a_spacing_off_a_body() {
     assert!((with / s - 0.5).abs() < 0.2, "{}·s", with / s);
     assert!(without < 0.5 * with, "{without} vs {with}");
 }
+
+#[test]
+fn every_shape_kind_keeps_liquid_out() {
+    let shapes: Vec<(&str, ColliderBuilder)> = vec![
+        ("ball", ColliderBuilder::ball(0.15)),
+        ("cuboid", ColliderBuilder::cuboid(0.2, 0.1).rotation(0.3)),
+        ("capsule", ColliderBuilder::capsule_x(0.15, 0.08)),
+        (
+            "convex polygon",
+            ColliderBuilder::convex_hull(&[
+                Vec2::new(-0.2, -0.1),
+                Vec2::new(0.2, -0.12),
+                Vec2::new(0.1, 0.15),
+                Vec2::new(-0.15, 0.1),
+            ])
+            .unwrap(),
+        ),
+        (
+            "triangle",
+            ColliderBuilder::triangle(
+                Vec2::new(-0.2, -0.1),
+                Vec2::new(0.2, -0.1),
+                Vec2::new(0.0, 0.2),
+            ),
+        ),
+        (
+            "round cuboid",
+            ColliderBuilder::round_cuboid(0.15, 0.08, 0.03),
+        ),
+    ];
+    for (name, shape) in shapes {
+        // Rain a block of liquid onto the shape standing on the tank floor.
+        let p = params();
+        let s = p.rest_spacing();
+        let tank = Container::aabb(Vec2::new(-0.6, 0.0), Vec2::new(0.6, 2.0)).unwrap();
+        let mut fluid = FluidWorld::new(p, tank).unwrap();
+        fluid
+            .particles_mut()
+            .spawn_block(Vec2::new(-0.3, 0.6), Vec2::new(0.3, 0.9), s)
+            .unwrap();
+        let mut scene = Scene::new(fluid);
+        scene.fixed(shape.translation(Vec2::new(0.0, 0.3)));
+        let mut worst = 0.0f32;
+        for _ in 0..120 {
+            scene.step();
+            worst = worst.max(scene.max_penetration());
+        }
+        let h = params().interaction_radius;
+        eprintln!("{name}: deepest penetration {:.4}·h", worst / h);
+        assert!(worst < 0.05 * h, "{name}: {worst}");
+        let r = scene.coupling.report();
+        assert!(
+            r.colliders == 1 && r.candidates > 0,
+            "{name}: not considered: {r:?}"
+        );
+        // The liquid reached the shape (particles rest on or flow around it).
+        let (_, c) = scene.physics.colliders.iter().next().unwrap();
+        let near = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|&&x| c.shape().distance_to_point(c.position(), x, true) < 0.5 * h)
+            .count();
+        assert!(near > 5, "{name}: only {near} particles near the shape");
+    }
+}
+
+#[test]
+fn coupled_steps_are_identical_on_any_thread_count() {
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut scene = Scene::new(pool_world());
+            scene.body(
+                RigidBodyBuilder::dynamic().translation(Vec2::new(1.0, 0.8)),
+                ColliderBuilder::cuboid(0.15, 0.1).density(500.0),
+            );
+            for _ in 0..90 {
+                scene.step();
+            }
+            let b = scene.physics.bodies.iter().next().unwrap().1.translation();
+            (scene.fluid.particles().positions().to_vec(), b)
+        })
+    };
+    let one = run(1);
+    assert!(
+        run(2) == one && run(8) == one,
+        "thread count changed the result"
+    );
+}
+
+fn pool_world() -> FluidWorld {
+    pool(2.0, 0.5)
+}
