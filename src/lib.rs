@@ -77,6 +77,7 @@ pub mod accuracy;
 mod container;
 #[cfg(feature = "rapier")]
 pub mod coupling;
+pub mod effects;
 mod error;
 mod exec;
 mod grid;
@@ -98,7 +99,7 @@ pub use params::{
     lattice_density, FluidParams, Quality, Relaxation, DEFAULT_REST_DENSITY,
     MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS,
 };
-pub use particles::{Particles, MAX_PARTICLES, MAX_STATE_MAGNITUDE};
+pub use particles::{Particles, Template, DEFAULT_TEMPERATURE, MAX_PARTICLES, MAX_STATE_MAGNITUDE};
 pub use world::{FluidWorld, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
 
 /// Re-export of the glam version this crate's API uses.

@@ -8,6 +8,7 @@
 
 use glam::Vec2;
 
+use crate::effects::Effects;
 use crate::error::{check_finite_vec, check_range, Error};
 
 /// How the double density relaxation (Clavet et al. 2005, Algorithm 2) is solved.
@@ -88,6 +89,9 @@ pub struct FluidParams {
     /// `docs/accuracy.md`: with a base of 2 substeps, a resting pool sloshes at 0.35 m/s).
     /// Use it as a safety net for fast flows on top of a base count that is right at rest.
     pub adaptive_substeps: Option<f32>,
+    /// The opt-in effects (several liquids, temperature, springs, stickiness); all off by
+    /// default, and an effect that is off costs nothing. See [`Effects`].
+    pub effects: Effects,
 }
 
 /// Speed/accuracy presets, chosen from the measured Pareto front of `examples/accuracy.rs`
@@ -131,6 +135,7 @@ impl Default for FluidParams {
             max_speed: f32::INFINITY,
             reorder_interval: 8,
             adaptive_substeps: None,
+            effects: Effects::default(),
         }
     }
 }
@@ -237,7 +242,7 @@ impl FluidParams {
                 expected: "a speed > 0, or f32::INFINITY for no cap",
             });
         }
-        Ok(())
+        self.effects.validate()
     }
 
     /// These parameters with the substep and iteration counts of a [`Quality`] preset.
@@ -287,6 +292,7 @@ impl FluidParams {
             viscosity_quadratic: self.viscosity_quadratic / scale,
             gravity: self.gravity * scale,
             max_speed: self.max_speed * scale,
+            effects: self.effects.scaled(scale),
             ..self.clone()
         }
     }
@@ -304,6 +310,7 @@ impl FluidParams {
             stiffness: self.stiffness * factor,
             near_stiffness: self.near_stiffness * factor,
             viscosity_quadratic: self.viscosity_quadratic / factor,
+            effects: self.effects.scaled(factor),
             ..self.clone()
         }
     }

@@ -4,6 +4,7 @@ use std::ops::Range;
 
 use glam::Vec2;
 
+use crate::effects::SpringSet;
 use crate::error::{check_range, check_state_vec, Error};
 
 /// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
@@ -48,6 +49,87 @@ pub struct Particles {
     pub(crate) vel: Vec<Vec2>,
     pub(crate) density: Vec<f32>,
     pub(crate) near_density: Vec<f32>,
+    /// Optional columns, allocated on first use (see [`Template`]).
+    pub(crate) kind: Option<Vec<u8>>,
+    pub(crate) temperature: Option<Vec<f32>>,
+    pub(crate) color: Option<Vec<[u8; 4]>>,
+    pub(crate) life: Option<Vec<[f32; 2]>>,
+    pub(crate) tag: Option<Vec<u32>>,
+    /// Elastic/plastic springs between particles (effect `springs`).
+    pub(crate) springs: Option<SpringSet>,
+    /// Attribute values new particles get.
+    pub template: Template,
+}
+
+/// The attribute values new particles get from every spawn. Setting a field to something
+/// other than its default allocates that attribute's column at the next spawn (existing
+/// particles get the default); until then the attribute costs nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Template {
+    /// Liquid kind (index into [`Effects::liquids`](crate::effects::Effects::liquids)).
+    /// Default `0`.
+    pub kind: u8,
+    /// Temperature. Unit: K. Default `293.0`.
+    pub temperature: f32,
+    /// Colour, RGBA8 (for the renderer's `prepare_colored`). Default opaque white.
+    pub color: [u8; 4],
+    /// Lifetime: a particle older than this is removed at the end of a step (counted in
+    /// [`StepStats::expired`](crate::StepStats::expired)). Unit: s. Default `∞`.
+    pub lifetime: f32,
+    /// A user tag. Default `0`.
+    pub tag: u32,
+}
+
+impl Default for Template {
+    fn default() -> Self {
+        Self {
+            kind: 0,
+            temperature: DEFAULT_TEMPERATURE,
+            color: [255; 4],
+            lifetime: f32::INFINITY,
+            tag: 0,
+        }
+    }
+}
+
+impl Template {
+    /// Checks the values.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for a lifetime that is not > 0 (∞ allowed) or a
+    /// temperature that is not finite.
+    pub fn validate(&self) -> Result<(), Error> {
+        if self.lifetime.is_nan() || self.lifetime <= 0.0 {
+            return Err(Error::InvalidParameter {
+                name: "template.lifetime",
+                value: self.lifetime as f64,
+                expected: "a lifetime > 0 seconds, or f32::INFINITY for none",
+            });
+        }
+        check_range(
+            "template.temperature",
+            self.temperature,
+            -1e9,
+            true,
+            1e9,
+            "a finite temperature within ±1e9 K",
+        )
+    }
+}
+
+/// Default particle temperature. Unit: K.
+pub const DEFAULT_TEMPERATURE: f32 = 293.0;
+
+/// Appends `n` copies of `value` to an enabled column.
+fn extend_column<T: Copy>(column: &mut Option<Vec<T>>, n: usize, value: T) {
+    if let Some(c) = column {
+        c.extend(std::iter::repeat_n(value, n));
+    }
+}
+
+/// Allocates a column filled with `fill` if absent; returns it.
+fn enable_column<T: Copy>(column: &mut Option<Vec<T>>, len: usize, fill: T) -> &mut Vec<T> {
+    column.get_or_insert_with(|| vec![fill; len])
 }
 
 impl Particles {
@@ -123,13 +205,118 @@ impl Particles {
         Ok(())
     }
 
-    /// Appends one particle after capacity was reserved and the values were checked.
+    /// Appends one particle after capacity was reserved and the values were checked. The
+    /// optional columns are filled by [`finish_spawn`](Self::finish_spawn).
     fn push_unchecked(&mut self, p: Vec2, v: Vec2) {
         self.pos.push(p);
         self.prev.push(p);
         self.vel.push(v);
         self.density.push(0.0);
         self.near_density.push(0.0);
+    }
+
+    /// Brings the optional columns to the new length with the template's values, enabling
+    /// those whose template value is not the default.
+    fn finish_spawn(&mut self, start: usize) {
+        let d = Template::default();
+        let t = self.template;
+        if t.kind != d.kind {
+            enable_column(&mut self.kind, start, d.kind);
+        }
+        if t.temperature != d.temperature {
+            enable_column(&mut self.temperature, start, d.temperature);
+        }
+        if t.color != d.color {
+            enable_column(&mut self.color, start, d.color);
+        }
+        if t.lifetime != d.lifetime {
+            enable_column(&mut self.life, start, [0.0, d.lifetime]);
+        }
+        if t.tag != d.tag {
+            enable_column(&mut self.tag, start, d.tag);
+        }
+        let n = self.len() - start;
+        extend_column(&mut self.kind, n, t.kind);
+        extend_column(&mut self.temperature, n, t.temperature);
+        extend_column(&mut self.color, n, t.color);
+        extend_column(&mut self.life, n, [0.0, t.lifetime]);
+        extend_column(&mut self.tag, n, t.tag);
+    }
+
+    /// Liquid kind of each particle, if the column exists (see [`Template::kind`]).
+    pub fn kinds(&self) -> Option<&[u8]> {
+        self.kind.as_deref()
+    }
+
+    /// Liquid kinds, writable; allocates the column (all `0`) on first use. Kinds beyond
+    /// the scene's list of liquids use its last liquid.
+    pub fn kinds_mut(&mut self) -> &mut [u8] {
+        let n = self.len();
+        enable_column(&mut self.kind, n, 0)
+    }
+
+    /// Temperatures, if the column exists. Unit: K.
+    pub fn temperatures(&self) -> Option<&[f32]> {
+        self.temperature.as_deref()
+    }
+
+    /// Temperatures, writable; allocates the column (all [`DEFAULT_TEMPERATURE`]) on first
+    /// use. Non-finite values are caught by the next step.
+    pub fn temperatures_mut(&mut self) -> &mut [f32] {
+        let n = self.len();
+        enable_column(&mut self.temperature, n, DEFAULT_TEMPERATURE)
+    }
+
+    /// Per-particle colours (RGBA8), if the column exists.
+    pub fn colors(&self) -> Option<&[[u8; 4]]> {
+        self.color.as_deref()
+    }
+
+    /// Colours, writable; allocates the column (all white) on first use.
+    pub fn colors_mut(&mut self) -> &mut [[u8; 4]] {
+        let n = self.len();
+        enable_column(&mut self.color, n, [255; 4])
+    }
+
+    /// `[age, lifetime]` of each particle in seconds, if the column exists.
+    pub fn lives(&self) -> Option<&[[f32; 2]]> {
+        self.life.as_deref()
+    }
+
+    /// `[age, lifetime]`, writable; allocates the column (age 0, lifetime ∞) on first use.
+    pub fn lives_mut(&mut self) -> &mut [[f32; 2]] {
+        let n = self.len();
+        enable_column(&mut self.life, n, [0.0, f32::INFINITY])
+    }
+
+    /// User tags, if the column exists.
+    pub fn tags(&self) -> Option<&[u32]> {
+        self.tag.as_deref()
+    }
+
+    /// User tags, writable; allocates the column (all `0`) on first use.
+    pub fn tags_mut(&mut self) -> &mut [u32] {
+        let n = self.len();
+        enable_column(&mut self.tag, n, 0)
+    }
+
+    /// Number of elastic/plastic springs (0 unless the `springs` effect is on).
+    pub fn spring_count(&self) -> usize {
+        self.springs.as_ref().map_or(0, |s| s.len())
+    }
+
+    /// Heap bytes held by the optional columns and springs (capacities).
+    pub fn attribute_bytes(&self) -> usize {
+        fn cap<T>(c: &Option<Vec<T>>) -> usize {
+            c.as_ref()
+                .map_or(0, |v| v.capacity() * std::mem::size_of::<T>())
+        }
+        cap(&self.kind)
+            + cap(&self.temperature)
+            + cap(&self.color)
+            + cap(&self.life)
+            + cap(&self.tag)
+            + self.springs.as_ref().map_or(0, |s| s.heap_bytes())
     }
 
     /// Adds one particle at `position` with `velocity` and returns its index.
@@ -140,9 +327,12 @@ impl Particles {
     pub fn spawn(&mut self, position: Vec2, velocity: Vec2) -> Result<usize, Error> {
         check_state_vec("position", position)?;
         check_state_vec("velocity", velocity)?;
+        self.template.validate()?;
         self.reserve(1)?;
+        let start = self.len();
         self.push_unchecked(position, velocity);
-        Ok(self.len() - 1)
+        self.finish_spawn(start);
+        Ok(start)
     }
 
     /// Fills the rectangle `min..max` with a square lattice of the given `spacing`, at rest.
@@ -164,6 +354,7 @@ impl Particles {
         check_state_vec("min", min)?;
         check_state_vec("max", max)?;
         check_spacing(spacing)?;
+        self.template.validate()?;
         if max.x < min.x || max.y < min.y {
             return Err(Error::InvalidParameter {
                 name: "max",
@@ -189,6 +380,7 @@ impl Particles {
                 self.push_unchecked(p, Vec2::ZERO);
             }
         }
+        self.finish_spawn(start);
         Ok(start..self.len())
     }
 
@@ -213,6 +405,7 @@ impl Particles {
             "a radius in [0, 1e12]",
         )?;
         check_spacing(spacing)?;
+        self.template.validate()?;
         let n = (radius as f64 / spacing as f64).floor();
         // The disc holds about π n² lattice points; refuse before looping over (2n+1)².
         let estimate = std::f64::consts::PI * (n + 1.0) * (n + 1.0);
@@ -244,6 +437,7 @@ impl Particles {
                 }
             }
         }
+        self.finish_spawn(start);
         Ok(start..self.len())
     }
 
@@ -287,6 +481,19 @@ impl Particles {
         self.vel.clear();
         self.density.clear();
         self.near_density.clear();
+        fn clear_opt<T>(c: &mut Option<Vec<T>>) {
+            if let Some(v) = c {
+                v.clear();
+            }
+        }
+        clear_opt(&mut self.kind);
+        clear_opt(&mut self.temperature);
+        clear_opt(&mut self.color);
+        clear_opt(&mut self.life);
+        clear_opt(&mut self.tag);
+        if let Some(s) = &mut self.springs {
+            s.clear();
+        }
         n
     }
 
@@ -303,11 +510,24 @@ impl Particles {
             v.truncate(w);
         }
         let before = self.len();
+        if let Some(springs) = &mut self.springs {
+            springs.retain_particles(before, &keep);
+        }
         compact(&mut self.pos, &keep);
         compact(&mut self.prev, &keep);
         compact(&mut self.vel, &keep);
         compact(&mut self.density, &keep);
         compact(&mut self.near_density, &keep);
+        fn compact_opt<T: Copy>(c: &mut Option<Vec<T>>, keep: &impl Fn(usize) -> bool) {
+            if let Some(v) = c {
+                compact(v, keep);
+            }
+        }
+        compact_opt(&mut self.kind, &keep);
+        compact_opt(&mut self.temperature, &keep);
+        compact_opt(&mut self.color, &keep);
+        compact_opt(&mut self.life, &keep);
+        compact_opt(&mut self.tag, &keep);
         before - self.len()
     }
 
@@ -340,6 +560,14 @@ impl Particles {
                 });
             }
         }
+        if let Some(t) = &self.temperature {
+            if let Some(particle) = t.iter().position(|t| !t.is_finite()) {
+                return Err(Error::NonFiniteState {
+                    particle,
+                    field: "temperature",
+                });
+            }
+        }
         Ok(())
     }
 
@@ -367,6 +595,20 @@ impl Particles {
             scratch.clear();
             scratch.extend(order.iter().map(|&i| field[i as usize]));
             std::mem::swap(field, scratch);
+        }
+        fn permute_opt<T: Copy>(c: &mut Option<Vec<T>>, order: &[u32]) {
+            if let Some(v) = c {
+                let permuted: Vec<T> = order.iter().map(|&i| v[i as usize]).collect();
+                *v = permuted;
+            }
+        }
+        permute_opt(&mut self.kind, order);
+        permute_opt(&mut self.temperature, order);
+        permute_opt(&mut self.color, order);
+        permute_opt(&mut self.life, order);
+        permute_opt(&mut self.tag, order);
+        if let Some(springs) = &mut self.springs {
+            springs.permute(order);
         }
     }
 }

@@ -6,6 +6,7 @@ use std::time::{Duration, Instant};
 use glam::Vec2;
 
 use crate::container::Container;
+use crate::effects::{self, Drain, Emitter, Materials};
 use crate::error::{check_range, Error};
 use crate::grid::SpatialHash;
 use crate::neighbors::Neighbors;
@@ -32,8 +33,12 @@ pub enum Stage {
     Gravity,
     /// Viscosity impulses.
     Viscosity,
+    /// Heat diffusion (effect `temperature`).
+    Temperature,
     /// Save previous positions and predict.
     Predict,
+    /// Spring adjustment and displacements (effect `springs`).
+    Springs,
     /// Double density relaxation.
     Relax,
     /// Collisions with [`Obstacles`] (only in [`FluidWorld::step_with`]).
@@ -46,12 +51,14 @@ pub enum Stage {
 
 impl Stage {
     /// Every stage, in execution order.
-    pub const ALL: [Stage; 9] = [
+    pub const ALL: [Stage; 11] = [
         Stage::Hash,
         Stage::Neighbors,
         Stage::Gravity,
         Stage::Viscosity,
+        Stage::Temperature,
         Stage::Predict,
+        Stage::Springs,
         Stage::Relax,
         Stage::Obstacles,
         Stage::Collide,
@@ -65,7 +72,9 @@ impl Stage {
             Stage::Neighbors => "neighbors",
             Stage::Gravity => "gravity",
             Stage::Viscosity => "viscosity",
+            Stage::Temperature => "temperature",
             Stage::Predict => "predict",
+            Stage::Springs => "springs",
             Stage::Relax => "relax",
             Stage::Obstacles => "obstacles",
             Stage::Collide => "collide",
@@ -79,7 +88,7 @@ impl Stage {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepStats {
     /// Wall-clock time per stage, indexed like [`Stage::ALL`].
-    pub stage_time: [Duration; 9],
+    pub stage_time: [Duration; 11],
     /// Substeps run.
     pub substeps: u32,
     /// Directed neighbour pairs in the last substep.
@@ -87,6 +96,14 @@ pub struct StepStats {
     /// Particles whose neighbour list hit [`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS) in the
     /// last substep (0 in any normal liquid).
     pub capped_particles: usize,
+    /// Particles the emitters spawned this step.
+    pub emitted: usize,
+    /// Spawns the emitters refused because the spot was already dense.
+    pub emit_skipped: usize,
+    /// Particles removed this step because they outlived their lifetime.
+    pub expired: usize,
+    /// Particles removed this step by drains.
+    pub drained: usize,
 }
 
 impl StepStats {
@@ -127,6 +144,11 @@ pub struct FluidWorld {
     relax_coeffs: Vec<[f32; 3]>,
     /// Boundary samples; allocated only when an obstacle hook uses them.
     boundary: Boundary,
+    emitters: Vec<Emitter>,
+    drains: Vec<Drain>,
+    /// Scratch of the temperature stage (empty unless it runs) and of the emitters.
+    heat_scratch: (Vec<f32>, Vec<f32>),
+    spots: Vec<Vec2>,
     stats: StepStats,
     substeps_run: u64,
 }
@@ -147,6 +169,10 @@ impl FluidWorld {
             scratch: Vec::new(),
             relax_coeffs: Vec::new(),
             boundary: Boundary::new(),
+            emitters: Vec::new(),
+            drains: Vec::new(),
+            heat_scratch: (Vec::new(), Vec::new()),
+            spots: Vec::new(),
             stats: StepStats::default(),
             substeps_run: 0,
         })
@@ -209,6 +235,8 @@ impl FluidWorld {
             + (p.density.capacity() + p.near_density.capacity()) * 4
             + self.relax_coeffs.capacity() * 12
             + self.boundary.heap_bytes()
+            + p.attribute_bytes()
+            + (self.heat_scratch.0.capacity() + self.heat_scratch.1.capacity()) * 4
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
     }
@@ -276,6 +304,8 @@ impl FluidWorld {
         )?;
         self.particles.check_state()?;
         self.stats = StepStats::default();
+        self.prepare_effects();
+        self.emit(frame_dt)?;
         let substeps = self.substeps_for(frame_dt);
         let dt = frame_dt / substeps as f32;
         for index in 0..substeps {
@@ -285,7 +315,117 @@ impl FluidWorld {
             };
             self.substep(dt, hook);
         }
+        self.age_and_drain(frame_dt);
         Ok(&self.stats)
+    }
+
+    /// Adds an emitter; returns its index in [`emitters`](Self::emitters).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`Emitter::validate`].
+    pub fn add_emitter(&mut self, emitter: Emitter) -> Result<usize, Error> {
+        emitter.validate()?;
+        self.emitters.push(emitter);
+        Ok(self.emitters.len() - 1)
+    }
+
+    /// The emitters, to move, retarget, enable or disable (validated again at each step's
+    /// use: an emitter made invalid is skipped and counts its whole burst as skipped).
+    pub fn emitters_mut(&mut self) -> &mut Vec<Emitter> {
+        &mut self.emitters
+    }
+
+    /// Adds a drain; returns its index in [`drains`](Self::drains_mut).
+    pub fn add_drain(&mut self, drain: Drain) -> usize {
+        self.drains.push(drain);
+        self.drains.len() - 1
+    }
+
+    /// The drains.
+    pub fn drains_mut(&mut self) -> &mut Vec<Drain> {
+        &mut self.drains
+    }
+
+    /// Allocates what the enabled effects need and frees what disabled ones held: the
+    /// temperature column when heat is on, the spring set while springs are on.
+    fn prepare_effects(&mut self) {
+        let e = &self.params.effects;
+        if e.temperature.is_some() {
+            self.particles.temperatures_mut();
+        } else {
+            self.heat_scratch = (Vec::new(), Vec::new());
+        }
+        match (&e.springs, &self.particles.springs) {
+            (Some(_), None) => self.particles.springs = Some(Default::default()),
+            (None, Some(_)) => self.particles.springs = None,
+            _ => {}
+        }
+    }
+
+    /// Runs the emitters for one frame.
+    fn emit(&mut self, frame_dt: f32) -> Result<(), Error> {
+        if !self.emitters.iter().any(|e| e.enabled && e.rate > 0.0) {
+            return Ok(());
+        }
+        let h = self.params.interaction_radius;
+        let spacing = self.params.rest_spacing();
+        let rho0 = self.params.rest_density;
+        // The hash of the current positions, to refuse spots that are already dense.
+        self.grid.build(&self.particles.pos, h);
+        for e in &mut self.emitters {
+            if !e.enabled {
+                continue;
+            }
+            e.carry += e.rate * frame_dt;
+            let count = e.carry.floor() as usize;
+            e.carry -= count as f32;
+            if count == 0 {
+                continue;
+            }
+            if e.validate().is_err() {
+                self.stats.emit_skipped += count;
+                continue;
+            }
+            e.spots(count, spacing, &mut self.spots);
+            for &spot in &self.spots {
+                let mut rho = 0.0f32;
+                let pos = &self.particles.pos;
+                self.grid
+                    .for_each_in_rect(spot - Vec2::splat(h), spot + Vec2::splat(h), |i| {
+                        let r = (pos[i] - spot).length();
+                        if r < h {
+                            rho += (1.0 - r / h).powi(2);
+                        }
+                    });
+                if rho > e.max_density * rho0 {
+                    self.stats.emit_skipped += 1;
+                    continue;
+                }
+                self.particles.spawn(spot, e.velocity)?;
+                self.stats.emitted += 1;
+            }
+        }
+        Ok(())
+    }
+
+    /// Ages particles with a lifetime and removes the expired, then runs the drains.
+    fn age_and_drain(&mut self, frame_dt: f32) {
+        if let Some(life) = &mut self.particles.life {
+            let mut any = false;
+            for l in life.iter_mut() {
+                l[0] += frame_dt;
+                any |= l[0] >= l[1];
+            }
+            if any {
+                let life = life.clone();
+                self.stats.expired = self
+                    .particles
+                    .remove_where(|i, _, _| life[i][0] >= life[i][1]);
+            }
+        }
+        for d in &self.drains {
+            self.stats.drained += self.particles.remove_in_region(d.min, d.max);
+        }
     }
 
     /// One substep: the stages of Algorithm 1 in order, each timed.
@@ -315,7 +455,28 @@ impl FluidWorld {
                 step::apply_gravity(&mut particles.vel, params.gravity, dt)
             });
         }
-        if params.viscosity_linear > 0.0 || params.viscosity_quadratic > 0.0 {
+        let effects = &params.effects;
+        if let Some(liquids) = &effects.liquids {
+            timed(stats, Stage::Viscosity, || {
+                let materials = Materials {
+                    base: [params.rest_density, params.stiffness, params.near_stiffness],
+                    base_viscosity: [params.viscosity_linear, params.viscosity_quadratic],
+                    liquids: Some(liquids),
+                    kinds: particles.kind.as_deref(),
+                    temperature: None,
+                };
+                effects::apply_viscosity_per_particle(
+                    &particles.pos,
+                    &particles.vel,
+                    scratch,
+                    neighbors,
+                    h,
+                    &materials,
+                    dt,
+                );
+                std::mem::swap(&mut particles.vel, scratch);
+            });
+        } else if params.viscosity_linear > 0.0 || params.viscosity_quadratic > 0.0 {
             timed(stats, Stage::Viscosity, || {
                 step::apply_viscosity(
                     &particles.pos,
@@ -330,9 +491,22 @@ impl FluidWorld {
                 std::mem::swap(&mut particles.vel, scratch);
             });
         }
+        if let (Some(heat), Some(temps)) = (&effects.temperature, &mut particles.temperature) {
+            let (a, b) = &mut self.heat_scratch;
+            timed(stats, Stage::Temperature, || {
+                effects::diffuse_temperature(temps, &particles.pos, neighbors, h, heat, dt, a, b)
+            });
+        }
         timed(stats, Stage::Predict, || {
             step::predict_positions(&mut particles.pos, &mut particles.prev, &particles.vel, dt)
         });
+        if let (Some(config), Some(set)) = (&effects.springs, &mut particles.springs) {
+            timed(stats, Stage::Springs, || {
+                let kinds = particles.kind.as_deref();
+                effects::adjust_springs(set, &particles.pos, kinds, neighbors, config, h, dt);
+                effects::apply_springs(set, &mut particles.pos, config, h, dt);
+            });
+        }
         let mut use_boundary = false;
         if let (Some((hook, index, count)), Relaxation::Jacobi) = (
             obstacles.as_mut().filter(|o| o.0.wants_boundary()),
@@ -353,6 +527,30 @@ impl FluidWorld {
             use_boundary = true;
         }
         timed(stats, Stage::Relax, || match params.relaxation {
+            Relaxation::Jacobi if effects.per_particle_pressure() => {
+                // Lend the attribute columns to the lookup while the positions move.
+                let kinds = particles.kind.take();
+                let temps = particles.temperature.take();
+                let materials = Materials {
+                    base: [params.rest_density, params.stiffness, params.near_stiffness],
+                    base_viscosity: [params.viscosity_linear, params.viscosity_quadratic],
+                    liquids: effects.liquids.as_deref(),
+                    kinds: kinds.as_deref(),
+                    temperature: effects.temperature.as_ref().zip(temps.as_deref()),
+                };
+                step::relax_jacobi_materials(
+                    particles,
+                    neighbors,
+                    params,
+                    dt,
+                    scratch,
+                    relax_coeffs,
+                    use_boundary.then_some(&mut *boundary),
+                    &|i| materials.pressure(i),
+                );
+                particles.kind = kinds;
+                particles.temperature = temps;
+            }
             Relaxation::Jacobi if use_boundary => step::relax_jacobi_with_boundary(
                 particles,
                 neighbors,
@@ -382,7 +580,10 @@ impl FluidWorld {
             });
         }
         timed(stats, Stage::Collide, || {
-            step::collide_container(&mut particles.pos, &particles.prev, &self.container, dt)
+            step::collide_container(&mut particles.pos, &particles.prev, &self.container, dt);
+            if let Some(stick) = &effects.stickiness {
+                effects::stick_to_container(&mut particles.pos, &self.container, stick, dt);
+            }
         });
         timed(stats, Stage::Velocity, || {
             step::update_velocities(

@@ -41,6 +41,7 @@ fn valid_params() -> impl Strategy<Value = FluidParams> {
                 } else {
                     None
                 },
+                effects: Default::default(),
             },
         )
 }

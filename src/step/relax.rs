@@ -293,6 +293,61 @@ fn relax_jacobi_impl<const B: bool>(
     coeffs: &mut Vec<[f32; 3]>,
     boundary: Option<&mut Boundary>,
 ) {
+    let uniform = [params.rest_density, params.stiffness, params.near_stiffness];
+    relax_jacobi_inner::<B, _>(
+        particles,
+        neighbors,
+        params,
+        dt,
+        scratch,
+        coeffs,
+        boundary,
+        |_| uniform,
+    );
+}
+
+/// [`relax_jacobi`] / [`relax_jacobi_with_boundary`] with per-particle `[ρ₀, k, k_near]`
+/// (several liquids, temperature): only the per-particle pressure pass changes.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn relax_jacobi_materials(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+    scratch: &mut Vec<Vec2>,
+    coeffs: &mut Vec<[f32; 3]>,
+    boundary: Option<&mut Boundary>,
+    pressure: &(dyn Fn(usize) -> [f32; 3] + Sync),
+) {
+    match boundary {
+        Some(b) => relax_jacobi_inner::<true, _>(
+            particles,
+            neighbors,
+            params,
+            dt,
+            scratch,
+            coeffs,
+            Some(b),
+            pressure,
+        ),
+        None => relax_jacobi_inner::<false, _>(
+            particles, neighbors, params, dt, scratch, coeffs, None, pressure,
+        ),
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+    scratch: &mut Vec<Vec2>,
+    coeffs: &mut Vec<[f32; 3]>,
+    boundary: Option<&mut Boundary>,
+    material: M,
+) {
     // Split borrows: the samples are read by both passes, the pushes written by the second.
     let (slots, list, mut pushed): BoundaryParts<'_> = match boundary {
         Some(Boundary {
@@ -310,7 +365,6 @@ fn relax_jacobi_impl<const B: bool>(
     };
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
-    let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
     let scale = 0.5 * dt * dt;
     let gain_scale = scale * inv_h;
     let max_dx = MAX_DISPLACEMENT * h;
@@ -337,6 +391,7 @@ fn relax_jacobi_impl<const B: bool>(
                         sums.count += b.count;
                     }
                     let (rho, near) = (sums.rho, sums.near);
+                    let [rho0, k, k_near] = material(i);
                     let p = k * (rho - rho0);
                     let pn = k_near * near;
                     let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;

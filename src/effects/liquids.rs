@@ -1,0 +1,190 @@
+//! Several liquids in one world: per-kind rest density, stiffness, viscosity and colour.
+
+use glam::Vec2;
+
+use super::Temperature;
+use crate::error::{check_range, Error};
+use crate::exec;
+use crate::neighbors::Neighbors;
+use crate::params::FluidParams;
+use crate::step::pair_terms;
+
+/// One liquid of a multi-liquid scene ([`Effects::liquids`](super::Effects::liquids)).
+///
+/// A lighter liquid is one with a lower rest density: its particles settle farther apart,
+/// so a column of it weighs less and it rises through a denser one (oil on water). Every
+/// particle has the same mass in Clavet's method; density differences come from spacing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Liquid {
+    /// Rest density `ρ₀` of this liquid, kernel units (see
+    /// [`FluidParams::rest_density`]). Default: the params' value.
+    pub rest_density: f32,
+    /// Pressure stiffness `k`. Unit: m/s². Range `[0, 1e12]`.
+    pub stiffness: f32,
+    /// Near-pressure stiffness `k_near`. Unit: m/s². Range `[0, 1e12]`.
+    pub near_stiffness: f32,
+    /// Linear viscosity `σ`. Unit: 1/s. Range `[0, 1e9]`. A pair of particles of two
+    /// liquids uses the mean of their values.
+    pub viscosity_linear: f32,
+    /// Quadratic viscosity `β`. Unit: 1/m. Range `[0, 1e6]`.
+    pub viscosity_quadratic: f32,
+    /// Colour for the renderer, linear RGBA in `[0, 1]`.
+    pub color: [f32; 4],
+}
+
+impl Liquid {
+    /// The liquid `params` describe, coloured `color`.
+    pub fn from_params(params: &FluidParams, color: [f32; 4]) -> Self {
+        Self {
+            rest_density: params.rest_density,
+            stiffness: params.stiffness,
+            near_stiffness: params.near_stiffness,
+            viscosity_linear: params.viscosity_linear,
+            viscosity_quadratic: params.viscosity_quadratic,
+            color,
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending field.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range(
+            "liquid.rest_density",
+            self.rest_density,
+            0.0,
+            false,
+            1e6,
+            "a rest density in (0, 1e6]",
+        )?;
+        check_range(
+            "liquid.stiffness",
+            self.stiffness,
+            0.0,
+            true,
+            1e12,
+            "a stiffness in [0, 1e12]",
+        )?;
+        check_range(
+            "liquid.near_stiffness",
+            self.near_stiffness,
+            0.0,
+            true,
+            1e12,
+            "a near stiffness in [0, 1e12]",
+        )?;
+        check_range(
+            "liquid.viscosity_linear",
+            self.viscosity_linear,
+            0.0,
+            true,
+            1e9,
+            "a linear viscosity in [0, 1e9]",
+        )?;
+        check_range(
+            "liquid.viscosity_quadratic",
+            self.viscosity_quadratic,
+            0.0,
+            true,
+            1e6,
+            "a quadratic viscosity in [0, 1e6]",
+        )?;
+        for c in self.color {
+            check_range(
+                "liquid.color",
+                c,
+                0.0,
+                true,
+                1.0,
+                "colour components in [0, 1]",
+            )?;
+        }
+        Ok(())
+    }
+}
+
+/// Per-particle material lookups for the stages that need them: the liquid of each
+/// particle's kind and the thermal expansion of its temperature.
+pub(crate) struct Materials<'a> {
+    pub base: [f32; 3],
+    pub base_viscosity: [f32; 2],
+    pub liquids: Option<&'a [Liquid]>,
+    pub kinds: Option<&'a [u8]>,
+    pub temperature: Option<(&'a Temperature, &'a [f32])>,
+}
+
+impl Materials<'_> {
+    #[inline]
+    fn liquid(&self, i: usize) -> Option<&Liquid> {
+        let liquids = self.liquids?;
+        // Kinds beyond the list use the last liquid (documented on `Particles::kinds_mut`).
+        let k = self
+            .kinds
+            .map_or(0, |k| k[i] as usize)
+            .min(liquids.len() - 1);
+        Some(&liquids[k])
+    }
+
+    /// `[ρ₀, k, k_near]` of particle `i`.
+    #[inline]
+    pub fn pressure(&self, i: usize) -> [f32; 3] {
+        let mut m = match self.liquid(i) {
+            Some(l) => [l.rest_density, l.stiffness, l.near_stiffness],
+            None => self.base,
+        };
+        if let Some((t, temps)) = self.temperature {
+            m[0] *= t.density_factor(temps[i]);
+        }
+        m
+    }
+
+    /// `[σ, β]` of particle `i`.
+    #[inline]
+    pub fn viscosity(&self, i: usize) -> [f32; 2] {
+        match self.liquid(i) {
+            Some(l) => [l.viscosity_linear, l.viscosity_quadratic],
+            None => self.base_viscosity,
+        }
+    }
+}
+
+/// The viscosity impulses of [`apply_viscosity`](crate::step::apply_viscosity) with
+/// per-particle `σ` and `β` from [`Materials`]; a pair uses the mean of its two particles'
+/// values, so the pair term stays antisymmetric and momentum is conserved. Scalar loop:
+/// used only with several liquids.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn apply_viscosity_per_particle(
+    pos: &[Vec2],
+    vel: &[Vec2],
+    out: &mut [Vec2],
+    neighbors: &Neighbors,
+    h: f32,
+    materials: &Materials<'_>,
+    dt: f32,
+) {
+    let (h2, inv_h, half_dt) = (h * h, 1.0 / h, 0.5 * dt);
+    exec::map_into(out, |i| {
+        let (xi, vi) = (pos[i], vel[i]);
+        let [si, bi] = materials.viscosity(i);
+        let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
+        for &j in neighbors.of(i) {
+            let j = j as usize;
+            let d = pos[j] - xi;
+            let r2 = d.dot(d);
+            if r2 >= h2 {
+                continue;
+            }
+            let [sj, bj] = materials.viscosity(j);
+            let (sigma, beta) = (0.5 * (si + sj), 0.5 * (bi + bj));
+            let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
+            let u = (vi - vel[j]).dot(rhat);
+            if u > 0.0 {
+                dv -= (a * (sigma * u + beta * u * u)) * rhat;
+                gain += a * (sigma + beta * u);
+            }
+        }
+        // The same stability limiter as the single-liquid stage.
+        vi + (half_dt / (dt * gain).max(1.0)) * dv
+    });
+}
