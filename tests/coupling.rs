@@ -791,3 +791,42 @@ fn coupled_steps_are_identical_on_any_thread_count() {
 fn pool_world() -> FluidWorld {
     pool(2.0, 0.5)
 }
+
+#[test]
+fn sticky_liquid_hangs_under_a_body() {
+    let hanging = |stickiness: Option<sph2d::effects::Stickiness>| {
+        let p = params();
+        let s = p.rest_spacing();
+        let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+        // A film two particles thick under a fixed slab whose bottom is at y = 1.
+        fluid
+            .particles_mut()
+            .spawn_block(Vec2::new(-0.3, 1.0 - 2.0 * s), Vec2::new(0.3, 1.0), s)
+            .unwrap();
+        let mut scene = Scene::new(fluid);
+        scene
+            .coupling
+            .set_params(CouplingParams {
+                stickiness,
+                ..Default::default()
+            })
+            .unwrap();
+        scene.fixed(ColliderBuilder::cuboid(0.5, 0.1).translation(Vec2::new(0.0, 1.1)));
+        for _ in 0..60 {
+            scene.step();
+        }
+        scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|x| x.y > 0.9)
+            .count()
+    };
+    let free = hanging(None);
+    let sticky = hanging(Some(sph2d::effects::Stickiness::default()));
+    eprintln!("under the slab after 1 s: {free} without stickiness, {sticky} with");
+    // Without stickiness a few particles cling by the liquid's own tension (wetting).
+    assert!(free < 10, "{free}");
+    assert!(sticky >= free + 15, "{sticky} vs {free}");
+}

@@ -12,6 +12,7 @@ use rapier2d::dynamics::{RigidBodyHandle, RigidBodySet};
 use rapier2d::geometry::{BroadPhaseBvh, Collider, ColliderHandle, ColliderSet, InteractionGroups};
 use rapier2d::pipeline::QueryFilter;
 
+use crate::effects::Stickiness;
 use crate::error::{check_range, Error};
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
 use crate::step::{BoundarySample, MAX_DISPLACEMENT};
@@ -52,6 +53,10 @@ pub struct CouplingParams {
     /// particle within `h` of a body per substep. Needs
     /// [`Relaxation::Jacobi`](crate::Relaxation::Jacobi) (the default). Default: `true`.
     pub boundary_density: bool,
+    /// Stickiness of the liquid to bodies (Clavet et al. 2005, §6): particles within reach
+    /// of a surface are pulled toward it, and the body feels the opposite impulse. `None`
+    /// (the default): no pass.
+    pub stickiness: Option<Stickiness>,
 }
 
 impl Default for CouplingParams {
@@ -63,6 +68,7 @@ impl Default for CouplingParams {
             groups: InteractionGroups::all(),
             two_way: true,
             boundary_density: true,
+            stickiness: None,
         }
     }
 }
@@ -96,7 +102,11 @@ impl CouplingParams {
             false,
             0.5,
             "a fraction of the interaction radius in (0, 0.5]",
-        )
+        )?;
+        if let Some(s) = &self.stickiness {
+            s.validate()?;
+        }
+        Ok(())
     }
 }
 
@@ -184,6 +194,8 @@ struct State {
     table: BoundaryTable,
     /// Longest particle motion of this substep before the relaxation, when known.
     travel: Option<f32>,
+    /// Scratch of the stickiness pass.
+    pulls: Vec<(usize, Vec2)>,
     params: CouplingParams,
     mass: f32,
     candidates: usize,
@@ -756,7 +768,58 @@ impl Obstacles for Hook<'_> {
             view.positions[i] = x;
             start = end;
         }
+        if let Some(stick) = state.params.stickiness {
+            let mut view = view;
+            stick_to_pieces(state, self.colliders, &mut view, &stick);
+        }
     }
+}
+
+/// Pulls particles within reach of a piece's surface toward it ([`Stickiness`]) and gives
+/// the body the opposite impulse. Particles near several pieces are pulled by each.
+fn stick_to_pieces(
+    state: &mut State,
+    colliders: &ColliderSet,
+    view: &mut SubstepView<'_>,
+    stick: &Stickiness,
+) {
+    let mut pulls = std::mem::take(&mut state.pulls);
+    let reach = Vec2::splat(stick.distance);
+    let impulse_per_dx = state.mass / view.dt;
+    for (k, piece) in state.pieces.iter().enumerate() {
+        let Some(shape) = piece_shape(piece, &state.entries, colliders) else {
+            continue;
+        };
+        let (_, p1) = &state.poses[k];
+        let b = piece.aabb;
+        let entry = &mut state.entries[piece.entry as usize];
+        let pos = &mut *view.positions;
+        pulls.clear();
+        view.grid
+            .for_each_in_rect(b.mins - 2.0 * reach, b.maxs + 2.0 * reach, |i| {
+                let x = pos[i];
+                let l = p1.inverse_transform_point(x);
+                let proj = shape.project_local_point(l, false);
+                if piece.solid && proj.is_inside {
+                    return;
+                }
+                let off = l - proj.point;
+                let d = off.length();
+                if let Some(n) = off.try_normalize() {
+                    let pull = stick.pull(d, p1.transform_vector(n), view.dt);
+                    if pull != Vec2::ZERO {
+                        pulls.push((i, pull));
+                    }
+                }
+            });
+        for &(i, pull) in &pulls {
+            pos[i] += pull;
+            let j = -impulse_per_dx * pull;
+            entry.impulse += j;
+            entry.torque += (pos[i] - entry.com).perp_dot(j);
+        }
+    }
+    state.pulls = pulls;
 }
 
 /// The shape of a piece, looked up in this step's colliders.

@@ -29,7 +29,8 @@ pub enum SpringRest {
 /// pushes the pair by `D = Δt²·k·(1 − L/h)·(L − r)·r̂`, half to each.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Springs {
-    /// Spring stiffness `k_spring`. Unit: 1/s². Default `2000`. Range `[0, 1e9]`. Each
+    /// Spring stiffness `k_spring`. Unit: 1/s². Default `20000` (a 0.4 m jelly cube sags
+    /// by 10% under gravity at the default step). Range `[0, 1e9]`. Each
     /// spring's correction is capped at half its length error per substep, so very stiff
     /// springs stay stable (they act like rigid links).
     pub stiffness: f32,
@@ -52,7 +53,7 @@ pub struct Springs {
 impl Default for Springs {
     fn default() -> Self {
         Self {
-            stiffness: 2000.0,
+            stiffness: 20000.0,
             yield_ratio: 0.1,
             plasticity: 0.0,
             rest: SpringRest::CurrentDistance,

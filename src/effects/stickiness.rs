@@ -11,7 +11,8 @@ use crate::exec;
 /// change `Δt·I`. Liquid then clings to walls and ceilings and drips off slowly.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Stickiness {
-    /// Strength `k_stick`. Unit: 1/s². Default `4000`. Range `[0, 1e9]`.
+    /// Strength `k_stick`. Unit: 1/s². Default `20000`: holds a film of water under a
+    /// ceiling against gravity. Range `[0, 1e9]`.
     pub strength: f32,
     /// Reach `d_stick`: particles farther than this from a wall are not pulled. Unit: m.
     /// Default `0.05` (half the default `h`). Range `(0, 1e6]`.
@@ -21,7 +22,7 @@ pub struct Stickiness {
 impl Default for Stickiness {
     fn default() -> Self {
         Self {
-            strength: 4000.0,
+            strength: 20000.0,
             distance: 0.05,
         }
     }

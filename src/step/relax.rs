@@ -241,7 +241,8 @@ pub fn relax_jacobi(
 /// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
 /// particles of the solid near it to its kernel sums, and they push it along the surface
 /// normal with the mirrored pressure, `Δxᵢ += Δt²·Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the
-/// pair term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). The push of
+/// pair term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). Like the liquid's
+/// own pairs this includes tension, so a thin film clings a little to a solid (wetting). The push of
 /// every iteration is summed in [`Boundary::push`], so the caller can give the solid the
 /// opposite momentum. The samples are taken once per substep: with several iterations they
 /// lag behind the particles' motion.
@@ -455,6 +456,9 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
             }
             if let Some(b) = sample_of(i) {
                 // The virtual particles of the solid, with the mirrored pressure.
+                // The mirrored pair term, tension included: the bulk of a Clavet liquid at
+                // rest is below ρ₀ (negative P) and held apart by the near-pressure, and
+                // the solid's virtual particles must see the same balance.
                 let wall = (2.0 * lim_i * (p_i * b.push + pn_i * b.near_push)) * b.normal;
                 let total = scale * (dx + wall);
                 let clamped = total.clamp_length_max(max_dx);
