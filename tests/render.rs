@@ -662,3 +662,51 @@ fn shapes_cover_their_area_in_world_space() {
         "{covered} px covered, {expected} expected"
     );
 }
+
+#[test]
+fn each_liquid_is_drawn_in_its_own_colour() {
+    use sph2d::effects::{Effects, Liquid};
+    let Some(gpu) = gpu() else { return };
+    let base = FluidParams::default();
+    let water = Liquid::from_params(&base, [0.0, 0.2, 1.0, 1.0]);
+    let oil = Liquid {
+        color: [1.0, 0.8, 0.0, 1.0],
+        ..water
+    };
+    let effects = Effects {
+        liquids: Some(vec![water, oil]),
+        ..Effects::default()
+    };
+    let mut p = Particles::new();
+    let s = 0.08;
+    p.spawn_block(Vec2::new(-0.9, -0.3), Vec2::new(-0.1, 0.3), s)
+        .unwrap();
+    p.template.kind = 1;
+    p.spawn_block(Vec2::new(0.1, -0.3), Vec2::new(0.9, 0.3), s)
+        .unwrap();
+    let mut colors = Vec::new();
+    effects.particle_colors(&p, &mut colors);
+    assert_eq!(colors.len(), p.len());
+    let config = RenderConfig {
+        radius: 2.0 * s,
+        color_mode: ColorMode::PerParticle,
+        ..white()
+    };
+    let img = render_with(
+        gpu,
+        config,
+        64,
+        &unit_camera(),
+        p.positions(),
+        Some(&colors),
+    );
+    let (left, right) = (img.pixel(16, 32), img.pixel(48, 32));
+    assert!(
+        left[2] > 200 && left[0] < 40,
+        "water should be blue: {left:?}"
+    );
+    assert!(
+        right[0] > 200 && right[2] < 40,
+        "oil should be yellow: {right:?}"
+    );
+}

@@ -100,6 +100,33 @@ impl Effects {
         e
     }
 
+    /// One linear RGBA8 colour per particle for the renderer's per-particle colour mode:
+    /// the particle's own colour where the colour column exists, else its liquid's colour
+    /// (several liquids), else white. `out` is cleared and refilled (no allocation once
+    /// warmed up).
+    pub fn particle_colors(&self, particles: &crate::Particles, out: &mut Vec<[u8; 4]>) {
+        out.clear();
+        if let Some(c) = particles.colors() {
+            out.extend_from_slice(c);
+            return;
+        }
+        let to8 = |c: [f32; 4]| c.map(|v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
+        match &self.liquids {
+            Some(liquids) => {
+                let palette: Vec<[u8; 4]> = liquids.iter().map(|l| to8(l.color)).collect();
+                match particles.kinds() {
+                    Some(kinds) => out.extend(
+                        kinds
+                            .iter()
+                            .map(|&k| palette[(k as usize).min(palette.len() - 1)]),
+                    ),
+                    None => out.resize(particles.len(), palette[0]),
+                }
+            }
+            None => out.resize(particles.len(), [255; 4]),
+        }
+    }
+
     /// Whether any effect changes the per-particle rest density or stiffness (several
     /// liquids or temperature).
     pub(crate) fn per_particle_pressure(&self) -> bool {
