@@ -3,8 +3,11 @@
 //!
 //! ```text
 //! cargo run --release --features render,rapier --example desktop -- [--particles N]
-//!     [--frames N --screenshot out.png]
+//!     [--scene 0-5] [--frames N --screenshot out.png]
 //! ```
+//!
+//! S cycles the scenes — water with floating bodies, honey, jelly, oil and water, a sticky
+//! wall, a lava lamp — each enabling only its own effects; `--scene N` starts at one.
 //!
 //! Left mouse pours, right mouse pushes, B or the middle button drops a body, R resets,
 //! arrow keys tilt gravity, Space pauses, 1 toggles colour by speed, 2 the relaxation
@@ -31,11 +34,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--frames" => {
                 options.frames = Some(args.next().ok_or("--frames needs a value")?.parse()?)
             }
+            "--scene" => options.scene = args.next().ok_or("--scene needs a value")?.parse()?,
             "--screenshot" => {
                 options.screenshot = Some(args.next().ok_or("--screenshot needs a path")?.into())
             }
             "--help" | "-h" => {
-                println!("usage: desktop [--particles N] [--frames N --screenshot out.png]");
+                println!(
+                    "usage: desktop [--particles N] [--scene 0-5] [--frames N --screenshot out.png]"
+                );
                 return Ok(());
             }
             other => return Err(format!("unknown argument {other:?} (try --help)").into()),

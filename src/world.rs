@@ -148,6 +148,8 @@ pub struct FluidWorld {
     drains: Vec<Drain>,
     /// Scratch of the temperature stage (empty unless it runs) and of the emitters.
     heat_scratch: (Vec<f32>, Vec<f32>),
+    /// Per-particle `[ρ₀, k, k_near]` and `[σ, β]` (several liquids, temperature).
+    material_cache: (Vec<[f32; 3]>, Vec<[f32; 2]>),
     spots: Vec<Vec2>,
     stats: StepStats,
     substeps_run: u64,
@@ -172,6 +174,7 @@ impl FluidWorld {
             emitters: Vec::new(),
             drains: Vec::new(),
             heat_scratch: (Vec::new(), Vec::new()),
+            material_cache: (Vec::new(), Vec::new()),
             spots: Vec::new(),
             stats: StepStats::default(),
             substeps_run: 0,
@@ -237,6 +240,8 @@ impl FluidWorld {
             + self.boundary.heap_bytes()
             + p.attribute_bytes()
             + (self.heat_scratch.0.capacity() + self.heat_scratch.1.capacity()) * 4
+            + self.material_cache.0.capacity() * 12
+            + self.material_cache.1.capacity() * 8
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
     }
@@ -355,6 +360,9 @@ impl FluidWorld {
         } else {
             self.heat_scratch = (Vec::new(), Vec::new());
         }
+        if !e.per_particle_pressure() {
+            self.material_cache = (Vec::new(), Vec::new());
+        }
         match (&e.springs, &self.particles.springs) {
             (Some(_), None) => self.particles.springs = Some(Default::default()),
             (None, Some(_)) => self.particles.springs = None,
@@ -456,6 +464,7 @@ impl FluidWorld {
             });
         }
         let effects = &params.effects;
+        let (pressure_cache, viscosity_cache) = &mut self.material_cache;
         if let Some(liquids) = &effects.liquids {
             timed(stats, Stage::Viscosity, || {
                 let materials = Materials {
@@ -465,13 +474,14 @@ impl FluidWorld {
                     kinds: particles.kind.as_deref(),
                     temperature: None,
                 };
+                materials.viscosities(particles.len(), viscosity_cache);
                 effects::apply_viscosity_per_particle(
                     &particles.pos,
                     &particles.vel,
                     scratch,
                     neighbors,
                     h,
-                    &materials,
+                    viscosity_cache,
                     dt,
                 );
                 std::mem::swap(&mut particles.vel, scratch);
@@ -528,16 +538,17 @@ impl FluidWorld {
         }
         timed(stats, Stage::Relax, || match params.relaxation {
             Relaxation::Jacobi if effects.per_particle_pressure() => {
-                // Lend the attribute columns to the lookup while the positions move.
-                let kinds = particles.kind.take();
-                let temps = particles.temperature.take();
                 let materials = Materials {
                     base: [params.rest_density, params.stiffness, params.near_stiffness],
                     base_viscosity: [params.viscosity_linear, params.viscosity_quadratic],
                     liquids: effects.liquids.as_deref(),
-                    kinds: kinds.as_deref(),
-                    temperature: effects.temperature.as_ref().zip(temps.as_deref()),
+                    kinds: particles.kind.as_deref(),
+                    temperature: effects
+                        .temperature
+                        .as_ref()
+                        .zip(particles.temperature.as_deref()),
                 };
+                materials.pressures(particles.len(), pressure_cache);
                 step::relax_jacobi_materials(
                     particles,
                     neighbors,
@@ -546,10 +557,8 @@ impl FluidWorld {
                     scratch,
                     relax_coeffs,
                     use_boundary.then_some(&mut *boundary),
-                    &|i| materials.pressure(i),
+                    pressure_cache,
                 );
-                particles.kind = kinds;
-                particles.temperature = temps;
             }
             Relaxation::Jacobi if use_boundary => step::relax_jacobi_with_boundary(
                 particles,

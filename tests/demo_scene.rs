@@ -185,3 +185,42 @@ fn dropping_bodies_is_bounded_and_reset_restores_the_scene() {
     s.apply(Action::Toggle(5)).unwrap();
     assert!(!s.coupling.params().two_way);
 }
+
+#[test]
+fn every_scene_preset_runs_and_colours_its_particles() {
+    let mut s = Scene::new(1500).unwrap();
+    let mut colors = Vec::new();
+    for preset in scene::Preset::ALL {
+        assert_eq!(s.preset, preset);
+        for _ in 0..60 {
+            s.update(1.0 / 60.0).unwrap();
+        }
+        assert!(inside(&s), "{preset:?} left the tank");
+        let colored = s.particle_colors(&mut colors);
+        match preset {
+            scene::Preset::OilAndWater | scene::Preset::LavaLamp => {
+                assert!(colored, "{preset:?}");
+                assert_eq!(colors.len(), s.world.particles().len());
+            }
+            _ => assert!(!colored, "{preset:?}"),
+        }
+        let e = &s.world.params().effects;
+        // Each preset enables only its own effect.
+        let on = [
+            e.springs.is_some(),
+            e.liquids.is_some(),
+            e.stickiness.is_some(),
+            e.temperature.is_some(),
+        ];
+        let expected = match preset {
+            scene::Preset::Jelly => [true, false, false, false],
+            scene::Preset::OilAndWater => [false, true, false, false],
+            scene::Preset::StickyWall => [false, false, true, false],
+            scene::Preset::LavaLamp => [false, false, false, true],
+            _ => [false; 4],
+        };
+        assert_eq!(on, expected, "{preset:?}");
+        s.apply(Action::NextScene).unwrap();
+    }
+    assert_eq!(s.preset, scene::Preset::Water);
+}

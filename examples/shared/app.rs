@@ -34,6 +34,8 @@ pub struct Options {
     pub frames: Option<u32>,
     /// Save the last frame here as PNG (needs `frames`).
     pub screenshot: Option<PathBuf>,
+    /// Start at this scene preset (an index into `Preset::ALL`, wrapping).
+    pub scene: usize,
 }
 
 struct Gfx {
@@ -76,15 +78,19 @@ pub struct App {
     frames: u32,
     last_frame: Option<Instant>,
     frame_time: f32,
+    /// Per-particle colours of presets that colour particles themselves.
+    colors: Vec<[u8; 4]>,
     /// Set when the app stops with an error (or a blank capture).
     pub error: Option<String>,
 }
 
-fn render_config(scene: &Scene) -> RenderConfig {
+fn render_config(scene: &Scene, per_particle: bool) -> RenderConfig {
     RenderConfig {
         radius: scene.render_radius(),
         clear: Some(BACKGROUND),
-        color_mode: if scene.color_by_speed {
+        color_mode: if per_particle {
+            ColorMode::PerParticle
+        } else if scene.color_by_speed {
             ColorMode::Speed {
                 slow: [0.02, 0.12, 0.45, 1.0],
                 fast: [0.55, 0.8, 1.0, 1.0],
@@ -100,7 +106,10 @@ fn render_config(scene: &Scene) -> RenderConfig {
 impl App {
     /// A demo with the given options.
     pub fn new(options: Options) -> Result<Self, sph2d::Error> {
-        let scene = Scene::new(options.particles)?;
+        let mut scene = Scene::new(options.particles)?;
+        for _ in 0..options.scene % super::scene::Preset::ALL.len() {
+            scene.apply(Action::NextScene)?;
+        }
         Ok(Self {
             options,
             scene,
@@ -111,6 +120,7 @@ impl App {
             frames: 0,
             last_frame: None,
             frame_time: 1.0 / 60.0,
+            colors: Vec::new(),
             error: None,
         })
     }
@@ -166,9 +176,13 @@ impl App {
         }
         config.usage |= wgpu::TextureUsages::RENDER_ATTACHMENT;
         surface.configure(&device, &config);
-        let mut renderer =
-            FluidRenderer::new(&device, &queue, config.format, render_config(&self.scene))
-                .map_err(|e| e.to_string())?;
+        let mut renderer = FluidRenderer::new(
+            &device,
+            &queue,
+            config.format,
+            render_config(&self.scene, false),
+        )
+        .map_err(|e| e.to_string())?;
         renderer.resize(config.width, config.height);
         let overlay = TextOverlay::new(&device, config.format);
         let shapes = ShapeRenderer::new(&device, config.format);
@@ -251,7 +265,8 @@ impl App {
         let p = self.scene.world.params();
         [
             format!(
-                "FPS {fps:.0}  STEP {step_ms:.2} MS  PARTICLES {}  BODIES {}  SUBSTEPS {}  {:?}{}",
+                "{}  FPS {fps:.0}  STEP {step_ms:.2} MS  PARTICLES {}  BODIES {}  SUBSTEPS {}  {:?}{}",
+                self.scene.preset.name(),
                 self.scene.world.particles().len(),
                 self.scene.body_count(),
                 p.substeps,
@@ -260,7 +275,7 @@ impl App {
             ),
             "LMB/TOUCH POUR  RMB PUSH  B/MMB DROP BODY  R RESET  ARROWS TILT  SPACE PAUSE"
                 .to_string(),
-            "1 COLOUR BY SPEED  2 SOLVER  3 QUALITY (SUBSTEPS 4/2)  4 PADDLE  5 TWO-WAY"
+            "S NEXT SCENE  1 COLOUR BY SPEED  2 SOLVER  3 SUBSTEPS 4/2  4 PADDLE  5 TWO-WAY"
                 .to_string(),
             format!(
                 "COUPLING: {} BODIES NEAR LIQUID, {} CONTACTS{}",
@@ -279,7 +294,8 @@ impl App {
     /// screenshot.
     fn draw(&mut self, capture: bool) -> Result<(), String> {
         let lines = self.overlay_lines();
-        let config_wanted = render_config(&self.scene);
+        let per_particle = self.scene.particle_colors(&mut self.colors);
+        let config_wanted = render_config(&self.scene, per_particle);
         let size = match &self.gfx {
             Some(g) => (g.config.width, g.config.height),
             None => return Ok(()),
@@ -296,9 +312,16 @@ impl App {
                 .set_config(config_wanted)
                 .map_err(|e| e.to_string())?;
         }
-        gfx.renderer
-            .prepare(&gfx.queue, self.scene.world.particles(), &camera)
-            .map_err(|e| e.to_string())?;
+        let particles = self.scene.world.particles();
+        if per_particle {
+            gfx.renderer
+                .prepare_colored(&gfx.queue, particles.positions(), &self.colors, &camera)
+                .map_err(|e| e.to_string())?;
+        } else {
+            gfx.renderer
+                .prepare(&gfx.queue, particles, &camera)
+                .map_err(|e| e.to_string())?;
+        }
         gfx.shapes.clear();
         for body in self.scene.drawn_bodies() {
             let color = body_color(body.density, body.kinematic);
@@ -408,13 +431,23 @@ impl App {
     }
 }
 
-/// Fraction of pixels noticeably bluer than the background: the liquid.
+/// Fraction of pixels far from the background colour (the most common colour): the liquid,
+/// the bodies and the text.
 fn liquid_fraction(rgba: &[u8]) -> f64 {
-    let blue = rgba
+    let mut counts = std::collections::HashMap::new();
+    for p in rgba.chunks(4) {
+        *counts
+            .entry([p[0] / 8, p[1] / 8, p[2] / 8])
+            .or_insert(0usize) += 1;
+    }
+    let Some((bg, _)) = counts.into_iter().max_by_key(|&(_, n)| n) else {
+        return 0.0;
+    };
+    let far = rgba
         .chunks(4)
-        .filter(|p| p[2] > 80 && p[2] as u16 > p[0] as u16 + 20)
+        .filter(|p| (0..3).any(|c| (p[c] / 8).abs_diff(bg[c]) > 4))
         .count();
-    blue as f64 / (rgba.len() / 4).max(1) as f64
+    far as f64 / (rgba.len() / 4).max(1) as f64
 }
 
 fn save_png(path: &std::path::Path, size: (u32, u32), rgba: &[u8]) -> Result<(), String> {
@@ -496,6 +529,7 @@ impl ApplicationHandler for App {
                         None
                     }
                     Key::Character("r") | Key::Character("R") => Some(Action::Reset),
+                    Key::Character("s") | Key::Character("S") => Some(Action::NextScene),
                     Key::Character("b") | Key::Character("B") => {
                         let at = self.cursor_world().unwrap_or(Vec2::new(1.5, 1.8));
                         Some(Action::DropBody(at))

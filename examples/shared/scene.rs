@@ -10,8 +10,60 @@ use rapier2d::prelude::{
     RigidBodyHandle, Rotation, TypedShape,
 };
 use sph2d::coupling::{CouplingParams, RapierCoupling};
+use sph2d::effects::{Liquid, Springs, Stickiness, Temperature};
 use sph2d::glam::Vec2;
 use sph2d::{Container, Error, FluidParams, FluidWorld, Relaxation};
+
+/// The scenes the demo cycles through, each enabling only the effects it shows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Preset {
+    /// A dam break of water with floating bodies and the paddle (no effects).
+    Water,
+    /// The same with honey: high viscosity (no effects: just `FluidParams`).
+    Honey,
+    /// A jelly block that drops and wobbles back (springs).
+    Jelly,
+    /// Oil poured under water rises to the surface (several liquids).
+    OilAndWater,
+    /// Liquid that clings to the walls and the ceiling (stickiness).
+    StickyWall,
+    /// Liquid heated at the floor and cooled at the top (temperature).
+    LavaLamp,
+}
+
+impl Preset {
+    /// Every preset in cycling order.
+    pub const ALL: [Preset; 6] = [
+        Preset::Water,
+        Preset::Honey,
+        Preset::Jelly,
+        Preset::OilAndWater,
+        Preset::StickyWall,
+        Preset::LavaLamp,
+    ];
+
+    /// Upper-case name for the overlay.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preset::Water => "WATER",
+            Preset::Honey => "HONEY",
+            Preset::Jelly => "JELLY",
+            Preset::OilAndWater => "OIL AND WATER",
+            Preset::StickyWall => "STICKY WALL",
+            Preset::LavaLamp => "LAVA LAMP",
+        }
+    }
+
+    /// The next preset, wrapping.
+    pub fn next(self) -> Self {
+        let i = Self::ALL.iter().position(|&p| p == self).unwrap_or(0);
+        Self::ALL[(i + 1) % Self::ALL.len()]
+    }
+}
+
+/// Temperature of the lava lamp's heater (the floor) and cooler (the top). Unit: K.
+const HOT: f32 = 380.0;
+const COLD: f32 = 293.0;
 
 /// Width and height of the tank, metres.
 pub const TANK: Vec2 = Vec2::new(3.0, 2.0);
@@ -80,8 +132,9 @@ pub enum Action {
     DropBody(Vec2),
     /// Number keys: 1 colour by speed, 2 Gauss–Seidel / Jacobi relaxation, 3 quality
     /// preset Fast / Balanced, 4 the paddle on / off, 5 two-way coupling on / off.
-    /// (Effects join here as they arrive.)
     Toggle(u8),
+    /// The next scene preset (see [`Preset`]).
+    NextScene,
 }
 
 /// The demo scene.
@@ -104,6 +157,10 @@ pub struct Scene {
     pub coupling: RapierCoupling,
     /// Whether the paddle turns.
     pub paddle_on: bool,
+    /// The current scene.
+    pub preset: Preset,
+    /// Parameters at the demo's resolution, before the preset's changes.
+    base: FluidParams,
     paddle: RigidBodyHandle,
     dropped: Vec<RigidBodyHandle>,
     drops: usize,
@@ -125,8 +182,9 @@ fn params(particles: usize) -> FluidParams {
 impl Scene {
     /// A dam break with about `particles` particles (1:2 column on the left of the tank).
     pub fn new(particles: usize) -> Result<Self, Error> {
+        let base = params(particles);
         let mut scene = Self {
-            world: FluidWorld::new(params(particles), Self::container()?)?,
+            world: FluidWorld::new(base.clone(), Self::container()?)?,
             max_particles: (particles * 2).max(particles + 2000),
             gravity_dir: Vec2::NEG_Y,
             paused: false,
@@ -138,6 +196,8 @@ impl Scene {
                 ..CouplingParams::default()
             })?,
             paddle_on: true,
+            preset: Preset::Water,
+            base,
             paddle: RigidBodyHandle::invalid(),
             dropped: Vec::new(),
             drops: 0,
@@ -148,9 +208,9 @@ impl Scene {
         Ok(scene)
     }
 
-    /// A fresh rapier world: the tank walls, two wooden boxes, a ball, a stone and the
-    /// paddle.
-    fn build_bodies(&mut self) {
+    /// A fresh rapier world: the tank walls and, with `floaters`, two wooden boxes, a
+    /// ball, a stone and the paddle.
+    fn build_bodies(&mut self, floaters: bool) {
         let mut physics = PhysicsWorld::new();
         physics.gravity = self.gravity_dir * GRAVITY;
         let t = 0.2;
@@ -186,6 +246,13 @@ impl Scene {
             ),
         ];
         self.dropped.clear();
+        self.paddle = RigidBodyHandle::invalid();
+        if !floaters {
+            self.physics = physics;
+            self.coupling.reset_poses();
+            self.time = 0.0;
+            return;
+        }
         for (at, collider, density) in bodies {
             let b = physics.insert_body(RigidBodyBuilder::dynamic().translation(at));
             physics.insert_collider(collider.density(density), Some(b));
@@ -280,18 +347,158 @@ impl Scene {
         (Vec2::ZERO, TANK)
     }
 
-    /// Back to the initial column, gravity down.
+    /// Back to the current preset's start, gravity down.
     pub fn reset(&mut self) -> Result<(), Error> {
-        let spacing = self.world.params().rest_spacing();
-        self.world.particles_mut().clear();
-        self.world.particles_mut().spawn_block(
-            Vec2::splat(0.5 * spacing),
-            Vec2::new(COLUMN_WIDTH, 2.0 * COLUMN_WIDTH),
-            spacing,
-        )?;
+        let base = self.base.clone();
+        let spacing = base.rest_spacing();
+        let mut params = base.clone();
+        let water = Liquid::from_params(&base, [0.05, 0.25, 0.85, 1.0]);
+        match self.preset {
+            Preset::Water | Preset::StickyWall => {}
+            Preset::Honey => {
+                params.viscosity_linear = 40.0;
+                params.viscosity_quadratic = 0.0;
+            }
+            Preset::Jelly => {
+                // A finer lattice has more springs in a column carrying the same weight:
+                // stiffen them as the particles get smaller.
+                let finer = FluidParams::default().interaction_radius / base.interaction_radius;
+                params.effects.springs = Some(Springs {
+                    stiffness: Springs::default().stiffness * finer.max(1.0),
+                    ..Springs::default()
+                });
+            }
+            Preset::OilAndWater => {
+                let oil = Liquid {
+                    rest_density: 0.55 * base.rest_density,
+                    color: [0.95, 0.7, 0.1, 1.0],
+                    ..water
+                };
+                params.effects.liquids = Some(vec![water, oil]);
+            }
+            Preset::LavaLamp => {
+                params.effects.temperature = Some(Temperature {
+                    diffusivity: 0.2,
+                    expansion: 0.004,
+                    reference: COLD,
+                });
+            }
+        }
+        if self.preset == Preset::StickyWall {
+            params.effects.stickiness = Some(Stickiness {
+                distance: 0.5 * base.interaction_radius,
+                ..Stickiness::default()
+            });
+        }
+        self.world.set_params(params)?;
+        let particles = self.world.particles_mut();
+        particles.clear();
+        particles.template = Default::default();
+        match self.preset {
+            Preset::Water | Preset::Honey => {
+                particles.spawn_block(
+                    Vec2::splat(0.5 * spacing),
+                    Vec2::new(COLUMN_WIDTH, 2.0 * COLUMN_WIDTH),
+                    spacing,
+                )?;
+            }
+            Preset::Jelly => {
+                let side = 0.6 * COLUMN_WIDTH;
+                particles.spawn_block(
+                    Vec2::new(1.2, 0.9),
+                    Vec2::new(1.2 + side, 0.9 + side),
+                    spacing,
+                )?;
+            }
+            Preset::OilAndWater => {
+                particles.spawn_block(
+                    Vec2::splat(0.5 * spacing),
+                    Vec2::new(TANK.x, 0.45 * COLUMN_WIDTH),
+                    spacing,
+                )?;
+                // A blob of oil under the water in the middle.
+                let positions = particles.positions().to_vec();
+                let centre = Vec2::new(0.5 * TANK.x, 0.12 * COLUMN_WIDTH);
+                for (k, p) in particles.kinds_mut().iter_mut().zip(positions) {
+                    if (p - centre).length() < 0.3 * COLUMN_WIDTH {
+                        *k = 1;
+                    }
+                }
+            }
+            Preset::StickyWall => {
+                // A slab against the left wall, up to the ceiling.
+                particles.spawn_block(
+                    Vec2::new(0.5 * spacing, 0.5 * COLUMN_WIDTH),
+                    Vec2::new(0.4 * COLUMN_WIDTH, TANK.y - 0.5 * spacing),
+                    spacing,
+                )?;
+            }
+            Preset::LavaLamp => {
+                particles.template.temperature = COLD;
+                particles.spawn_block(
+                    Vec2::splat(0.5 * spacing),
+                    Vec2::new(TANK.x, 0.9 * COLUMN_WIDTH),
+                    spacing,
+                )?;
+            }
+        }
         self.gravity_dir = Vec2::NEG_Y;
-        self.build_bodies();
+        self.build_bodies(matches!(self.preset, Preset::Water | Preset::Honey));
         self.apply_gravity()
+    }
+
+    /// One linear RGBA8 colour per particle when the preset colours particles itself (each
+    /// liquid in its colour, temperature from dark red to yellow); `false` when the
+    /// renderer should use its own colouring.
+    pub fn particle_colors(&self, out: &mut Vec<[u8; 4]>) -> bool {
+        let p = self.world.particles();
+        match self.preset {
+            Preset::OilAndWater => {
+                self.world.params().effects.particle_colors(p, out);
+                true
+            }
+            Preset::LavaLamp => {
+                out.clear();
+                let Some(t) = p.temperatures() else {
+                    return false;
+                };
+                out.extend(t.iter().map(|&t| {
+                    let x = ((t - COLD) / (HOT - COLD)).clamp(0.0, 1.0);
+                    [
+                        (90.0 + 165.0 * x) as u8,
+                        (10.0 + 200.0 * x * x) as u8,
+                        (20.0 * (1.0 - x)) as u8,
+                        255,
+                    ]
+                }));
+                true
+            }
+            _ => false,
+        }
+    }
+
+    /// The lava lamp's heater and cooler: particles near the floor warm toward [`HOT`],
+    /// those near the surface cool toward [`COLD`].
+    fn heat_exchange(&mut self, dt: f32) {
+        if self.preset != Preset::LavaLamp {
+            return;
+        }
+        let h = self.world.params().interaction_radius;
+        let top = 0.9 * COLUMN_WIDTH - 2.0 * h;
+        let positions = self.world.particles().positions().to_vec();
+        for (t, p) in self
+            .world
+            .particles_mut()
+            .temperatures_mut()
+            .iter_mut()
+            .zip(positions)
+        {
+            if p.y < 1.5 * h {
+                *t += (HOT - *t) * (2.0 * dt).min(1.0);
+            } else if p.y > top {
+                *t += (COLD - *t) * (1.0 * dt).min(1.0);
+            }
+        }
     }
 
     fn apply_gravity(&mut self) -> Result<(), Error> {
@@ -322,6 +529,10 @@ impl Scene {
             Action::TogglePause => self.paused = !self.paused,
             Action::DropBody(at) => self.drop_body(at),
             Action::Toggle(4) => self.paddle_on = !self.paddle_on,
+            Action::NextScene => {
+                self.preset = self.preset.next();
+                self.reset()?;
+            }
             Action::Toggle(5) => {
                 let mut c = *self.coupling.params();
                 c.two_way = !c.two_way;
@@ -399,6 +610,7 @@ impl Scene {
         }
         let dt = frame_dt.clamp(sph2d::MIN_FRAME_DT, MAX_FRAME_DT);
         let start = Instant::now();
+        self.heat_exchange(dt);
         if self.paddle_on {
             self.time += dt;
         }

@@ -115,6 +115,18 @@ pub(crate) struct Materials<'a> {
 }
 
 impl Materials<'_> {
+    /// Fills `out` with every particle's `[ρ₀, k, k_near]`.
+    pub fn pressures(&self, n: usize, out: &mut Vec<[f32; 3]>) {
+        out.clear();
+        out.extend((0..n).map(|i| self.pressure(i)));
+    }
+
+    /// Fills `out` with every particle's `[σ, β]`.
+    pub fn viscosities(&self, n: usize, out: &mut Vec<[f32; 2]>) {
+        out.clear();
+        out.extend((0..n).map(|i| self.viscosity(i)));
+    }
+
     #[inline]
     fn liquid(&self, i: usize) -> Option<&Liquid> {
         let liquids = self.liquids?;
@@ -150,7 +162,7 @@ impl Materials<'_> {
 }
 
 /// The viscosity impulses of [`apply_viscosity`](crate::step::apply_viscosity) with
-/// per-particle `σ` and `β` from [`Materials`]; a pair uses the mean of its two particles'
+/// per-particle `[σ, β]` (from [`Materials::viscosity`]); a pair uses the mean of its two particles'
 /// values, so the pair term stays antisymmetric and momentum is conserved. Scalar loop:
 /// used only with several liquids.
 #[allow(clippy::too_many_arguments)]
@@ -160,13 +172,13 @@ pub(crate) fn apply_viscosity_per_particle(
     out: &mut [Vec2],
     neighbors: &Neighbors,
     h: f32,
-    materials: &Materials<'_>,
+    viscosity: &[[f32; 2]],
     dt: f32,
 ) {
     let (h2, inv_h, half_dt) = (h * h, 1.0 / h, 0.5 * dt);
     exec::map_into(out, |i| {
         let (xi, vi) = (pos[i], vel[i]);
-        let [si, bi] = materials.viscosity(i);
+        let [si, bi] = viscosity[i];
         let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
         for &j in neighbors.of(i) {
             let j = j as usize;
@@ -175,7 +187,7 @@ pub(crate) fn apply_viscosity_per_particle(
             if r2 >= h2 {
                 continue;
             }
-            let [sj, bj] = materials.viscosity(j);
+            let [sj, bj] = viscosity[j];
             let (sigma, beta) = (0.5 * (si + sj), 0.5 * (bi + bj));
             let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
             let u = (vi - vel[j]).dot(rhat);

@@ -23,7 +23,7 @@ pub use emitters::{Drain, Emitter, EmitterShape};
 pub use liquids::Liquid;
 pub(crate) use liquids::{apply_viscosity_per_particle, Materials};
 pub(crate) use springs::{adjust_springs, apply_springs, SpringSet};
-pub use springs::{SpringRest, Springs};
+pub use springs::{SpringRest, Springs, MAX_SPRINGS_PER_PARTICLE};
 pub use stickiness::{stick_to_container, Stickiness};
 pub use temperature::{diffuse_temperature, Temperature};
 
@@ -38,7 +38,10 @@ pub struct Effects {
     /// Several liquids in one world: a particle of kind `k` (see
     /// [`Particles::kinds`](crate::Particles::kinds)) uses `liquids[k]` for its rest
     /// density, stiffnesses and viscosity. `None`: every particle uses the
-    /// [`FluidParams`](crate::FluidParams) values. Default `None`.
+    /// [`FluidParams`](crate::FluidParams) values. Default `None`. Several liquids and
+    /// temperature act through the Jacobi relaxation; with
+    /// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel) every particle uses the
+    /// `FluidParams` rest density and stiffnesses.
     pub liquids: Option<Vec<Liquid>>,
     /// Heat: per-particle temperature that diffuses between neighbours and expands the
     /// liquid (lowers its rest density), so heated liquid rises. Default `None`.

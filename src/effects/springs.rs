@@ -7,6 +7,12 @@ use crate::error::{check_range, Error};
 use crate::neighbors::Neighbors;
 use crate::step::MAX_DISPLACEMENT;
 
+/// Most springs one particle takes part in. An undisturbed lattice gives each particle
+/// 16–20; a jelly crushed far past its rest shape would otherwise keep adding springs at
+/// every new contact (each remembering the crushed shape), growing memory and time without
+/// bound. New springs of a particle at the cap are not formed.
+pub const MAX_SPRINGS_PER_PARTICLE: u16 = 24;
+
 /// Rest length a new spring starts with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum SpringRest {
@@ -114,6 +120,8 @@ pub(crate) struct SpringSet {
     next_pairs: Vec<[u32; 2]>,
     next_rest: Vec<f32>,
     row: Vec<u32>,
+    /// Springs per particle, for [`MAX_SPRINGS_PER_PARTICLE`].
+    count: Vec<u16>,
 }
 
 impl SpringSet {
@@ -129,6 +137,7 @@ impl SpringSet {
     pub fn heap_bytes(&self) -> usize {
         (self.pairs.capacity() + self.next_pairs.capacity()) * 8
             + (self.rest.capacity() + self.next_rest.capacity() + self.row.capacity()) * 4
+            + self.count.capacity() * 2
     }
 
     /// Follows a reorder: particle `order[k]` moved to `k`.
@@ -204,9 +213,26 @@ pub(crate) fn adjust_springs(
         next_pairs,
         next_rest,
         row,
+        count,
     } = set;
     next_pairs.clear();
     next_rest.clear();
+    count.clear();
+    count.resize(n, 0);
+    for &[i, j] in pairs.iter() {
+        count[i as usize] = count[i as usize].saturating_add(1);
+        count[j as usize] = count[j as usize].saturating_add(1);
+    }
+    // A new spring forms only while both ends are under the cap.
+    let mut room = |i: usize, j: usize| {
+        if count[i] < MAX_SPRINGS_PER_PARTICLE && count[j] < MAX_SPRINGS_PER_PARTICLE {
+            count[i] += 1;
+            count[j] += 1;
+            true
+        } else {
+            false
+        }
+    };
     let mut cursor = 0;
     for i in 0..n {
         // New candidates of row i: neighbours j > i within h, sorted.
@@ -228,8 +254,10 @@ pub(crate) fn adjust_springs(
         while cursor < pairs.len() && pairs[cursor][0] as usize == i {
             let j = pairs[cursor][1];
             while k < row.len() && row[k] < j {
-                next_pairs.push([i as u32, row[k]]);
-                next_rest.push(new_rest(pos, i, row[k] as usize, config, h));
+                if room(i, row[k] as usize) {
+                    next_pairs.push([i as u32, row[k]]);
+                    next_rest.push(new_rest(pos, i, row[k] as usize, config, h));
+                }
                 k += 1;
             }
             if k < row.len() && row[k] == j {
@@ -240,8 +268,10 @@ pub(crate) fn adjust_springs(
             cursor += 1;
         }
         for &j in &row[k..] {
-            next_pairs.push([i as u32, j]);
-            next_rest.push(new_rest(pos, i, j as usize, config, h));
+            if room(i, j as usize) {
+                next_pairs.push([i as u32, j]);
+                next_rest.push(new_rest(pos, i, j as usize, config, h));
+            }
         }
     }
     std::mem::swap(pairs, next_pairs);

@@ -308,7 +308,8 @@ fn relax_jacobi_impl<const B: bool>(
 }
 
 /// [`relax_jacobi`] / [`relax_jacobi_with_boundary`] with per-particle `[ρ₀, k, k_near]`
-/// (several liquids, temperature): only the per-particle pressure pass changes.
+/// in `pressure` (several liquids, temperature): only the per-particle pressure pass
+/// changes.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn relax_jacobi_materials(
     particles: &mut Particles,
@@ -318,7 +319,7 @@ pub(crate) fn relax_jacobi_materials(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
     boundary: Option<&mut Boundary>,
-    pressure: &(dyn Fn(usize) -> [f32; 3] + Sync),
+    pressure: &[[f32; 3]],
 ) {
     match boundary {
         Some(b) => relax_jacobi_inner::<true, _>(
@@ -329,10 +330,17 @@ pub(crate) fn relax_jacobi_materials(
             scratch,
             coeffs,
             Some(b),
-            pressure,
+            |i| pressure[i],
         ),
         None => relax_jacobi_inner::<false, _>(
-            particles, neighbors, params, dt, scratch, coeffs, None, pressure,
+            particles,
+            neighbors,
+            params,
+            dt,
+            scratch,
+            coeffs,
+            None,
+            |i| pressure[i],
         ),
     }
 }
