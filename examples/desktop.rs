@@ -25,6 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         particles: 6000,
         ..Options::default()
     };
+    // The desktop keeps the budget fixed (captures must be reproducible).
     let mut args = std::env::args().skip(1);
     while let Some(arg) = args.next() {
         match arg.as_str() {

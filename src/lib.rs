@@ -39,6 +39,15 @@
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.
 //!
+//! ## Effects and rigid bodies
+//!
+//! [`effects`]: opt-in effects a scene enables in [`FluidParams::effects`] — several
+//! liquids, temperature, elastic/plastic springs, stickiness — plus optional per-particle
+//! attributes (colour, lifetime, tag) and emitters and drains. An effect that is off
+//! costs nothing. With feature `rapier`, `coupling::RapierCoupling` makes rapier colliders
+//! the liquid's collision geometry and returns its impulses to the bodies, through the
+//! [`Obstacles`] hook of [`FluidWorld::step_with`].
+//!
 //! ## Accuracy and cost
 //!
 //! [`FluidParams::with_quality`] applies a [`Quality`] preset (substeps and relaxation

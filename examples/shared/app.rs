@@ -16,6 +16,7 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow};
 use winit::keyboard::{Key, NamedKey};
 use winit::window::{Window, WindowId};
 
+use super::input::{self, Budget, ButtonAction, Gesture, Lifecycle, Phase, Touches};
 use super::scene::{Action, BodyShape, Scene};
 
 /// Background (linear RGB).
@@ -25,8 +26,15 @@ const TILT_STEP: f32 = 0.087;
 /// Fixed frame time used when capturing (`--frames`), so captures are reproducible.
 const CAPTURE_DT: f32 = 1.0 / 60.0;
 
+/// Reads the accelerometer: `([x, y, z] in m/s², display quarter turns)`, or `None` when
+/// there is no new reading. The Android app provides one; the desktop has none.
+pub type Accelerometer = Box<dyn FnMut() -> Option<([f32; 3], u32)>>;
+
+/// Pixels per glyph cell of the overlay and the buttons.
+const UI_SCALE: f32 = 2.0;
+
 /// How the demo runs.
-#[derive(Debug, Clone, Default)]
+#[derive(Default)]
 pub struct Options {
     /// Particles in the initial column.
     pub particles: usize,
@@ -36,6 +44,10 @@ pub struct Options {
     pub screenshot: Option<PathBuf>,
     /// Start at this scene preset (an index into `Preset::ALL`, wrapping).
     pub scene: usize,
+    /// The accelerometer, if the platform has one.
+    pub accelerometer: Option<Accelerometer>,
+    /// Adapt the particle budget to the measured step time (see [`Budget`]).
+    pub adaptive_budget: bool,
 }
 
 struct Gfx {
@@ -75,6 +87,12 @@ pub struct App {
     cursor: Option<Vec2>,
     pouring: bool,
     pushing: bool,
+    touches: Touches,
+    lifecycle: Lifecycle,
+    /// Whether the accelerometer tilts gravity.
+    tilt: bool,
+    budget: Budget,
+    floor: usize,
     frames: u32,
     last_frame: Option<Instant>,
     frame_time: f32,
@@ -117,6 +135,11 @@ impl App {
             cursor: None,
             pouring: false,
             pushing: false,
+            touches: Touches::default(),
+            lifecycle: Lifecycle::default(),
+            tilt: true,
+            budget: Budget::new(60.0, 0.5),
+            floor: 0,
             frames: 0,
             last_frame: None,
             frame_time: 1.0 / 60.0,
@@ -229,12 +252,49 @@ impl App {
         }
     }
 
+    fn pixel_to_world(&self, px: Vec2) -> Option<Vec2> {
+        let gfx = self.gfx.as_ref()?;
+        let size = (gfx.config.width, gfx.config.height);
+        Some(
+            self.camera(size)
+                .screen_to_world(px, Vec2::new(size.0 as f32, size.1 as f32)),
+        )
+    }
+
+    fn buttons(&self) -> [input::Button; 3] {
+        let size = self.gfx.as_ref().map_or(Vec2::ONE, |g| {
+            Vec2::new(g.config.width as f32, g.config.height as f32)
+        });
+        input::buttons(size, UI_SCALE)
+    }
+
+    /// Runs a button's action; `true` if `at` (pixels) was on a button.
+    fn press(&mut self, event_loop: &ActiveEventLoop, at: Vec2) -> bool {
+        let Some(b) = input::hit(&self.buttons(), at) else {
+            return false;
+        };
+        match b.scene_action() {
+            Some(action) => self.act(event_loop, action),
+            None => {
+                debug_assert_eq!(b, ButtonAction::ToggleTilt);
+                self.tilt = !self.tilt;
+                if !self.tilt {
+                    self.act(event_loop, Action::SetGravityDirection(Vec2::NEG_Y));
+                }
+            }
+        }
+        true
+    }
+
     fn frame(&mut self, event_loop: &ActiveEventLoop) {
+        if !self.lifecycle.running() {
+            return;
+        }
         let now = Instant::now();
         let capture = self.options.frames.is_some();
         let dt = match (capture, self.last_frame) {
             (true, _) | (false, None) => CAPTURE_DT,
-            (false, Some(t)) => (now - t).as_secs_f32(),
+            (false, Some(t)) => self.lifecycle.frame_dt((now - t).as_secs_f32(), CAPTURE_DT),
         };
         self.last_frame = Some(now);
         self.frame_time += 0.05 * (dt - self.frame_time);
@@ -246,8 +306,40 @@ impl App {
                 self.act(event_loop, Action::Push(at));
             }
         }
+        // Touch: one finger pours, two push.
+        match self.touches.gesture() {
+            Gesture::None => {}
+            Gesture::Pour(px) => {
+                if let Some(at) = self.pixel_to_world(px) {
+                    self.act(event_loop, Action::Pour(at));
+                }
+            }
+            Gesture::Push(px) => {
+                if let Some(at) = self.pixel_to_world(px) {
+                    self.act(event_loop, Action::Push(at));
+                }
+            }
+        }
+        if self.tilt {
+            let reading = self.options.accelerometer.as_mut().and_then(|read| read());
+            if let Some(g) =
+                reading.and_then(|(r, turns)| input::gravity_from_accelerometer(r, turns))
+            {
+                self.act(event_loop, Action::SetGravityDirection(g));
+            }
+        }
         if let Err(e) = self.scene.update(dt) {
             return self.fail(event_loop, format!("step failed: {e}"));
+        }
+        if self.options.adaptive_budget {
+            let n = self.scene.world.particles().len();
+            if self.floor == 0 {
+                self.floor = n;
+            }
+            let step = self.scene.last_step.as_secs_f32();
+            self.scene.max_particles =
+                self.budget
+                    .update(step, n, self.scene.max_particles, self.floor);
         }
         self.frames += 1;
         let last = self.options.frames.is_some_and(|n| self.frames >= n);
@@ -330,19 +422,36 @@ impl App {
                 BodyShape::Circle(c, r) => gfx.shapes.circle(*c, *r, color),
             }
         }
+        // The touch buttons: a panel each, its label on top.
+        let buttons = input::buttons(Vec2::new(size.0 as f32, size.1 as f32), UI_SCALE);
+        let screen = Vec2::new(size.0 as f32, size.1 as f32);
+        for b in &buttons {
+            let corners = [
+                Vec2::new(b.min.x, b.min.y),
+                Vec2::new(b.max.x, b.min.y),
+                Vec2::new(b.max.x, b.max.y),
+                Vec2::new(b.min.x, b.max.y),
+            ]
+            .map(|p| camera.screen_to_world(p, screen));
+            let lit = b.action == ButtonAction::ToggleTilt && self.tilt;
+            let shade = if lit { 0.35 } else { 0.18 };
+            gfx.shapes
+                .polygon(&corners, [shade, shade, shade + 0.05, 0.85]);
+        }
         gfx.shapes
             .prepare(&gfx.queue, &camera)
             .map_err(|e| e.to_string())?;
         let line_refs: Vec<&str> = lines.iter().map(String::as_str).collect();
+        let labels: Vec<[&str; 1]> = buttons.iter().map(|b| [b.label]).collect();
+        let mut blocks: Vec<([f32; 2], &[&str])> = vec![([8.0, 8.0], &line_refs[..])];
+        for (b, label) in buttons.iter().zip(&labels) {
+            blocks.push((
+                [b.min.x + 4.0 * UI_SCALE, b.min.y + 3.5 * UI_SCALE],
+                &label[..],
+            ));
+        }
         gfx.overlay
-            .set_text(
-                &gfx.queue,
-                &line_refs,
-                [8.0, 8.0],
-                2.0,
-                [0.9, 0.9, 0.9, 1.0],
-                size,
-            )
+            .set_blocks(&gfx.queue, &blocks, UI_SCALE, [0.9, 0.9, 0.9, 1.0], size)
             .map_err(|e| e.to_string())?;
         let mut reconfigure = false;
         let frame = match gfx.surface.get_current_texture() {
@@ -470,6 +579,7 @@ fn log(message: &str) {
 impl ApplicationHandler for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
         event_loop.set_control_flow(ControlFlow::Poll);
+        self.lifecycle.resume();
         if self.gfx.is_none() {
             if let Err(e) = self.init_gfx(event_loop) {
                 self.fail(event_loop, e);
@@ -479,6 +589,9 @@ impl ApplicationHandler for App {
 
     fn suspended(&mut self, _event_loop: &ActiveEventLoop) {
         // Android destroys the native window on suspend; a new one comes with `resumed`.
+        // The scene stays, and is not stepped meanwhile.
+        self.lifecycle.suspend();
+        self.touches.clear();
         self.gfx = None;
     }
 
@@ -501,6 +614,15 @@ impl ApplicationHandler for App {
             WindowEvent::MouseInput { state, button, .. } => {
                 let down = state == ElementState::Pressed;
                 match button {
+                    MouseButton::Left
+                        if down
+                            && self
+                                .cursor
+                                .is_some_and(|c| input::hit(&self.buttons(), c).is_some()) =>
+                    {
+                        let at = self.cursor.unwrap_or_default();
+                        self.press(event_loop, at);
+                    }
                     MouseButton::Left => self.pouring = down,
                     MouseButton::Right => self.pushing = down,
                     MouseButton::Middle if down => {
@@ -513,8 +635,18 @@ impl ApplicationHandler for App {
             }
             WindowEvent::Touch(touch) => {
                 let PhysicalPosition { x, y } = touch.location;
-                self.cursor = Some(Vec2::new(x as f32, y as f32));
-                self.pouring = matches!(touch.phase, TouchPhase::Started | TouchPhase::Moved);
+                let at = Vec2::new(x as f32, y as f32);
+                let phase = match touch.phase {
+                    TouchPhase::Started => Phase::Started,
+                    TouchPhase::Moved => Phase::Moved,
+                    TouchPhase::Ended => Phase::Ended,
+                    TouchPhase::Cancelled => Phase::Cancelled,
+                };
+                // A finger that lands on a button presses it and does not pour.
+                if phase == Phase::Started && self.press(event_loop, at) {
+                    return;
+                }
+                self.touches.update(touch.id, phase, at);
             }
             WindowEvent::KeyboardInput { event, .. } if event.state == ElementState::Pressed => {
                 let action = match event.logical_key.as_ref() {

@@ -126,22 +126,64 @@ impl TextOverlay {
         for c in color {
             check_range("color", c, 0.0, true, 1.0, "colour components in [0, 1]")?;
         }
+        self.layout(&[(origin, lines)], cell);
+        self.upload(queue, cell, color, target_size);
+        Ok(())
+    }
+
+    /// Like [`set_text`](Self::set_text) with several blocks of lines, each from its own
+    /// top-left pixel origin (labels on buttons, a HUD and a footer in one draw).
+    ///
+    /// # Errors
+    /// As [`set_text`](Self::set_text).
+    pub fn set_blocks(
+        &mut self,
+        queue: &wgpu::Queue,
+        blocks: &[([f32; 2], &[&str])],
+        cell: f32,
+        color: [f32; 4],
+        target_size: (u32, u32),
+    ) -> Result<(), Error> {
+        check_range(
+            "cell",
+            cell,
+            0.0,
+            false,
+            256.0,
+            "a cell size in (0, 256] pixels",
+        )?;
+        for c in color {
+            check_range("color", c, 0.0, true, 1.0, "colour components in [0, 1]")?;
+        }
+        self.layout(blocks, cell);
+        self.upload(queue, cell, color, target_size);
+        Ok(())
+    }
+
+    /// Lays out the glyph cells of `blocks` into the staging buffer.
+    fn layout(&mut self, blocks: &[([f32; 2], &[&str])], cell: f32) {
         self.staging.clear();
-        for (row, line) in lines.iter().enumerate() {
-            for (col, ch) in line.chars().enumerate() {
-                let bits = glyph(ch);
-                let x0 = origin[0] + col as f32 * 6.0 * cell;
-                let y0 = origin[1] + row as f32 * 9.0 * cell;
-                for (gy, bits) in bits.iter().enumerate() {
-                    for gx in 0..5 {
-                        if bits & (0x10 >> gx) != 0 {
-                            self.staging
-                                .push([x0 + gx as f32 * cell, y0 + gy as f32 * cell]);
+        for (origin, lines) in blocks {
+            for (row, line) in lines.iter().enumerate() {
+                for (col, ch) in line.chars().enumerate() {
+                    let bits = glyph(ch);
+                    let x0 = origin[0] + col as f32 * 6.0 * cell;
+                    let y0 = origin[1] + row as f32 * 9.0 * cell;
+                    for (gy, bits) in bits.iter().enumerate() {
+                        for gx in 0..5 {
+                            if bits & (0x10 >> gx) != 0 {
+                                self.staging
+                                    .push([x0 + gx as f32 * cell, y0 + gy as f32 * cell]);
+                            }
                         }
                     }
                 }
             }
         }
+    }
+
+    /// Uploads the staged cells and the uniforms.
+    fn upload(&mut self, queue: &wgpu::Queue, cell: f32, color: [f32; 4], target_size: (u32, u32)) {
         let n = self.staging.len();
         if n > self.capacity {
             self.capacity = n.next_power_of_two();
@@ -158,7 +200,6 @@ impl TextOverlay {
             color,
         };
         queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
-        Ok(())
     }
 
     /// Draws the text over `target` (its content is kept).
