@@ -572,8 +572,10 @@ fn save_png(path: &std::path::Path, size: (u32, u32), rgba: &[u8]) -> Result<(),
         .map_err(|e| e.to_string())
 }
 
+/// To stderr on the desktop, to logcat on Android (through the `log` crate).
 fn log(message: &str) {
     eprintln!("{message}");
+    log::info!("{message}");
 }
 
 impl ApplicationHandler for App {
