@@ -35,7 +35,9 @@ fn check_spacing(spacing: f32) -> Result<(), Error> {
 /// next reorder by cell (every [`reorder_interval`](crate::FluidParams::reorder_interval)
 /// substeps), which permutes all arrays together; keep indices only within a frame.
 ///
-/// Every removal returns how many particles it removed; nothing else removes particles.
+/// Every removal returns how many particles it removed. Besides these calls, only a step
+/// removes particles: those that outlive their [`Template::lifetime`] and those that enter
+/// a [`Drain`](crate::effects::Drain), counted in [`StepStats`](crate::StepStats).
 ///
 /// Positions are f32. Far from the origin their resolution gets coarser than a substep's
 /// motion (at `1e6·h` it is about `0.08·h`), and since velocities are derived from

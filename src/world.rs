@@ -217,6 +217,9 @@ impl FluidWorld {
     }
 
     /// Neighbour lists of the last substep, built from the positions it started from.
+    /// When the step removed particles at its end (lifetimes, drains: see
+    /// [`StepStats::expired`] and [`StepStats::drained`]) the indices refer to the arrays
+    /// before those removals.
     /// Clavet et al. search at the predicted positions; building once per substep before the
     /// viscosity serves both stages, and a pair that closes from beyond `h` within one
     /// substep is seen at the next. Keep `speed·Δt` well below `h`
@@ -310,7 +313,7 @@ impl FluidWorld {
         self.particles.check_state()?;
         self.stats = StepStats::default();
         self.prepare_effects();
-        self.emit(frame_dt)?;
+        self.emit(frame_dt);
         let substeps = self.substeps_for(frame_dt);
         let dt = frame_dt / substeps as f32;
         for index in 0..substeps {
@@ -332,6 +335,11 @@ impl FluidWorld {
         emitter.validate()?;
         self.emitters.push(emitter);
         Ok(self.emitters.len() - 1)
+    }
+
+    /// The emitters.
+    pub fn emitters(&self) -> &[Emitter] {
+        &self.emitters
     }
 
     /// The emitters, to move, retarget, enable or disable (validated again at each step's
@@ -370,27 +378,37 @@ impl FluidWorld {
         }
     }
 
-    /// Runs the emitters for one frame.
-    fn emit(&mut self, frame_dt: f32) -> Result<(), Error> {
+    /// Runs the emitters for one frame. Never fails: a spot that cannot take a particle
+    /// (dense, taken by another spawn this frame, an invalid emitter or template, the
+    /// particle limit) is counted in `emit_skipped`.
+    fn emit(&mut self, frame_dt: f32) {
         if !self.emitters.iter().any(|e| e.enabled && e.rate > 0.0) {
-            return Ok(());
+            return;
         }
         let h = self.params.interaction_radius;
         let spacing = self.params.rest_spacing();
         let rho0 = self.params.rest_density;
+        let template_ok = self.particles.template.validate().is_ok();
         // The hash of the current positions, to refuse spots that are already dense.
         self.grid.build(&self.particles.pos, h);
+        let first_new = self.particles.len();
         for e in &mut self.emitters {
             if !e.enabled {
                 continue;
             }
-            e.carry += e.rate * frame_dt;
+            if e.validate().is_err() {
+                // An emitter made invalid through `emitters_mut`: it emits nothing and
+                // carries nothing over, so fixing it later starts clean.
+                e.carry = 0.0;
+                continue;
+            }
+            e.carry = (e.carry + e.rate * frame_dt).max(0.0);
             let count = e.carry.floor() as usize;
             e.carry -= count as f32;
             if count == 0 {
                 continue;
             }
-            if e.validate().is_err() {
+            if !template_ok {
                 self.stats.emit_skipped += count;
                 continue;
             }
@@ -405,15 +423,20 @@ impl FluidWorld {
                             rho += (1.0 - r / h).powi(2);
                         }
                     });
-                if rho > e.max_density * rho0 {
+                // Particles spawned earlier this frame are not in the hash.
+                let crowded = self.particles.pos[first_new..]
+                    .iter()
+                    .any(|p| (*p - spot).length_squared() < 0.25 * spacing * spacing);
+                if crowded || rho > e.max_density * rho0 {
                     self.stats.emit_skipped += 1;
                     continue;
                 }
-                self.particles.spawn(spot, e.velocity)?;
-                self.stats.emitted += 1;
+                match self.particles.spawn(spot, e.velocity) {
+                    Ok(_) => self.stats.emitted += 1,
+                    Err(_) => self.stats.emit_skipped += 1,
+                }
             }
         }
-        Ok(())
     }
 
     /// Ages particles with a lifetime and removes the expired, then runs the drains.

@@ -830,3 +830,37 @@ fn sticky_liquid_hangs_under_a_body() {
     assert!(free < 10, "{free}");
     assert!(sticky >= free + 15, "{sticky} vs {free}");
 }
+
+/// Regression (review): the liquid's box ignored gravity and the relaxation, so with long
+/// frames a floor more than `h` below resting liquid was never considered and the liquid
+/// fell through it.
+#[test]
+fn long_frames_do_not_miss_a_floor_below_the_liquid() {
+    let p = params();
+    let s = p.rest_spacing();
+    let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+    fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(-0.3, 0.3), Vec2::new(0.3, 0.5), s)
+        .unwrap();
+    let mut scene = Scene::new(fluid);
+    // Floor top at y = 0.1: 0.2 m (2·h) below the liquid.
+    scene.fixed(ColliderBuilder::cuboid(2.0, 0.1));
+    let h = params().interaction_radius;
+    for _ in 0..40 {
+        scene.physics.step();
+        let ph = &mut scene.physics;
+        scene
+            .coupling
+            .step(&mut scene.fluid, 0.25, &mut ph.bodies, &ph.colliders)
+            .unwrap();
+        let lowest = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .map(|x| x.y)
+            .fold(f32::MAX, f32::min);
+        assert!(lowest > 0.1 - 0.05 * h, "fell through the floor: {lowest}");
+    }
+}

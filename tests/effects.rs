@@ -530,3 +530,47 @@ fn bad_effect_parameters_are_errors() {
         assert!(FluidWorld::new(p, tank(1.0, 1.0)).is_err());
     }
 }
+
+/// Regression (review): an emitter made invalid through `emitters_mut` used to turn its
+/// carried fraction into NaN and stay silent for good.
+#[test]
+fn an_emitter_made_invalid_emits_nothing_and_recovers() {
+    let mut w = FluidWorld::new(FluidParams::default(), tank(2.0, 2.0)).unwrap();
+    w.add_emitter(
+        Emitter::new(
+            EmitterShape::Point(Vec2::new(1.0, 1.5)),
+            Vec2::new(0.0, -1.0),
+            60.0,
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    w.emitters_mut()[0].rate = f32::NAN;
+    for _ in 0..10 {
+        let s = w.step(DT).unwrap();
+        assert_eq!(s.emitted, 0);
+    }
+    w.emitters_mut()[0].rate = 60.0;
+    let mut emitted = 0;
+    for _ in 0..30 {
+        emitted += w.step(DT).unwrap().emitted;
+    }
+    assert!(emitted >= 25, "{emitted}");
+    // Beyond the state range: refused up front, not at spawn time.
+    assert!(Emitter::new(EmitterShape::Point(Vec2::splat(1e13)), Vec2::ZERO, 1.0).is_err());
+}
+
+#[test]
+fn springs_born_at_h_need_plasticity() {
+    let bad = Springs {
+        rest: sph2d::effects::SpringRest::InteractionRadius,
+        plasticity: 0.0,
+        ..Springs::default()
+    };
+    assert!(bad.validate().is_err());
+    let ok = Springs {
+        plasticity: 1.0,
+        ..bad
+    };
+    ok.validate().unwrap();
+}

@@ -75,11 +75,19 @@ mod tests {
         assert!(options.adaptive_budget);
         let mut scene = Scene::new(options.particles).unwrap();
         let n = scene.world.particles().len();
-        assert!((n as f32 / PHONE_PARTICLES as f32 - 1.0).abs() < 0.15, "{n}");
+        assert!(
+            (n as f32 / PHONE_PARTICLES as f32 - 1.0).abs() < 0.15,
+            "{n}"
+        );
         for _ in 0..30 {
             scene.update(1.0 / 60.0).unwrap();
         }
-        assert!(scene.world.particles().positions().iter().all(|p| p.is_finite()));
+        assert!(scene
+            .world
+            .particles()
+            .positions()
+            .iter()
+            .all(|p| p.is_finite()));
     }
 
     #[test]

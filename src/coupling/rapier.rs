@@ -12,7 +12,7 @@ use rapier2d::dynamics::{RigidBodyHandle, RigidBodySet};
 use rapier2d::geometry::{BroadPhaseBvh, Collider, ColliderHandle, ColliderSet, InteractionGroups};
 use rapier2d::pipeline::QueryFilter;
 
-use crate::effects::Stickiness;
+use crate::effects::{EmitterShape, Stickiness};
 use crate::error::{check_range, Error};
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
 use crate::step::{BoundarySample, MAX_DISPLACEMENT};
@@ -318,6 +318,10 @@ impl RapierCoupling {
     ///
     /// # Errors
     /// As [`FluidWorld::step`]; then no impulse is applied and the liquid is unchanged.
+    ///
+    /// Momentum is exchanged exactly unless
+    /// [`FluidParams::max_speed`](crate::FluidParams::max_speed) clamps a particle after a
+    /// contact (the clamped part is lost, not given back to the body).
     pub fn step(
         &mut self,
         fluid: &mut FluidWorld,
@@ -326,7 +330,7 @@ impl RapierCoupling {
         colliders: &ColliderSet,
     ) -> Result<&CouplingReport, Error> {
         let fluid_box = liquid_box(fluid, frame_dt);
-        self.prepare(fluid, bodies, colliders.iter(), fluid_box);
+        self.prepare(fluid, bodies, colliders.iter(), fluid_box, frame_dt);
         self.run(fluid, frame_dt, bodies, colliders)
     }
 
@@ -361,7 +365,7 @@ impl RapierCoupling {
         let iter = handles
             .iter()
             .filter_map(|&h| colliders.get(h).map(|c| (h, c)));
-        self.prepare(fluid, bodies, iter, fluid_box);
+        self.prepare(fluid, bodies, iter, fluid_box, frame_dt);
         self.candidates_buf = handles;
         self.run(fluid, frame_dt, bodies, colliders)
     }
@@ -389,6 +393,7 @@ impl RapierCoupling {
         bodies: &RigidBodySet,
         colliders: impl Iterator<Item = (ColliderHandle, &'c Collider)>,
         fluid_box: Option<Aabb>,
+        frame_dt: f32,
     ) {
         let state = &mut self.state;
         state.entries.clear();
@@ -422,7 +427,19 @@ impl RapierCoupling {
             }
             self.seen.push((handle, end));
             let Some(fluid_box) = fluid_box else { continue };
-            let start = self.last_pose.get(&handle).copied().unwrap_or(end);
+            // A collider seen for the first time (new, or near the liquid for the first
+            // time on the broad-phase path) is swept from where its body's velocity says
+            // it was, so a fast body entering the liquid cannot skip the sweep.
+            let start = self.last_pose.get(&handle).copied().unwrap_or_else(|| {
+                collider
+                    .parent()
+                    .and_then(|b| bodies.get(b))
+                    .map_or(end, |rb| {
+                        let v = rb.velocity_at_point(end.translation);
+                        let angle = end.rotation.angle() - rb.angvel() * frame_dt;
+                        Pose::new(end.translation - v * frame_dt, angle)
+                    })
+            });
             let shape = collider.shape();
             let swept = shape.compute_aabb(&start).merged(&shape.compute_aabb(&end));
             if !swept.intersects(&fluid_box) {
@@ -491,7 +508,28 @@ fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<Aabb> {
         .iter()
         .map(|v| v.length_squared())
         .fold(0.0f32, f32::max);
-    let margin = v2.sqrt() * frame_dt.abs().min(1.0) + fluid.params().interaction_radius;
+    // Emitters spawn this frame: their spots belong to the liquid too.
+    for e in fluid.emitters().iter().filter(|e| e.enabled) {
+        let (a, b) = match e.shape {
+            EmitterShape::Point(p) => (p, p),
+            EmitterShape::Segment(a, b) => (a, b),
+        };
+        if a.is_finite() && b.is_finite() {
+            lo = lo.min(a.min(b));
+            hi = hi.max(a.max(b));
+        }
+    }
+    // How far a particle can get this frame: its speed, gravity, and the relaxation's
+    // largest displacement in every iteration of every substep.
+    let params = fluid.params();
+    let t = frame_dt.abs().min(1.0);
+    let substeps = fluid.substeps_for(frame_dt) as f32;
+    let relax = MAX_DISPLACEMENT
+        * params.interaction_radius
+        * params.relaxation_iterations as f32
+        * substeps;
+    let margin =
+        v2.sqrt() * t + 0.5 * params.gravity.length() * t * t + relax + params.interaction_radius;
     let b = Aabb::new(lo, hi).loosened(margin);
     (b.mins.is_finite() && b.maxs.is_finite()).then_some(b)
 }
@@ -554,8 +592,24 @@ fn add_pieces(
     match shape.as_typed_shape() {
         TypedShape::Compound(c) => {
             for (k, (local, part)) in c.shapes().iter().enumerate() {
-                let solid = !matches!(part.as_typed_shape(), TypedShape::Segment(_));
-                push(PieceKind::Part(k as u32), part.as_ref(), *local, solid);
+                // Curves inside a compound are split into segments too (they have no
+                // inside, whatever side a point-projection reports).
+                match part.as_typed_shape() {
+                    TypedShape::Polyline(p) => {
+                        for s in p.segments() {
+                            push(PieceKind::Segment(s), &s, *local, false);
+                        }
+                    }
+                    TypedShape::HeightField(hf) => {
+                        for s in hf.segments() {
+                            push(PieceKind::Segment(s), &s, *local, false);
+                        }
+                    }
+                    TypedShape::Segment(_) => {
+                        push(PieceKind::Part(k as u32), part.as_ref(), *local, false)
+                    }
+                    _ => push(PieceKind::Part(k as u32), part.as_ref(), *local, true),
+                }
             }
         }
         TypedShape::Polyline(p) => {

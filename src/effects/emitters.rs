@@ -2,7 +2,7 @@
 
 use glam::Vec2;
 
-use crate::error::{check_finite_vec, check_range, Error};
+use crate::error::{check_finite_vec, check_range, check_state_vec, Error};
 
 /// Where an [`Emitter`] spawns.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -65,13 +65,13 @@ impl Emitter {
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
         match self.shape {
-            EmitterShape::Point(p) => check_finite_vec("emitter.point", p)?,
+            EmitterShape::Point(p) => check_state_vec("emitter.point", p)?,
             EmitterShape::Segment(a, b) => {
-                check_finite_vec("emitter.segment", a)?;
-                check_finite_vec("emitter.segment", b)?;
+                check_state_vec("emitter.segment", a)?;
+                check_state_vec("emitter.segment", b)?;
             }
         }
-        check_finite_vec("emitter.velocity", self.velocity)?;
+        check_state_vec("emitter.velocity", self.velocity)?;
         check_range(
             "emitter.rate",
             self.rate,
@@ -95,7 +95,9 @@ impl Emitter {
         out.clear();
         match self.shape {
             EmitterShape::Point(p) => {
-                let back = -self.velocity.normalize_or_zero() * spacing;
+                // Without a velocity, a burst stacks upward instead of on one spot.
+                let dir = self.velocity.try_normalize().unwrap_or(Vec2::NEG_Y);
+                let back = -dir * spacing;
                 out.extend((0..count).map(|k| p + back * k as f32));
             }
             EmitterShape::Segment(a, b) => {
@@ -136,5 +138,44 @@ impl Drain {
             });
         }
         Ok(Self { min, max })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (review): a burst from a point emitter without velocity put every
+    /// particle of the burst on one spot.
+    #[test]
+    fn burst_spots_are_a_spacing_apart_even_without_velocity() {
+        for velocity in [Vec2::ZERO, Vec2::new(3.0, -1.0)] {
+            let mut e =
+                Emitter::new(EmitterShape::Point(Vec2::new(1.0, 2.0)), velocity, 600.0).unwrap();
+            let mut spots = Vec::new();
+            e.spots(10, 0.04, &mut spots);
+            assert_eq!(spots.len(), 10);
+            for i in 0..10 {
+                for j in 0..i {
+                    assert!(
+                        (spots[i] - spots[j]).length() > 0.039,
+                        "{velocity}: {i} {j}"
+                    );
+                }
+            }
+        }
+        let mut e = Emitter::new(
+            EmitterShape::Segment(Vec2::ZERO, Vec2::new(0.4, 0.0)),
+            Vec2::NEG_Y,
+            600.0,
+        )
+        .unwrap();
+        let mut spots = Vec::new();
+        e.spots(10, 0.04, &mut spots);
+        for i in 0..10 {
+            for j in 0..i {
+                assert!((spots[i] - spots[j]).length() > 0.039, "segment: {i} {j}");
+            }
+        }
     }
 }

@@ -106,7 +106,17 @@ impl Springs {
             true,
             0.999_999,
             "a fraction of h in [0, 1)",
-        )
+        )?;
+        if self.rest == SpringRest::InteractionRadius && self.plasticity == 0.0 {
+            // Springs born at length h exert nothing ((1 − L/h) = 0) until plasticity
+            // shortens them; without it they would only fill memory.
+            return Err(Error::InvalidParameter {
+                name: "springs.plasticity",
+                value: 0.0,
+                expected: "plasticity > 0 with SpringRest::InteractionRadius (or SpringRest::CurrentDistance)",
+            });
+        }
+        Ok(())
     }
 }
 

@@ -240,7 +240,7 @@ pub fn relax_jacobi(
 
 /// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
 /// particles of the solid near it to its kernel sums, and they push it along the surface
-/// normal with the mirrored pressure, `Δxᵢ += Δt²·Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the
+/// normal with the mirrored pressure, `Δxᵢ += Δt²/Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the
 /// pair term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). Like the liquid's
 /// own pairs this includes tension, so a thin film clings a little to a solid (wetting). The push of
 /// every iteration is summed in [`Boundary::push`], so the caller can give the solid the
