@@ -98,7 +98,8 @@ pub struct StepStats {
     pub capped_particles: usize,
     /// Particles the emitters spawned this step.
     pub emitted: usize,
-    /// Spawns the emitters refused because the spot was already dense.
+    /// Spawns the emitters refused: the spot was dense or already taken this frame, the
+    /// spawn template was invalid, or the particle limit was reached.
     pub emit_skipped: usize,
     /// Particles removed this step because they outlived their lifetime.
     pub expired: usize,
@@ -342,8 +343,9 @@ impl FluidWorld {
         &self.emitters
     }
 
-    /// The emitters, to move, retarget, enable or disable (validated again at each step's
-    /// use: an emitter made invalid is skipped and counts its whole burst as skipped).
+    /// The emitters, to move, retarget, enable or disable. They are validated again at
+    /// each step: one made invalid emits nothing, and carries nothing over, until it is
+    /// valid again.
     pub fn emitters_mut(&mut self) -> &mut Vec<Emitter> {
         &mut self.emitters
     }

@@ -34,6 +34,13 @@ fn one_finger_pours_two_fingers_push_at_their_centroid() {
     t.update(1, Phase::Started, Vec2::ONE);
     t.clear();
     assert_eq!(t.gesture(), Gesture::None);
+    // A finger that pressed a button never pours, even when it moves, until it lifts.
+    t.ignore(5);
+    t.update(5, Phase::Moved, Vec2::new(3.0, 3.0));
+    assert_eq!(t.gesture(), Gesture::None);
+    t.update(5, Phase::Ended, Vec2::ZERO);
+    t.update(5, Phase::Started, Vec2::new(4.0, 4.0));
+    assert_eq!(t.gesture(), Gesture::Pour(Vec2::new(4.0, 4.0)));
 }
 
 #[test]

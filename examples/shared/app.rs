@@ -644,8 +644,10 @@ impl ApplicationHandler for App {
                     TouchPhase::Ended => Phase::Ended,
                     TouchPhase::Cancelled => Phase::Cancelled,
                 };
-                // A finger that lands on a button presses it and does not pour.
+                // A finger that lands on a button presses it and does not pour, even when it
+                // moves afterwards.
                 if phase == Phase::Started && self.press(event_loop, at) {
+                    self.touches.ignore(touch.id);
                     return;
                 }
                 self.touches.update(touch.id, phase, at);

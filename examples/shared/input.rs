@@ -21,6 +21,8 @@ pub enum Gesture {
 #[derive(Debug, Clone, Default)]
 pub struct Touches {
     down: Vec<(u64, Vec2)>,
+    /// Fingers that landed on a button: ignored until they lift.
+    ignored: Vec<u64>,
 }
 
 /// A touch event's phase, independent of the windowing crate.
@@ -37,8 +39,21 @@ pub enum Phase {
 }
 
 impl Touches {
+    /// Ignores finger `id` until it lifts (it pressed a button).
+    pub fn ignore(&mut self, id: u64) {
+        if !self.ignored.contains(&id) {
+            self.ignored.push(id);
+        }
+    }
+
     /// Records one touch event at `at` (pixels).
     pub fn update(&mut self, id: u64, phase: Phase, at: Vec2) {
+        if let Some(k) = self.ignored.iter().position(|&i| i == id) {
+            if matches!(phase, Phase::Ended | Phase::Cancelled) {
+                self.ignored.remove(k);
+            }
+            return;
+        }
         let known = self.down.iter().position(|(i, _)| *i == id);
         match (phase, known) {
             (Phase::Started | Phase::Moved, Some(k)) => self.down[k].1 = at,
@@ -53,6 +68,7 @@ impl Touches {
     /// Lifts every finger (the app lost focus or was suspended).
     pub fn clear(&mut self) {
         self.down.clear();
+        self.ignored.clear();
     }
 
     /// One finger pours, two or more push at their centroid.
