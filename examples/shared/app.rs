@@ -30,7 +30,8 @@ const CAPTURE_DT: f32 = 1.0 / 60.0;
 /// there is no new reading. The Android app provides one; the desktop has none.
 pub type Accelerometer = Box<dyn FnMut() -> Option<([f32; 3], u32)>>;
 
-/// Pixels per glyph cell of the overlay and the buttons.
+/// Pixels per glyph cell of the overlay and the buttons, at a display scale factor of 1
+/// (multiplied by the window's scale factor: about 3 on a phone).
 const UI_SCALE: f32 = 2.0;
 
 /// How the demo runs.
@@ -261,11 +262,17 @@ impl App {
         )
     }
 
+    /// Pixels per glyph cell on this display.
+    fn ui_scale(&self) -> f32 {
+        let factor = self.gfx.as_ref().map_or(1.0, |g| g.window.scale_factor());
+        UI_SCALE * factor.clamp(0.5, 8.0) as f32
+    }
+
     fn buttons(&self) -> [input::Button; 3] {
         let size = self.gfx.as_ref().map_or(Vec2::ONE, |g| {
             Vec2::new(g.config.width as f32, g.config.height as f32)
         });
-        input::buttons(size, UI_SCALE)
+        input::buttons(size, self.ui_scale())
     }
 
     /// Runs a button's action; `true` if `at` (pixels) was on a button.
@@ -423,7 +430,8 @@ impl App {
             }
         }
         // The touch buttons: a panel each, its label on top.
-        let buttons = input::buttons(Vec2::new(size.0 as f32, size.1 as f32), UI_SCALE);
+        let ui = UI_SCALE * gfx.window.scale_factor().clamp(0.5, 8.0) as f32;
+        let buttons = input::buttons(Vec2::new(size.0 as f32, size.1 as f32), ui);
         let screen = Vec2::new(size.0 as f32, size.1 as f32);
         for b in &buttons {
             let corners = [
@@ -445,13 +453,10 @@ impl App {
         let labels: Vec<[&str; 1]> = buttons.iter().map(|b| [b.label]).collect();
         let mut blocks: Vec<([f32; 2], &[&str])> = vec![([8.0, 8.0], &line_refs[..])];
         for (b, label) in buttons.iter().zip(&labels) {
-            blocks.push((
-                [b.min.x + 4.0 * UI_SCALE, b.min.y + 3.5 * UI_SCALE],
-                &label[..],
-            ));
+            blocks.push(([b.min.x + 4.0 * ui, b.min.y + 3.5 * ui], &label[..]));
         }
         gfx.overlay
-            .set_blocks(&gfx.queue, &blocks, UI_SCALE, [0.9, 0.9, 0.9, 1.0], size)
+            .set_blocks(&gfx.queue, &blocks, ui, [0.9, 0.9, 0.9, 1.0], size)
             .map_err(|e| e.to_string())?;
         let mut reconfigure = false;
         let frame = match gfx.surface.get_current_texture() {
