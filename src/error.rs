@@ -176,3 +176,11 @@ pub(crate) fn check_state_vec(name: &'static str, v: glam::Vec2) -> Result<(), E
     }
     Ok(())
 }
+
+/// Checks that every component of a linear RGBA colour is in `[0, 1]`.
+pub(crate) fn check_color(name: &'static str, c: [f32; 4]) -> Result<(), Error> {
+    for v in c {
+        check_range(name, v, 0.0, true, 1.0, "colour components in [0, 1]")?;
+    }
+    Ok(())
+}

@@ -499,6 +499,29 @@ impl Particles {
         n
     }
 
+    /// Ages every particle that has a lifetime by `dt` and removes those at or past it;
+    /// returns how many were removed.
+    pub(crate) fn age(&mut self, dt: f32) -> usize {
+        let Some(mut life) = self.life.take() else {
+            return 0;
+        };
+        let mut any = false;
+        for l in &mut life {
+            l[0] += dt;
+            any |= l[0] >= l[1];
+        }
+        let removed = if any {
+            // The column is out of `self`, so compact it here with the same test.
+            let removed = self.retain_mask(|i| life[i][0] < life[i][1]);
+            life.retain(|l| l[0] < l[1]);
+            removed
+        } else {
+            0
+        };
+        self.life = Some(life);
+        removed
+    }
+
     /// Keeps particles with `keep(i)`, preserving order; returns the number removed.
     fn retain_mask(&mut self, keep: impl Fn(usize) -> bool) -> usize {
         fn compact<T: Copy>(v: &mut Vec<T>, keep: &impl Fn(usize) -> bool) {

@@ -443,19 +443,7 @@ impl FluidWorld {
 
     /// Ages particles with a lifetime and removes the expired, then runs the drains.
     fn age_and_drain(&mut self, frame_dt: f32) {
-        if let Some(life) = &mut self.particles.life {
-            let mut any = false;
-            for l in life.iter_mut() {
-                l[0] += frame_dt;
-                any |= l[0] >= l[1];
-            }
-            if any {
-                let life = life.clone();
-                self.stats.expired = self
-                    .particles
-                    .remove_where(|i, _, _| life[i][0] >= life[i][1]);
-            }
-        }
+        self.stats.expired = self.particles.age(frame_dt);
         for d in &self.drains {
             self.stats.drained += self.particles.remove_in_region(d.min, d.max);
         }
@@ -490,15 +478,9 @@ impl FluidWorld {
         }
         let effects = &params.effects;
         let (pressure_cache, viscosity_cache) = &mut self.material_cache;
-        if let Some(liquids) = &effects.liquids {
+        if effects.liquids.is_some() {
             timed(stats, Stage::Viscosity, || {
-                let materials = Materials {
-                    base: [params.rest_density, params.stiffness, params.near_stiffness],
-                    base_viscosity: [params.viscosity_linear, params.viscosity_quadratic],
-                    liquids: Some(liquids),
-                    kinds: particles.kind.as_deref(),
-                    temperature: None,
-                };
+                let materials = Materials::new(params, particles.kind.as_deref(), None);
                 materials.viscosities(particles.len(), viscosity_cache);
                 effects::apply_viscosity_per_particle(
                     &particles.pos,
@@ -562,19 +544,16 @@ impl FluidWorld {
             use_boundary = true;
         }
         timed(stats, Stage::Relax, || match params.relaxation {
-            Relaxation::Jacobi if effects.per_particle_pressure() => {
-                let materials = Materials {
-                    base: [params.rest_density, params.stiffness, params.near_stiffness],
-                    base_viscosity: [params.viscosity_linear, params.viscosity_quadratic],
-                    liquids: effects.liquids.as_deref(),
-                    kinds: particles.kind.as_deref(),
-                    temperature: effects
-                        .temperature
-                        .as_ref()
-                        .zip(particles.temperature.as_deref()),
+            Relaxation::Jacobi => {
+                let pressure = if effects.per_particle_pressure() {
+                    let kinds = particles.kind.as_deref();
+                    Materials::new(params, kinds, particles.temperature.as_deref())
+                        .pressures(particles.len(), pressure_cache);
+                    Some(&pressure_cache[..])
+                } else {
+                    None
                 };
-                materials.pressures(particles.len(), pressure_cache);
-                step::relax_jacobi_materials(
+                step::relax_jacobi_general(
                     particles,
                     neighbors,
                     params,
@@ -582,20 +561,8 @@ impl FluidWorld {
                     scratch,
                     relax_coeffs,
                     use_boundary.then_some(&mut *boundary),
-                    pressure_cache,
+                    pressure,
                 );
-            }
-            Relaxation::Jacobi if use_boundary => step::relax_jacobi_with_boundary(
-                particles,
-                neighbors,
-                params,
-                dt,
-                scratch,
-                relax_coeffs,
-                boundary,
-            ),
-            Relaxation::Jacobi => {
-                step::relax_jacobi(particles, neighbors, params, dt, scratch, relax_coeffs)
             }
             Relaxation::GaussSeidel => step::relax_gauss_seidel(particles, neighbors, params, dt),
         });

@@ -51,6 +51,12 @@ impl Scene {
         b
     }
 
+    /// The fastest particle's speed. Unit: m/s.
+    fn max_speed(&self) -> f32 {
+        let v = self.fluid.particles().velocities();
+        v.iter().map(|v| v.length()).fold(0.0, f32::max)
+    }
+
     /// How deep the deepest particle is inside any solid collider (0 when none is).
     fn max_penetration(&self) -> f32 {
         let mut worst = 0.0f32;
@@ -213,77 +219,61 @@ fn impulses_have_the_right_sign() {
     );
 }
 
-#[test]
-fn thin_walls_stop_particles_faster_than_h_per_substep() {
+/// A weightless block `min..max` thrown at `speed` along +x in a closed box (so a splash
+/// cannot go round the ends of the walls), with the walls `colliders`.
+fn jet(min: Vec2, max: Vec2, speed: f32, colliders: Vec<ColliderBuilder>) -> Scene {
     let p = FluidParams {
         gravity: Vec2::ZERO,
         ..params()
     };
-    let h = p.interaction_radius;
     let s = p.rest_spacing();
-    let thickness = 0.05 * h;
-    let speed = 3.0 * h * 240.0; // three radii per substep (1/240 s)
-                                 // A closed box, so the splash cannot go round the ends of the walls.
     let tank = Container::aabb(Vec2::new(-0.8, -0.5), Vec2::new(0.8, 0.5)).unwrap();
-    let mut fluid = FluidWorld::new(p, tank.clone()).unwrap();
-    let ids = fluid
-        .particles_mut()
-        .spawn_block(Vec2::new(-0.6, -0.3), Vec2::new(-0.3, 0.3), s)
-        .unwrap();
+    let mut fluid = FluidWorld::new(p, tank).unwrap();
+    let ids = fluid.particles_mut().spawn_block(min, max, s).unwrap();
     for i in ids {
         fluid.particles_mut().velocities_mut()[i] = Vec2::new(speed, 0.0);
     }
     let mut scene = Scene::new(fluid);
     scene.physics.gravity = Vec2::ZERO;
-    // A thin box wall at x = 0 and, behind it, a polyline wall at x = 0.3 (a curve: no inside).
-    scene.fixed(ColliderBuilder::cuboid(0.5 * thickness, 1.0));
-    scene.fixed(ColliderBuilder::polyline(
-        vec![Vec2::new(0.3, -1.0), Vec2::new(0.3, 1.0)],
-        None,
-    ));
+    for c in colliders {
+        scene.fixed(c);
+    }
+    scene
+}
+
+/// Steps `scene` 60 frames, asserting after each that no particle is right of `x`.
+fn assert_never_right_of(mut scene: Scene, x: f32, what: &str) {
     for _ in 0..60 {
         scene.step();
-        let crossed = scene
-            .fluid
-            .particles()
-            .positions()
-            .iter()
-            .filter(|x| x.x > -0.5 * thickness)
-            .count();
-        assert_eq!(crossed, 0, "{crossed} particles crossed the thin wall");
+        let p = scene.fluid.particles().positions();
+        let crossed = p.iter().filter(|p| p.x > x).count();
+        assert_eq!(crossed, 0, "{crossed} particles crossed the {what}");
     }
+}
+
+#[test]
+fn thin_walls_stop_particles_faster_than_h_per_substep() {
+    let h = params().interaction_radius;
+    let thickness = 0.05 * h;
+    let speed = 3.0 * h * 240.0; // three radii per substep (1/240 s)
+    let polyline =
+        || ColliderBuilder::polyline(vec![Vec2::new(0.3, -1.0), Vec2::new(0.3, 1.0)], None);
+    // A thin box wall at x = 0 and, behind it, a polyline wall at x = 0.3 (a curve: no inside).
+    let scene = jet(
+        Vec2::new(-0.6, -0.3),
+        Vec2::new(-0.3, 0.3),
+        speed,
+        vec![ColliderBuilder::cuboid(0.5 * thickness, 1.0), polyline()],
+    );
+    assert_never_right_of(scene, -0.5 * thickness, "thin wall");
     // Now from the other side: particles between the walls thrown at the polyline.
-    let mut scene2 = {
-        let p = FluidParams {
-            gravity: Vec2::ZERO,
-            ..params()
-        };
-        let mut fluid = FluidWorld::new(p, tank).unwrap();
-        let ids = fluid
-            .particles_mut()
-            .spawn_block(Vec2::new(0.05, -0.3), Vec2::new(0.2, 0.3), s)
-            .unwrap();
-        for i in ids {
-            fluid.particles_mut().velocities_mut()[i] = Vec2::new(speed, 0.0);
-        }
-        Scene::new(fluid)
-    };
-    scene2.physics.gravity = Vec2::ZERO;
-    scene2.fixed(ColliderBuilder::polyline(
-        vec![Vec2::new(0.3, -1.0), Vec2::new(0.3, 1.0)],
-        None,
-    ));
-    for _ in 0..60 {
-        scene2.step();
-        let crossed = scene2
-            .fluid
-            .particles()
-            .positions()
-            .iter()
-            .filter(|x| x.x > 0.3)
-            .count();
-        assert_eq!(crossed, 0, "{crossed} particles crossed the polyline");
-    }
+    let scene = jet(
+        Vec2::new(0.05, -0.3),
+        Vec2::new(0.2, 0.3),
+        speed,
+        vec![polyline()],
+    );
+    assert_never_right_of(scene, 0.3, "polyline");
 }
 
 #[test]
@@ -304,13 +294,7 @@ fn fast_kinematic_paddle_sweeps_through_liquid() {
         assert!(scene.max_penetration() < 0.05 * h, "frame {frame}");
     }
     assert_eq!(scene.fluid.particles().len(), n);
-    let vmax = scene
-        .fluid
-        .particles()
-        .velocities()
-        .iter()
-        .map(|v| v.length())
-        .fold(0.0, f32::max);
+    let vmax = scene.max_speed();
     assert!(vmax < 30.0, "paddle blew the liquid apart: {vmax} m/s");
 }
 
@@ -327,13 +311,7 @@ fn particles_spawned_inside_a_body_are_pushed_out_gently() {
         scene.step();
     }
     assert!(scene.max_penetration() < 0.05 * h);
-    let vmax = scene
-        .fluid
-        .particles()
-        .velocities()
-        .iter()
-        .map(|v| v.length())
-        .fold(0.0, f32::max);
+    let vmax = scene.max_speed();
     assert!(vmax < 10.0, "extraction exploded: {vmax} m/s");
 }
 

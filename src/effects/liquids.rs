@@ -3,7 +3,7 @@
 use glam::Vec2;
 
 use super::Temperature;
-use crate::error::{check_range, Error};
+use crate::error::{check_color, check_range, Error};
 use crate::exec;
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -90,17 +90,7 @@ impl Liquid {
             1e6,
             "a quadratic viscosity in [0, 1e6]",
         )?;
-        for c in self.color {
-            check_range(
-                "liquid.color",
-                c,
-                0.0,
-                true,
-                1.0,
-                "colour components in [0, 1]",
-            )?;
-        }
-        Ok(())
+        check_color("liquid.color", self.color)
     }
 }
 
@@ -114,7 +104,19 @@ pub(crate) struct Materials<'a> {
     pub temperature: Option<(&'a Temperature, &'a [f32])>,
 }
 
-impl Materials<'_> {
+impl<'a> Materials<'a> {
+    /// The lookups for `params` over a particle set's kind and temperature columns.
+    pub fn new(params: &'a FluidParams, kinds: Option<&'a [u8]>, temps: Option<&'a [f32]>) -> Self {
+        let e = &params.effects;
+        Self {
+            base: [params.rest_density, params.stiffness, params.near_stiffness],
+            base_viscosity: [params.viscosity_linear, params.viscosity_quadratic],
+            liquids: e.liquids.as_deref(),
+            kinds,
+            temperature: e.temperature.as_ref().zip(temps),
+        }
+    }
+
     /// Fills `out` with every particle's `[ρ₀, k, k_near]`.
     pub fn pressures(&self, n: usize, out: &mut Vec<[f32; 3]>) {
         out.clear();

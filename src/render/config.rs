@@ -1,4 +1,4 @@
-use crate::error::{check_range, Error};
+use crate::error::{check_color, check_range, Error};
 
 /// How the liquid is coloured.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -66,13 +66,6 @@ impl Default for RenderConfig {
     }
 }
 
-fn check_color(name: &'static str, c: [f32; 4]) -> Result<(), Error> {
-    for v in c {
-        check_range(name, v, 0.0, true, 1.0, "colour components in [0, 1]")?;
-    }
-    Ok(())
-}
-
 impl RenderConfig {
     /// Radius of the disc a single particle draws: where `(1 − s²)³` equals the threshold,
     /// `radius · √(1 − threshold^⅓)` (0 when the threshold is ≥ 1).
@@ -137,16 +130,7 @@ impl RenderConfig {
             )?;
         }
         if let Some(c) = self.clear {
-            for v in c {
-                check_range(
-                    "clear",
-                    v as f32,
-                    0.0,
-                    true,
-                    1.0,
-                    "colour components in [0, 1]",
-                )?;
-            }
+            check_color("clear", c.map(|v| v as f32))?;
         }
         Ok(())
     }

@@ -96,3 +96,98 @@ pub(crate) fn pipeline(
         cache: None,
     })
 }
+
+/// A pipeline drawing over the caller's target with one uniform block at binding 0: what
+/// the text overlay and the shape renderer share.
+pub(crate) struct OverlayPipeline {
+    pub pipeline: wgpu::RenderPipeline,
+    pub uniforms: wgpu::Buffer,
+    pub bind_group: wgpu::BindGroup,
+}
+
+impl OverlayPipeline {
+    /// Compiles `wgsl` (entry points `vs_main` and `fs_main`), creates the uniform buffer
+    /// from `initial` and a pipeline over targets of `format` fed by `buffer`.
+    pub fn new(
+        device: &wgpu::Device,
+        label: &str,
+        wgsl: &str,
+        initial: &[u8],
+        visibility: wgpu::ShaderStages,
+        buffer: wgpu::VertexBufferLayout<'_>,
+        format: wgpu::TextureFormat,
+    ) -> Self {
+        use wgpu::util::DeviceExt;
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some(label),
+            source: wgpu::ShaderSource::Wgsl(wgsl.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some(label),
+            entries: &[uniform_entry(0, visibility)],
+        });
+        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some(label),
+            contents: initial,
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some(label),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniforms.as_entire_binding(),
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = pipeline(
+            device,
+            label,
+            &pipeline_layout,
+            &module,
+            ("vs_main", "fs_main"),
+            &[Some(buffer)],
+            &[over(format)],
+        );
+        Self {
+            pipeline,
+            uniforms,
+            bind_group,
+        }
+    }
+
+    /// A pass over `target` that keeps its content, with this pipeline and its uniforms
+    /// bound and `vertices` in slot 0.
+    pub fn begin<'e>(
+        &self,
+        encoder: &'e mut wgpu::CommandEncoder,
+        target: &wgpu::TextureView,
+        label: &str,
+        vertices: &wgpu::Buffer,
+    ) -> wgpu::RenderPass<'e> {
+        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
+            label: Some(label),
+            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
+                view: target,
+                depth_slice: None,
+                resolve_target: None,
+                ops: wgpu::Operations {
+                    load: wgpu::LoadOp::Load,
+                    store: wgpu::StoreOp::Store,
+                },
+            })],
+            depth_stencil_attachment: None,
+            timestamp_writes: None,
+            occlusion_query_set: None,
+            multiview_mask: None,
+        });
+        pass.set_pipeline(&self.pipeline);
+        pass.set_bind_group(0, &self.bind_group, &[]);
+        pass.set_vertex_buffer(0, vertices.slice(..));
+        pass
+    }
+}

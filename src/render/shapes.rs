@@ -3,10 +3,9 @@
 
 use bytemuck::{Pod, Zeroable};
 use glam::Vec2;
-use wgpu::util::DeviceExt;
 
 use super::camera::Camera2d;
-use super::gpu::{instance_buffer, over, pipeline, uniform_entry};
+use super::gpu::{instance_buffer, OverlayPipeline};
 use crate::error::Error;
 
 /// WGSL source of the shape renderer.
@@ -44,9 +43,7 @@ struct ShapeVertex {
 /// shape over what is already drawn.
 pub struct ShapeRenderer {
     device: wgpu::Device,
-    pipeline: wgpu::RenderPipeline,
-    uniforms: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
+    gpu: OverlayPipeline,
     vertices: wgpu::Buffer,
     capacity: usize,
     count: u32,
@@ -64,50 +61,22 @@ impl std::fmt::Debug for ShapeRenderer {
 impl ShapeRenderer {
     /// A renderer drawing into targets of `format`.
     pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("sph2d shapes"),
-            source: wgpu::ShaderSource::Wgsl(SHAPES_WGSL.into()),
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sph2d shapes"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
-        });
-        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sph2d shape uniforms"),
-            contents: bytemuck::bytes_of(&ShapeUniforms::default()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sph2d shapes"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniforms.as_entire_binding(),
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("sph2d shapes"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = pipeline(
+        let gpu = OverlayPipeline::new(
             device,
             "sph2d shapes",
-            &pipeline_layout,
-            &module,
-            ("vs_main", "fs_main"),
-            &[Some(wgpu::VertexBufferLayout {
+            SHAPES_WGSL,
+            bytemuck::bytes_of(&ShapeUniforms::default()),
+            wgpu::ShaderStages::VERTEX,
+            wgpu::VertexBufferLayout {
                 array_stride: std::mem::size_of::<ShapeVertex>() as u64,
                 step_mode: wgpu::VertexStepMode::Vertex,
                 attributes: &wgpu::vertex_attr_array![0 => Float32x2, 1 => Float32x4],
-            })],
-            &[over(format)],
+            },
+            format,
         );
         Self {
             device: device.clone(),
-            pipeline,
-            uniforms,
-            bind_group,
+            gpu,
             vertices: instance_buffer(device, "sph2d shape vertices", 0),
             capacity: 0,
             count: 0,
@@ -196,7 +165,7 @@ impl ShapeRenderer {
             center: camera.center.to_array(),
             scale: camera.scale().to_array(),
         };
-        queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        queue.write_buffer(&self.gpu.uniforms, 0, bytemuck::bytes_of(&u));
         Ok(())
     }
 
@@ -205,25 +174,9 @@ impl ShapeRenderer {
         if self.count == 0 {
             return;
         }
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("sph2d shapes"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.set_vertex_buffer(0, self.vertices.slice(..));
+        let mut pass = self
+            .gpu
+            .begin(encoder, target, "sph2d shapes", &self.vertices);
         pass.draw(0..self.count, 0..1);
     }
 }

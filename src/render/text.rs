@@ -1,9 +1,8 @@
 use bytemuck::{Pod, Zeroable};
-use wgpu::util::DeviceExt;
 
 use super::font::glyph;
-use super::gpu::{instance_buffer, over, pipeline, uniform_entry};
-use crate::error::{check_range, Error};
+use super::gpu::{instance_buffer, OverlayPipeline};
+use crate::error::{check_color, check_range, Error};
 
 /// WGSL source of the text overlay.
 pub const TEXT_WGSL: &str = include_str!("../../shaders/text.wgsl");
@@ -28,9 +27,7 @@ pub struct TextUniforms {
 /// limits, instance vertex buffers.
 pub struct TextOverlay {
     device: wgpu::Device,
-    pipeline: wgpu::RenderPipeline,
-    uniforms: wgpu::Buffer,
-    bind_group: wgpu::BindGroup,
+    gpu: OverlayPipeline,
     cells: wgpu::Buffer,
     capacity: usize,
     count: u32,
@@ -48,50 +45,22 @@ impl std::fmt::Debug for TextOverlay {
 impl TextOverlay {
     /// An overlay drawing into targets of `format`.
     pub fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
-        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("sph2d text"),
-            source: wgpu::ShaderSource::Wgsl(TEXT_WGSL.into()),
-        });
-        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sph2d text"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX_FRAGMENT)],
-        });
-        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sph2d text uniforms"),
-            contents: bytemuck::bytes_of(&TextUniforms::default()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
-        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sph2d text"),
-            layout: &layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: uniforms.as_entire_binding(),
-            }],
-        });
-        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("sph2d text"),
-            bind_group_layouts: &[Some(&layout)],
-            immediate_size: 0,
-        });
-        let pipeline = pipeline(
+        let gpu = OverlayPipeline::new(
             device,
             "sph2d text",
-            &pipeline_layout,
-            &module,
-            ("vs_main", "fs_main"),
-            &[Some(wgpu::VertexBufferLayout {
+            TEXT_WGSL,
+            bytemuck::bytes_of(&TextUniforms::default()),
+            wgpu::ShaderStages::VERTEX_FRAGMENT,
+            wgpu::VertexBufferLayout {
                 array_stride: 8,
                 step_mode: wgpu::VertexStepMode::Instance,
                 attributes: &wgpu::vertex_attr_array![0 => Float32x2],
-            })],
-            &[over(format)],
+            },
+            format,
         );
         Self {
             device: device.clone(),
-            pipeline,
-            uniforms,
-            bind_group,
+            gpu,
             cells: instance_buffer(device, "sph2d text cells", 0),
             capacity: 0,
             count: 0,
@@ -115,20 +84,7 @@ impl TextOverlay {
         color: [f32; 4],
         target_size: (u32, u32),
     ) -> Result<(), Error> {
-        check_range(
-            "cell",
-            cell,
-            0.0,
-            false,
-            256.0,
-            "a cell size in (0, 256] pixels",
-        )?;
-        for c in color {
-            check_range("color", c, 0.0, true, 1.0, "colour components in [0, 1]")?;
-        }
-        self.layout(&[(origin, lines)], cell);
-        self.upload(queue, cell, color, target_size);
-        Ok(())
+        self.set_blocks(queue, &[(origin, lines)], cell, color, target_size)
     }
 
     /// Like [`set_text`](Self::set_text) with several blocks of lines, each from its own
@@ -152,9 +108,7 @@ impl TextOverlay {
             256.0,
             "a cell size in (0, 256] pixels",
         )?;
-        for c in color {
-            check_range("color", c, 0.0, true, 1.0, "colour components in [0, 1]")?;
-        }
+        check_color("color", color)?;
         self.layout(blocks, cell);
         self.upload(queue, cell, color, target_size);
         Ok(())
@@ -199,7 +153,7 @@ impl TextOverlay {
             pad: 0.0,
             color,
         };
-        queue.write_buffer(&self.uniforms, 0, bytemuck::bytes_of(&u));
+        queue.write_buffer(&self.gpu.uniforms, 0, bytemuck::bytes_of(&u));
     }
 
     /// Draws the text over `target` (its content is kept).
@@ -207,25 +161,7 @@ impl TextOverlay {
         if self.count == 0 {
             return;
         }
-        let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
-            label: Some("sph2d text"),
-            color_attachments: &[Some(wgpu::RenderPassColorAttachment {
-                view: target,
-                depth_slice: None,
-                resolve_target: None,
-                ops: wgpu::Operations {
-                    load: wgpu::LoadOp::Load,
-                    store: wgpu::StoreOp::Store,
-                },
-            })],
-            depth_stencil_attachment: None,
-            timestamp_writes: None,
-            occlusion_query_set: None,
-            multiview_mask: None,
-        });
-        pass.set_pipeline(&self.pipeline);
-        pass.set_bind_group(0, &self.bind_group, &[]);
-        pass.set_vertex_buffer(0, self.cells.slice(..));
+        let mut pass = self.gpu.begin(encoder, target, "sph2d text", &self.cells);
         pass.draw(0..6, 0..self.count);
     }
 }

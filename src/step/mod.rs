@@ -15,7 +15,7 @@ mod viscosity;
 pub use collide::collide_container;
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;
-pub(crate) use relax::relax_jacobi_materials;
+pub(crate) use relax::relax_jacobi_general;
 pub use relax::{
     relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, Boundary, BoundarySample,
     MAX_DISPLACEMENT,

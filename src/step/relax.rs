@@ -235,7 +235,9 @@ pub fn relax_jacobi(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
 ) {
-    relax_jacobi_impl::<false>(particles, neighbors, params, dt, scratch, coeffs, None);
+    relax_jacobi_general(
+        particles, neighbors, params, dt, scratch, coeffs, None, None,
+    );
 }
 
 /// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
@@ -263,7 +265,7 @@ pub fn relax_jacobi_with_boundary(
         particles.len(),
         "Boundary::begin was not called for this many particles"
     );
-    relax_jacobi_impl::<true>(
+    relax_jacobi_general(
         particles,
         neighbors,
         params,
@@ -271,6 +273,7 @@ pub fn relax_jacobi_with_boundary(
         scratch,
         coeffs,
         Some(boundary),
+        None,
     );
 }
 
@@ -281,11 +284,12 @@ type BoundaryParts<'a> = (
     Option<&'a mut Vec<Vec2>>,
 );
 
-/// The Jacobi relaxation, with (`B`) or without boundary samples; `B = false` compiles the
-/// boundary terms out.
+/// [`relax_jacobi`] with optional boundary samples (see [`relax_jacobi_with_boundary`])
+/// and optional per-particle `[ρ₀, k, k_near]` in `pressure` (several liquids,
+/// temperature: only the per-particle pressure pass changes). Every combination compiles
+/// to its own loop, so what is absent costs nothing.
 #[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn relax_jacobi_impl<const B: bool>(
+pub(crate) fn relax_jacobi_general(
     particles: &mut Particles,
     neighbors: &Neighbors,
     params: &FluidParams,
@@ -293,25 +297,37 @@ fn relax_jacobi_impl<const B: bool>(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
     boundary: Option<&mut Boundary>,
+    pressure: Option<&[[f32; 3]]>,
 ) {
     let uniform = [params.rest_density, params.stiffness, params.near_stiffness];
-    relax_jacobi_inner::<B, _>(
-        particles,
-        neighbors,
-        params,
-        dt,
-        scratch,
-        coeffs,
-        boundary,
-        |_| uniform,
-    );
+    match pressure {
+        None => relax_jacobi_dispatch(
+            particles,
+            neighbors,
+            params,
+            dt,
+            scratch,
+            coeffs,
+            boundary,
+            |_| uniform,
+        ),
+        Some(p) => relax_jacobi_dispatch(
+            particles,
+            neighbors,
+            params,
+            dt,
+            scratch,
+            coeffs,
+            boundary,
+            |i| p[i],
+        ),
+    }
 }
 
-/// [`relax_jacobi`] / [`relax_jacobi_with_boundary`] with per-particle `[ρ₀, k, k_near]`
-/// in `pressure` (several liquids, temperature): only the per-particle pressure pass
-/// changes.
+/// Picks the loop with (`B = true`) or without boundary terms.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn relax_jacobi_materials(
+#[inline(always)]
+fn relax_jacobi_dispatch<M: Fn(usize) -> [f32; 3] + Sync>(
     particles: &mut Particles,
     neighbors: &Neighbors,
     params: &FluidParams,
@@ -319,7 +335,7 @@ pub(crate) fn relax_jacobi_materials(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut Vec<[f32; 3]>,
     boundary: Option<&mut Boundary>,
-    pressure: &[[f32; 3]],
+    material: M,
 ) {
     match boundary {
         Some(b) => relax_jacobi_inner::<true, _>(
@@ -330,17 +346,10 @@ pub(crate) fn relax_jacobi_materials(
             scratch,
             coeffs,
             Some(b),
-            |i| pressure[i],
+            material,
         ),
         None => relax_jacobi_inner::<false, _>(
-            particles,
-            neighbors,
-            params,
-            dt,
-            scratch,
-            coeffs,
-            None,
-            |i| pressure[i],
+            particles, neighbors, params, dt, scratch, coeffs, None, material,
         ),
     }
 }
