@@ -101,7 +101,7 @@ fn stages(c: &mut Criterion) {
     });
     group.bench_function("relax", |b| {
         let mut particles = world.particles().clone();
-        let (mut scratch, mut limit) = (Vec::new(), Vec::new());
+        let (mut scratch, mut limit) = (Vec::new(), step::RelaxCoeffs::new());
         b.iter(|| {
             pool.install(|| {
                 particles.positions_mut().copy_from_slice(&pos);

@@ -35,38 +35,47 @@ where
     }
 }
 
-/// `(a[i], b[i], c[i]) = f(i)` for every `i`; the slices have the same length.
+/// `(a[i], b[i], c[i], d[i]) = f(i)` for every `i`; the slices have the same length.
 #[inline]
-pub(crate) fn map_into3<A, B, C, F>(a: &mut [A], b: &mut [B], c: &mut [C], f: F)
+pub(crate) fn map_into4<A, B, C, D, F>(a: &mut [A], b: &mut [B], c: &mut [C], d: &mut [D], f: F)
 where
     A: Send,
     B: Send,
     C: Send,
-    F: Fn(usize) -> (A, B, C) + Sync + Send,
+    D: Send,
+    F: Fn(usize) -> (A, B, C, D) + Sync + Send,
 {
-    debug_assert!(a.len() == b.len() && b.len() == c.len());
+    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
     #[cfg(feature = "parallel")]
     if a.len() > CHUNK {
         use rayon::prelude::*;
         a.par_chunks_mut(CHUNK)
             .zip(b.par_chunks_mut(CHUNK))
             .zip(c.par_chunks_mut(CHUNK))
+            .zip(d.par_chunks_mut(CHUNK))
             .enumerate()
-            .for_each(|(n, ((ca, cb), cc))| {
+            .for_each(|(n, (((ca, cb), cc), cd))| {
                 let base = n * CHUNK;
-                for (k, ((oa, ob), oc)) in ca
+                for (k, (((oa, ob), oc), od)) in ca
                     .iter_mut()
                     .zip(cb.iter_mut())
                     .zip(cc.iter_mut())
+                    .zip(cd.iter_mut())
                     .enumerate()
                 {
-                    (*oa, *ob, *oc) = f(base + k);
+                    (*oa, *ob, *oc, *od) = f(base + k);
                 }
             });
         return;
     }
-    for (i, ((oa, ob), oc)) in a.iter_mut().zip(b.iter_mut()).zip(c.iter_mut()).enumerate() {
-        (*oa, *ob, *oc) = f(i);
+    for (i, (((oa, ob), oc), od)) in a
+        .iter_mut()
+        .zip(b.iter_mut())
+        .zip(c.iter_mut())
+        .zip(d.iter_mut())
+        .enumerate()
+    {
+        (*oa, *ob, *oc, *od) = f(i);
     }
 }
 
@@ -142,4 +151,25 @@ where
     for (c, item) in items.iter_mut().enumerate() {
         f(c, item);
     }
+}
+
+/// `max_i |a[i] − b[i]|²`; the slices have the same length. Exact for any thread count (a
+/// maximum does not depend on the order it is taken in).
+pub(crate) fn max_distance_squared(a: &[glam::Vec2], b: &[glam::Vec2]) -> f32 {
+    debug_assert_eq!(a.len(), b.len());
+    let chunk_max = |a: &[glam::Vec2], b: &[glam::Vec2]| {
+        a.iter()
+            .zip(b)
+            .fold(0.0f32, |m, (p, q)| m.max(p.distance_squared(*q)))
+    };
+    #[cfg(feature = "parallel")]
+    if a.len() > 16 * CHUNK {
+        use rayon::prelude::*;
+        return a
+            .par_chunks(16 * CHUNK)
+            .zip(b.par_chunks(16 * CHUNK))
+            .map(|(a, b)| chunk_max(a, b))
+            .reduce(|| 0.0, f32::max);
+    }
+    chunk_max(a, b)
 }

@@ -76,8 +76,21 @@ pub struct FluidParams {
     pub max_speed: f32,
     /// Substeps between reorders of the particle arrays by spatial-hash cell, which keeps
     /// neighbours close in memory. Particle indices change at a reorder (see
-    /// [`Particles`](crate::Particles)). `0` never reorders. Default `8`.
+    /// [`Particles`](crate::Particles)). `0` never reorders. Default `8`. A reorder waits
+    /// for the next neighbour-list rebuild (see [`neighbor_skin`](Self::neighbor_skin)).
     pub reorder_interval: u32,
+    /// Skin of the neighbour lists (Verlet lists), as a fraction of
+    /// [`interaction_radius`](Self::interaction_radius). Default `0.1`. Range `[0, 1]`.
+    ///
+    /// The lists hold every pair within `h·(1 + skin)` of the positions at their last
+    /// rebuild, and are rebuilt only once some particle has moved more than `skin·h/2`
+    /// since then. Until that, every pair within `h` is still in them (triangle inequality),
+    /// and each stage keeps only the pairs within `h`, so the liquid moves exactly as if the
+    /// lists were rebuilt every substep. A calm liquid then rebuilds every few to few dozen
+    /// substeps; a fast one (speed·Δt above `skin·h/2`) every substep, and pays for the
+    /// longer lists: `(1 + skin)²` more pairs to test. `0` rebuilds every substep.
+    /// Figures for both cases: `cargo bench --bench step -- skin`.
+    pub neighbor_skin: f32,
     /// Adaptive substepping: `Some(c)` lets each [`step`](crate::FluidWorld::step) use more
     /// than [`substeps`](Self::substeps) substeps when the fastest particle would otherwise
     /// move more than `c·h` in one (a CFL-like bound), up to [`MAX_SUBSTEPS`]. `None` always
@@ -134,6 +147,7 @@ impl Default for FluidParams {
             relaxation_iterations: 1,
             max_speed: f32::INFINITY,
             reorder_interval: 8,
+            neighbor_skin: 0.1,
             adaptive_substeps: None,
             effects: Effects::default(),
         }
@@ -242,6 +256,14 @@ impl FluidParams {
                 expected: "a speed > 0, or f32::INFINITY for no cap",
             });
         }
+        check_range(
+            "neighbor_skin",
+            self.neighbor_skin,
+            0.0,
+            true,
+            1.0,
+            "a fraction of the interaction radius in [0, 1] (0.1 is a good start)",
+        )?;
         self.effects.validate()
     }
 

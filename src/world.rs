@@ -8,6 +8,7 @@ use glam::Vec2;
 use crate::container::Container;
 use crate::effects::{self, Drain, Emitter, Materials};
 use crate::error::{check_range, Error};
+use crate::exec;
 use crate::grid::SpatialHash;
 use crate::neighbors::Neighbors;
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
@@ -25,9 +26,11 @@ pub const MAX_FRAME_DT: f32 = 1.0;
 /// A stage of the substep, in execution order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stage {
-    /// Spatial hash rebuild, plus the periodic reorder of the particle arrays by cell.
+    /// Spatial hash rebuild, plus the periodic reorder of the particle arrays by cell (only
+    /// in substeps that rebuild the neighbour lists, or that have obstacles).
     Hash,
-    /// Neighbour-list (CSR) rebuild.
+    /// The check whether the neighbour lists are still valid, and their (CSR) rebuild when
+    /// not.
     Neighbors,
     /// Gravity.
     Gravity,
@@ -91,8 +94,11 @@ pub struct StepStats {
     pub stage_time: [Duration; 11],
     /// Substeps run.
     pub substeps: u32,
-    /// Directed neighbour pairs in the last substep.
+    /// Directed neighbour pairs in the lists of the last substep (with the
+    /// [skin](FluidParams::neighbor_skin), some are farther apart than `h`).
     pub neighbor_pairs: usize,
+    /// Substeps that rebuilt the neighbour lists (the others reused them).
+    pub neighbor_rebuilds: u32,
     /// Particles whose neighbour list hit [`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS) in the
     /// last substep (0 in any normal liquid).
     pub capped_particles: usize,
@@ -142,7 +148,7 @@ pub struct FluidWorld {
     grid: SpatialHash,
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
-    relax_coeffs: Vec<[f32; 3]>,
+    relax_coeffs: step::RelaxCoeffs,
     /// Boundary samples; allocated only when an obstacle hook uses them.
     boundary: Boundary,
     emitters: Vec<Emitter>,
@@ -153,7 +159,12 @@ pub struct FluidWorld {
     material_cache: (Vec<[f32; 3]>, Vec<[f32; 2]>),
     spots: Vec<Vec2>,
     stats: StepStats,
-    substeps_run: u64,
+    /// Positions at the last neighbour-list rebuild, and the list radius then (`0` until
+    /// the first build): see [`FluidParams::neighbor_skin`].
+    list_pos: Vec<Vec2>,
+    list_radius: f32,
+    /// Substeps since the particle arrays were last reordered.
+    since_reorder: u64,
 }
 
 impl FluidWorld {
@@ -170,7 +181,7 @@ impl FluidWorld {
             grid: SpatialHash::new(),
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
-            relax_coeffs: Vec::new(),
+            relax_coeffs: step::RelaxCoeffs::new(),
             boundary: Boundary::new(),
             emitters: Vec::new(),
             drains: Vec::new(),
@@ -178,7 +189,9 @@ impl FluidWorld {
             material_cache: (Vec::new(), Vec::new()),
             spots: Vec::new(),
             stats: StepStats::default(),
-            substeps_run: 0,
+            list_pos: Vec::new(),
+            list_radius: 0.0,
+            since_reorder: 0,
         })
     }
 
@@ -217,12 +230,13 @@ impl FluidWorld {
         &mut self.particles
     }
 
-    /// Neighbour lists of the last substep, built from the positions it started from.
-    /// When the step removed particles at its end (lifetimes, drains: see
-    /// [`StepStats::expired`] and [`StepStats::drained`]) the indices refer to the arrays
-    /// before those removals.
-    /// Clavet et al. search at the predicted positions; building once per substep before the
-    /// viscosity serves both stages, and a pair that closes from beyond `h` within one
+    /// Neighbour lists of the last substep: every pair within `h·(1 + skin)` of the
+    /// positions at their last rebuild (see [`FluidParams::neighbor_skin`]), a superset of
+    /// the pairs within `h` at the start of that substep. When the step removed particles at
+    /// its end (lifetimes, drains: see [`StepStats::expired`] and [`StepStats::drained`])
+    /// the indices refer to the arrays before those removals.
+    /// Clavet et al. search at the predicted positions; the lists serve both the viscosity
+    /// and the relaxation, and a pair that closes from beyond `h·(1 + skin)` within one
     /// substep is seen at the next. Keep `speed·Δt` well below `h`
     /// ([`adaptive_substeps`](FluidParams::adaptive_substeps) does this).
     pub fn neighbors(&self) -> &Neighbors {
@@ -238,9 +252,14 @@ impl FluidWorld {
     pub fn heap_bytes(&self) -> usize {
         let p = &self.particles;
         let v2 = std::mem::size_of::<Vec2>();
-        (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
+        (p.pos.capacity()
+            + p.prev.capacity()
+            + p.vel.capacity()
+            + self.scratch.capacity()
+            + self.list_pos.capacity())
+            * v2
             + (p.density.capacity() + p.near_density.capacity()) * 4
-            + self.relax_coeffs.capacity() * 12
+            + self.relax_coeffs.heap_bytes()
             + self.boundary.heap_bytes()
             + p.attribute_bytes()
             + (self.heat_scratch.0.capacity() + self.heat_scratch.1.capacity()) * 4
@@ -458,19 +477,42 @@ impl FluidWorld {
         let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
         let relax_coeffs = &mut self.relax_coeffs;
         let boundary = &mut self.boundary;
+        let (list_radius, since_reorder) = (&mut self.list_radius, &mut self.since_reorder);
         scratch.resize(particles.len(), Vec2::ZERO);
 
-        timed(stats, Stage::Hash, || {
-            grid.build(&particles.pos, h);
-            let interval = params.reorder_interval as u64;
-            if interval > 0 && self.substeps_run.is_multiple_of(interval) {
-                particles.permute(grid.sorted(), scratch);
-                grid.build(&particles.pos, h);
-            }
+        // Verlet lists (see `FluidParams::neighbor_skin`): reuse the lists while no particle
+        // has moved more than skin·h/2 since they were built. The margin keeps the triangle
+        // inequality safe from f32 round-off.
+        let skin = params.neighbor_skin;
+        let radius = h * (1.0 + skin);
+        let allowed = (0.5 - 1e-4) * skin * h;
+        let list_pos = &mut self.list_pos;
+        let reuse = timed(stats, Stage::Neighbors, || {
+            *list_radius == radius
+                && list_pos.len() == particles.len()
+                && exec::max_distance_squared(&particles.pos, list_pos) <= allowed * allowed
         });
-        timed(stats, Stage::Neighbors, || {
-            neighbors.build(grid, &particles.pos, h)
-        });
+        if !reuse || obstacles.is_some() {
+            // The obstacles query the hash at the current positions every substep.
+            timed(stats, Stage::Hash, || {
+                grid.build(&particles.pos, radius);
+                let interval = params.reorder_interval as u64;
+                if !reuse && interval > 0 && *since_reorder >= interval {
+                    particles.permute(grid.sorted(), scratch);
+                    grid.build(&particles.pos, radius);
+                    *since_reorder = 0;
+                }
+            });
+        }
+        if !reuse {
+            timed(stats, Stage::Neighbors, || {
+                neighbors.build(grid, &particles.pos, radius);
+                list_pos.clone_from(&particles.pos);
+                *list_radius = radius;
+            });
+            stats.neighbor_rebuilds += 1;
+        }
+        *since_reorder += 1;
         if params.gravity != Vec2::ZERO {
             timed(stats, Stage::Gravity, || {
                 step::apply_gravity(&mut particles.vel, params.gravity, dt)
@@ -598,7 +640,6 @@ impl FluidWorld {
         stats.substeps += 1;
         stats.neighbor_pairs = neighbors.pair_count();
         stats.capped_particles = neighbors.capped();
-        self.substeps_run += 1;
     }
 }
 

@@ -713,28 +713,30 @@ fn every_shape_kind_keeps_liquid_out() {
             .unwrap();
         let mut scene = Scene::new(fluid);
         scene.fixed(shape.translation(Vec2::new(0.0, 0.3)));
-        let mut worst = 0.0f32;
+        let h = params().interaction_radius;
+        // The rain hits the shape and flows off it, so whether any liquid is left on it at
+        // the end is chaotic: count what the shape saw over the whole run.
+        let (mut worst, mut candidates, mut near) = (0.0f32, 0usize, 0usize);
         for _ in 0..120 {
             scene.step();
             worst = worst.max(scene.max_penetration());
+            let r = scene.coupling.report();
+            assert!(r.colliders <= 1, "{name}: {r:?}");
+            candidates = candidates.max(r.candidates);
+            let (_, c) = scene.physics.colliders.iter().next().unwrap();
+            let close = scene
+                .fluid
+                .particles()
+                .positions()
+                .iter()
+                .filter(|&&x| c.shape().distance_to_point(c.position(), x, true) < 0.5 * h)
+                .count();
+            near = near.max(close);
         }
-        let h = params().interaction_radius;
         eprintln!("{name}: deepest penetration {:.4}·h", worst / h);
         assert!(worst < 0.05 * h, "{name}: {worst}");
-        let r = scene.coupling.report();
-        assert!(
-            r.colliders == 1 && r.candidates > 0,
-            "{name}: not considered: {r:?}"
-        );
+        assert!(candidates > 0, "{name}: no particle was ever tested against it");
         // The liquid reached the shape (particles rest on or flow around it).
-        let (_, c) = scene.physics.colliders.iter().next().unwrap();
-        let near = scene
-            .fluid
-            .particles()
-            .positions()
-            .iter()
-            .filter(|&&x| c.shape().distance_to_point(c.position(), x, true) < 0.5 * h)
-            .count();
         assert!(near > 5, "{name}: only {near} particles near the shape");
     }
 }

@@ -11,7 +11,7 @@ use sph2d::FluidParams;
 /// If you changed the numerics on purpose, run
 /// `cargo test --test determinism -- --nocapture`, check the behaviour is still right
 /// (the other tests), and paste the printed hash here.
-const EXPECTED_HASH: u64 = 0x3760afaea8c0d212;
+const EXPECTED_HASH: u64 = 0x063ffe99c7a05838;
 const FRAMES: usize = 300;
 
 fn run() -> u64 {

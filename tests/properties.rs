@@ -36,6 +36,8 @@ fn valid_params() -> impl Strategy<Value = FluidParams> {
                 relaxation_iterations: it,
                 max_speed: vmax,
                 reorder_interval: reorder,
+                // 0, 0.25, ..., 1: the whole documented range of the skin.
+                neighbor_skin: (reorder % 5) as f32 * 0.25,
                 adaptive_substeps: if sub % 2 == 0 {
                     Some(0.1 + 0.1 * it as f32)
                 } else {

@@ -18,7 +18,7 @@ pub use predict::predict_positions;
 pub(crate) use relax::relax_jacobi_general;
 pub use relax::{
     relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, Boundary, BoundarySample,
-    MAX_DISPLACEMENT,
+    RelaxCoeffs, MAX_DISPLACEMENT,
 };
 pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;

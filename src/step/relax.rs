@@ -1,6 +1,6 @@
-use glam::{Vec2, Vec4};
+use glam::{Mat4, Vec2, Vec4};
 
-use super::{gather_quad, pair_terms, Quad, COINCIDENT_EPS2};
+use super::{gather_quad, pair_terms, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -133,6 +133,28 @@ impl Boundary {
     }
 }
 
+/// Per-particle scratch of the Jacobi relaxation, reused between calls (it allocates only
+/// when the particle count grows).
+#[derive(Debug, Clone, Default)]
+pub struct RelaxCoeffs {
+    /// `[x, y, P, Pⁿ]` of each particle: what a neighbour reads of it, in one 16-byte load.
+    packed: Vec<[f32; 4]>,
+    /// The stability limiter's `1/max(1, λ/1.5)` of each particle.
+    limit: Vec<f32>,
+}
+
+impl RelaxCoeffs {
+    /// Empty buffers.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Heap bytes held (capacities).
+    pub fn heap_bytes(&self) -> usize {
+        self.packed.capacity() * 16 + self.limit.capacity() * 4
+    }
+}
+
 /// Kernel sums of particle `i` over its neighbours within `h`, with `a = 1 − q`.
 #[derive(Default)]
 struct KernelSums {
@@ -233,7 +255,7 @@ pub fn relax_jacobi(
     params: &FluidParams,
     dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut Vec<[f32; 3]>,
+    coeffs: &mut RelaxCoeffs,
 ) {
     relax_jacobi_general(
         particles, neighbors, params, dt, scratch, coeffs, None, None,
@@ -257,7 +279,7 @@ pub fn relax_jacobi_with_boundary(
     params: &FluidParams,
     dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut Vec<[f32; 3]>,
+    coeffs: &mut RelaxCoeffs,
     boundary: &mut Boundary,
 ) {
     assert_eq!(
@@ -295,7 +317,7 @@ pub(crate) fn relax_jacobi_general(
     params: &FluidParams,
     dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut Vec<[f32; 3]>,
+    coeffs: &mut RelaxCoeffs,
     boundary: Option<&mut Boundary>,
     pressure: Option<&[[f32; 3]]>,
 ) {
@@ -333,7 +355,7 @@ fn relax_jacobi_dispatch<M: Fn(usize) -> [f32; 3] + Sync>(
     params: &FluidParams,
     dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut Vec<[f32; 3]>,
+    coeffs: &mut RelaxCoeffs,
     boundary: Option<&mut Boundary>,
     material: M,
 ) {
@@ -362,7 +384,7 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
     params: &FluidParams,
     dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut Vec<[f32; 3]>,
+    coeffs: &mut RelaxCoeffs,
     boundary: Option<&mut Boundary>,
     material: M,
 ) {
@@ -390,14 +412,16 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
     let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
     let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
     scratch.resize(n, Vec2::ZERO);
-    coeffs.resize(n, [0.0; 3]);
+    coeffs.packed.resize(n, [0.0; 4]);
+    coeffs.limit.resize(n, 0.0);
     for _ in 0..params.relaxation_iterations {
         {
             let pos = &particles.pos;
-            exec::map_into3(
+            exec::map_into4(
                 &mut particles.density,
                 &mut particles.near_density,
-                coeffs,
+                &mut coeffs.packed,
+                &mut coeffs.limit,
                 |i| {
                     #[allow(unused_mut)]
                     let mut sums = kernel_sums(pos, neighbors, i, h2, inv_h);
@@ -413,29 +437,36 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
                     let p = k * (rho - rho0);
                     let pn = k_near * near;
                     let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
-                    (rho, near, [p, pn, 1.0 / (lambda / LIMITER_TARGET).max(1.0)])
+                    let xi = pos[i];
+                    (
+                        rho,
+                        near,
+                        [xi.x, xi.y, p, pn],
+                        1.0 / (lambda / LIMITER_TARGET).max(1.0),
+                    )
                 },
             );
         }
-        let pos = &particles.pos;
-        let coeffs = &*coeffs;
+        let (packed, limit) = (&coeffs.packed, &coeffs.limit);
         let displace = |i: usize| -> (Vec2, Vec2) {
-            let xi = pos[i];
-            let [p_i, pn_i, lim_i] = coeffs[i];
+            let [xix, xiy, p_i, pn_i] = packed[i];
+            let (xi, lim_i) = (Vec2::new(xix, xiy), limit[i]);
             let pair = |j: usize| -> Vec2 {
-                let d = pos[j] - xi;
+                let [xjx, xjy, p_j, pn_j] = packed[j];
+                let d = Vec2::new(xjx, xjy) - xi;
                 let r2 = d.dot(d);
                 if r2 < h2 {
                     let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                    let [p_j, pn_j, lim_j] = coeffs[j];
-                    let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(lim_j);
+                    let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(limit[j]);
                     -m * rhat
                 } else {
                     Vec2::ZERO
                 }
             };
-            // Four neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`);
-            // a quad with a coincident pair takes the scalar path for its safe direction.
+            // Four neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
+            // each neighbour's position and pressures are one 16-byte load, transposed into
+            // lanes. A quad with a coincident pair takes the scalar path for its safe
+            // direction.
             let row = neighbors.of(i);
             let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
             let (pis, pnis, limis) = (Vec4::splat(p_i), Vec4::splat(pn_i), Vec4::splat(lim_i));
@@ -443,12 +474,16 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
             let mut dx = Vec2::ZERO;
             let mut quads = row.chunks_exact(4);
             for q in &mut quads {
-                let Quad {
-                    j,
-                    dx: ddx,
-                    dy: ddy,
-                    r2,
-                } = gather_quad(pos, q, xs, ys);
+                let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+                let t = Mat4::from_cols_array_2d(&[
+                    packed[j[0]],
+                    packed[j[1]],
+                    packed[j[2]],
+                    packed[j[3]],
+                ])
+                .transpose();
+                let (ddx, ddy) = (t.x_axis - xs, t.y_axis - ys);
+                let r2 = ddx * ddx + ddy * ddy;
                 let inside = r2.cmplt(h2v);
                 if (r2.cmple(coincident) & inside).any() {
                     for &jj in &j {
@@ -456,13 +491,10 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
                     }
                     continue;
                 }
-                let c = [coeffs[j[0]], coeffs[j[1]], coeffs[j[2]], coeffs[j[3]]];
-                let pj = Vec4::new(c[0][0], c[1][0], c[2][0], c[3][0]);
-                let pnj = Vec4::new(c[0][1], c[1][1], c[2][1], c[3][1]);
-                let limj = Vec4::new(c[0][2], c[1][2], c[2][2], c[3][2]);
+                let limj = Vec4::new(limit[j[0]], limit[j[1]], limit[j[2]], limit[j[3]]);
                 let r = r2.sqrt();
                 let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
-                let m = a * ((pis + pj) + (pnis + pnj) * a) * limis.min(limj);
+                let m = a * ((pis + t.z_axis) + (pnis + t.w_axis) * a) * limis.min(limj);
                 let inv_r = r.recip();
                 sx -= m * (ddx * inv_r);
                 sy -= m * (ddy * inv_r);
