@@ -735,7 +735,10 @@ fn every_shape_kind_keeps_liquid_out() {
         }
         eprintln!("{name}: deepest penetration {:.4}·h", worst / h);
         assert!(worst < 0.05 * h, "{name}: {worst}");
-        assert!(candidates > 0, "{name}: no particle was ever tested against it");
+        assert!(
+            candidates > 0,
+            "{name}: no particle was ever tested against it"
+        );
         // The liquid reached the shape (particles rest on or flow around it).
         assert!(near > 5, "{name}: only {near} particles near the shape");
     }
