@@ -172,7 +172,7 @@ struct KernelSums {
 
 /// Kernel sums of particle `i`: four neighbours at a time in SIMD lanes, the rest one by
 /// one. The lane order is fixed by the row, so results stay identical on any thread count.
-#[inline]
+#[inline(always)]
 fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f32) -> KernelSums {
     let xi = pos[i];
     let row = neighbors.of(i);
@@ -213,6 +213,17 @@ fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f3
         }
     }
     s
+}
+
+/// `1/max(1, λ/1.5)`, with the division only where the limiter is active (the same value).
+#[inline]
+fn limiter(lambda: f32) -> f32 {
+    let x = lambda / LIMITER_TARGET;
+    if x > 1.0 {
+        1.0 / x
+    } else {
+        1.0
+    }
 }
 
 /// `Gᵢ·2h/Δt²·(1 + 1/Nᵢ)`: the limiter's estimate of the largest eigenvalue of one
@@ -438,12 +449,7 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
                     let pn = k_near * near;
                     let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
                     let xi = pos[i];
-                    (
-                        rho,
-                        near,
-                        [xi.x, xi.y, p, pn],
-                        1.0 / (lambda / LIMITER_TARGET).max(1.0),
-                    )
+                    (rho, near, [xi.x, xi.y, p, pn], limiter(lambda))
                 },
             );
         }
@@ -562,7 +568,7 @@ pub fn relax_gauss_seidel(
             let p = k * (rho - rho0);
             let pn = k_near * near;
             let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
-            let inv_limit = 1.0 / (lambda / LIMITER_TARGET).max(1.0);
+            let inv_limit = limiter(lambda);
             let xi = pos[i];
             let mut dx = Vec2::ZERO;
             for &j in neighbors.of(i) {

@@ -98,6 +98,9 @@ pub fn apply_viscosity(
         // Stability limiter (ours): `Δt·Σ(1−q)(σ + βu)` is the fraction of the approach
         // speeds the impulses remove; above 1 the explicit impulses would overshoot and
         // reverse them, so the change is scaled back to at most that.
-        vi + (half_dt / (dt * gain).max(1.0)) * dv
+        // A branch, not `max`: the limiter is rarely active, and this keeps a division off
+        // the common path (the result is the same either way).
+        let g = dt * gain;
+        vi + (if g > 1.0 { half_dt / g } else { half_dt }) * dv
     });
 }
