@@ -8,10 +8,10 @@
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use sph2d::{step, FluidWorld, Neighbors, SpatialHash};
+use sph2d::{step, FluidParams, FluidWorld, Neighbors, SpatialHash};
 
 mod common;
-use common::settled_pool;
+use common::{flowing_dam_break, settled_pool};
 
 const COUNTS: [(usize, &str); 5] = [
     (1_000, "1k"),
@@ -30,8 +30,22 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 
 fn report(world: &FluidWorld) {
     let n = world.particles().len();
+    let (pos, h) = (
+        world.particles().positions(),
+        world.params().interaction_radius,
+    );
+    let within_h: usize = (0..n)
+        .map(|i| {
+            let row = world.neighbors().of(i);
+            row.iter()
+                .filter(|&&j| pos[j as usize].distance(pos[i]) < h)
+                .count()
+        })
+        .sum();
     eprintln!(
-        "  {n} particles: {:.1} neighbours/particle, {:.0} heap bytes/particle",
+        "  {n} particles: {:.1} neighbours within h/particle ({:.1} list entries with the \
+         skin), {:.0} heap bytes/particle",
+        within_h as f64 / n as f64,
         world.neighbors().pair_count() as f64 / n as f64,
         world.heap_bytes() as f64 / n as f64
     );
@@ -117,5 +131,52 @@ fn stages(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_step, stages);
+/// What the neighbour-list skin (`FluidParams::neighbor_skin`) costs and saves: 16k
+/// particles, one thread, in a settled pool and in a dam break in full flow (eight substeps
+/// from the same state per iteration, so the flow does not calm down over the run).
+fn skin(c: &mut Criterion) {
+    let mut group = c.benchmark_group("skin-16k-1t");
+    group.sample_size(10).warm_up_time(Duration::from_secs(1));
+    let pool1 = pool(1);
+    let settled = pool(2).install(|| settled_pool(16_000));
+    for skin in [0.0f32, 0.05, 0.1, 0.2] {
+        let mut w = settled.clone();
+        w.set_params(FluidParams {
+            neighbor_skin: skin,
+            ..w.params().clone()
+        })
+        .unwrap();
+        group.throughput(Throughput::Elements(w.particles().len() as u64));
+        group.bench_function(BenchmarkId::new("settled", skin), |b| {
+            b.iter(|| pool1.install(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+        });
+        let flowing = pool(2).install(|| flowing_dam_break(16_000, skin));
+        let rebuilds: u32 = {
+            let mut w = flowing.clone();
+            (0..8)
+                .map(|_| w.step(1.0 / 240.0).unwrap().neighbor_rebuilds)
+                .sum()
+        };
+        eprintln!(
+            "  skin {skin}: flowing dam break rebuilds the lists in {rebuilds} of 8 substeps"
+        );
+        group.throughput(Throughput::Elements(8 * flowing.particles().len() as u64));
+        group.bench_function(BenchmarkId::new("flowing", skin), |b| {
+            b.iter_batched(
+                || flowing.clone(),
+                |mut w| {
+                    pool1.install(|| {
+                        for _ in 0..8 {
+                            w.step(1.0 / 240.0).unwrap();
+                        }
+                    })
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, full_step, stages, skin);
 criterion_main!(benches);

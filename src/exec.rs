@@ -153,23 +153,27 @@ where
     }
 }
 
-/// `max_i |a[i] − b[i]|²`; the slices have the same length. Exact for any thread count (a
-/// maximum does not depend on the order it is taken in).
-pub(crate) fn max_distance_squared(a: &[glam::Vec2], b: &[glam::Vec2]) -> f32 {
-    debug_assert_eq!(a.len(), b.len());
-    let chunk_max = |a: &[glam::Vec2], b: &[glam::Vec2]| {
-        a.iter()
-            .zip(b)
-            .fold(0.0f32, |m, (p, q)| m.max(p.distance_squared(*q)))
+/// `max(0, max_i f(i, &items[i]))`. Exact for any thread count (a maximum does not depend
+/// on the order it is taken in).
+pub(crate) fn max_map<T, F>(items: &[T], f: F) -> f32
+where
+    T: Sync,
+    F: Fn(usize, &T) -> f32 + Sync + Send,
+{
+    let chunk_max = |base: usize, items: &[T]| {
+        items
+            .iter()
+            .enumerate()
+            .fold(0.0f32, |m, (k, x)| m.max(f(base + k, x)))
     };
     #[cfg(feature = "parallel")]
-    if a.len() > 16 * CHUNK {
+    if items.len() > 16 * CHUNK {
         use rayon::prelude::*;
-        return a
+        return items
             .par_chunks(16 * CHUNK)
-            .zip(b.par_chunks(16 * CHUNK))
-            .map(|(a, b)| chunk_max(a, b))
+            .enumerate()
+            .map(|(c, items)| chunk_max(c * 16 * CHUNK, items))
             .reduce(|| 0.0, f32::max);
     }
-    chunk_max(a, b)
+    chunk_max(0, items)
 }

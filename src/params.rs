@@ -85,11 +85,15 @@ pub struct FluidParams {
     /// The lists hold every pair within `h·(1 + skin)` of the positions at their last
     /// rebuild, and are rebuilt only once some particle has moved more than `skin·h/2`
     /// since then. Until that, every pair within `h` is still in them (triangle inequality),
-    /// and each stage keeps only the pairs within `h`, so the liquid moves exactly as if the
-    /// lists were rebuilt every substep. A calm liquid then rebuilds every few to few dozen
-    /// substeps; a fast one (speed·Δt above `skin·h/2`) every substep, and pays for the
-    /// longer lists: `(1 + skin)²` more pairs to test. `0` rebuilds every substep.
-    /// Figures for both cases: `cargo bench --bench step -- skin`.
+    /// and each stage keeps only the pairs within `h`. A calm liquid then rebuilds every few
+    /// to few dozen substeps, at the price of `(1 + skin)²` more pairs to test; a violent
+    /// flow rebuilds every substep and pays that price for nothing (measured: a settled
+    /// pool steps 30% faster with `0.1` than with `0`, a dam break in full flow 19%
+    /// slower; `cargo bench --bench step -- skin`). `0` rebuilds every substep.
+    ///
+    /// The skin also changes the motion slightly: the relaxation runs at the predicted
+    /// positions, so a pair that closes to within `h` during a substep is seen at once if
+    /// it was in the lists, and one substep later otherwise.
     pub neighbor_skin: f32,
     /// Adaptive substepping: `Some(c)` lets each [`step`](crate::FluidWorld::step) use more
     /// than [`substeps`](Self::substeps) substeps when the fastest particle would otherwise

@@ -159,10 +159,10 @@ pub struct FluidWorld {
     material_cache: (Vec<[f32; 3]>, Vec<[f32; 2]>),
     spots: Vec<Vec2>,
     stats: StepStats,
-    /// Positions at the last neighbour-list rebuild, and the list radius then (`0` until
-    /// the first build): see [`FluidParams::neighbor_skin`].
+    /// Positions at the last neighbour-list rebuild, and the `(h, skin)` of that build
+    /// (`h = 0` until the first): see [`FluidParams::neighbor_skin`].
     list_pos: Vec<Vec2>,
-    list_radius: f32,
+    list_shape: (f32, f32),
     /// Substeps since the particle arrays were last reordered.
     since_reorder: u64,
 }
@@ -190,7 +190,7 @@ impl FluidWorld {
             spots: Vec::new(),
             stats: StepStats::default(),
             list_pos: Vec::new(),
-            list_radius: 0.0,
+            list_shape: (0.0, 0.0),
             since_reorder: 0,
         })
     }
@@ -477,21 +477,28 @@ impl FluidWorld {
         let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
         let relax_coeffs = &mut self.relax_coeffs;
         let boundary = &mut self.boundary;
-        let (list_radius, since_reorder) = (&mut self.list_radius, &mut self.since_reorder);
+        let (list_shape, since_reorder) = (&mut self.list_shape, &mut self.since_reorder);
         scratch.resize(particles.len(), Vec2::ZERO);
 
         // Verlet lists (see `FluidParams::neighbor_skin`): reuse the lists while no particle
         // has moved more than skin·h/2 since they were built. The margin keeps the triangle
         // inequality safe from f32 round-off.
         let skin = params.neighbor_skin;
-        let radius = h * (1.0 + skin);
-        let allowed = (0.5 - 1e-4) * skin * h;
+        let (list_h, list_skin) = *list_shape;
         let list_pos = &mut self.list_pos;
         let reuse = timed(stats, Stage::Neighbors, || {
-            *list_radius == radius
+            let allowed = (0.5 - 1e-4) * list_skin * h;
+            list_h == h
+                && list_skin == skin
                 && list_pos.len() == particles.len()
-                && exec::max_distance_squared(&particles.pos, list_pos) <= allowed * allowed
+                && exec::max_map(list_pos, |i, p| particles.pos[i].distance_squared(*p))
+                    <= allowed * allowed
         });
+        // The same skin for every build: switching it by flow speed (no skin when the lists
+        // would not last two substeps) measured faster in violent flows but toggles which
+        // closing pairs the relaxation sees, and pumped energy into a resting pool.
+        let build_skin = skin;
+        let radius = h * (1.0 + build_skin);
         if !reuse || obstacles.is_some() {
             // The obstacles query the hash at the current positions every substep.
             timed(stats, Stage::Hash, || {
@@ -508,7 +515,7 @@ impl FluidWorld {
             timed(stats, Stage::Neighbors, || {
                 neighbors.build(grid, &particles.pos, radius);
                 list_pos.clone_from(&particles.pos);
-                *list_radius = radius;
+                *list_shape = (h, build_skin);
             });
             stats.neighbor_rebuilds += 1;
         }

@@ -31,3 +31,30 @@ pub fn settled_pool(n: usize) -> FluidWorld {
     }
     world
 }
+
+/// A dam break in full flow: a column of `n` particles, 1:2 (width:height), released in a
+/// tank four columns wide and stepped for 0.3 s, when the front hits the far wall. Default
+/// parameters except `substeps = 1` and the given neighbour skin.
+#[allow(dead_code)]
+pub fn flowing_dam_break(n: usize, neighbor_skin: f32) -> FluidWorld {
+    let params = FluidParams {
+        substeps: 1,
+        neighbor_skin,
+        ..FluidParams::default()
+    };
+    let spacing = params.rest_spacing();
+    let width = (n as f32 / 2.0).sqrt() * spacing;
+    let tank = Container::aabb(Vec2::ZERO, Vec2::new(4.0 * width, 3.0 * width))
+        .unwrap()
+        .with_friction(0.1)
+        .unwrap();
+    let mut world = FluidWorld::new(params, tank).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(width, 2.0 * width), spacing)
+        .unwrap();
+    for _ in 0..72 {
+        world.step(1.0 / 240.0).unwrap();
+    }
+    world
+}
