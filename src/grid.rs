@@ -42,12 +42,10 @@ pub struct SpatialHash {
     mask: u32,
     /// `cell_start[b]..cell_start[b + 1]` is bucket `b`'s range in `sorted`.
     cell_start: Vec<u32>,
-    /// Cell and bucket of each particle, by particle index.
-    cell: Vec<(i32, i32, u32)>,
+    /// Cell of each particle, by particle index.
+    cell: Vec<(i32, i32)>,
     /// Particle indices ordered by bucket (stable: ascending index within a bucket).
     sorted: Vec<u32>,
-    /// `sorted_pos[k]` = position of particle `sorted[k]`, for contiguous candidate scans.
-    sorted_pos: Vec<Vec2>,
 }
 
 impl SpatialHash {
@@ -93,35 +91,32 @@ impl SpatialHash {
         self.mask = ((1u64 << bits) - 1) as u32;
         let table = self.table_len();
 
-        self.cell.resize(n, (0, 0, 0));
+        self.cell.resize(n, (0, 0));
         let mut cell = std::mem::take(&mut self.cell);
         {
             let this = &*self;
-            exec::map_into(&mut cell, |i| {
-                let (cx, cy) = this.cell_of(positions[i]);
-                (cx, cy, this.bucket_of_cell(cx, cy))
-            });
+            exec::map_into(&mut cell, |i| this.cell_of(positions[i]));
         }
         self.cell = cell;
 
         // Counting sort: histogram into cell_start[b + 1], prefix sum, stable scatter.
         self.cell_start.clear();
         self.cell_start.resize(table + 1, 0);
-        for &(_, _, b) in &self.cell {
+        for &(cx, cy) in &self.cell {
+            let b = self.bucket_of_cell(cx, cy);
             self.cell_start[b as usize + 1] += 1;
         }
         for b in 0..table {
             self.cell_start[b + 1] += self.cell_start[b];
         }
         self.sorted.resize(n, 0);
-        self.sorted_pos.resize(n, Vec2::ZERO);
         // The scatter advances cell_start[b] from the start of bucket b to its end.
-        for (i, &(_, _, b)) in self.cell.iter().enumerate() {
+        for (i, &(cx, cy)) in self.cell.iter().enumerate() {
+            let b = self.bucket_of_cell(cx, cy);
             let slot = &mut self.cell_start[b as usize];
             let k = *slot as usize;
             *slot += 1;
             self.sorted[k] = i as u32;
-            self.sorted_pos[k] = positions[i];
         }
         // Now cell_start[b] holds the start of bucket b + 1: shift back by one.
         for b in (1..=table).rev() {
@@ -141,16 +136,10 @@ impl SpatialHash {
         &self.sorted
     }
 
-    /// Positions in bucket order (`sorted_positions()[k]` belongs to `sorted()[k]`).
-    pub fn sorted_positions(&self) -> &[Vec2] {
-        &self.sorted_pos
-    }
-
     /// The cell of particle `i` as computed by the last [`build`](Self::build).
     #[inline]
     pub fn particle_cell(&self, i: usize) -> (i32, i32) {
-        let (cx, cy, _) = self.cell[i];
-        (cx, cy)
+        self.cell[i]
     }
 
     /// The nine ranges of [`sorted`](Self::sorted) holding the particles of the 3×3 cells
@@ -182,7 +171,7 @@ impl SpatialHash {
         let in_rect = |(cx, cy): (i32, i32)| cx >= x0 && cx <= x1 && cy >= y0 && cy <= y1;
         if cells > self.cell.len() as u64 || x1 < x0 || y1 < y0 {
             // Large (or wrapped) rectangles: one pass over the particles is cheaper.
-            for (i, &(cx, cy, _)) in self.cell.iter().enumerate() {
+            for (i, &(cx, cy)) in self.cell.iter().enumerate() {
                 if in_rect((cx, cy)) {
                     f(i);
                 }
@@ -195,8 +184,7 @@ impl SpatialHash {
                     let i = self.sorted[k] as usize;
                     // Buckets are shared by cells that hash alike: keep only this cell's
                     // particles, so each particle is visited once.
-                    let (px, py, _) = self.cell[i];
-                    if (px, py) == (cx, cy) {
+                    if self.cell[i] == (cx, cy) {
                         f(i);
                     }
                 }
@@ -206,8 +194,6 @@ impl SpatialHash {
 
     /// Heap bytes held (capacities), for memory reports.
     pub fn heap_bytes(&self) -> usize {
-        (self.cell_start.capacity() + self.sorted.capacity()) * 4
-            + self.cell.capacity() * 12
-            + self.sorted_pos.capacity() * std::mem::size_of::<Vec2>()
+        (self.cell_start.capacity() + self.sorted.capacity()) * 4 + self.cell.capacity() * 8
     }
 }

@@ -46,7 +46,7 @@ impl Neighbors {
         let blocks = n.div_ceil(CHUNK);
         self.blocks.resize_with(blocks, Block::default);
         let h2 = h * h;
-        let (sorted, sorted_pos) = (grid.sorted(), grid.sorted_positions());
+        let sorted = grid.sorted();
         exec::for_each_item(&mut self.blocks, |c, block| {
             let start = c * CHUNK;
             let end = (start + CHUNK).min(n);
@@ -82,7 +82,7 @@ impl Neighbors {
                 for range in ranges.iter().cloned() {
                     for k in range {
                         let j = sorted[k];
-                        let d = sorted_pos[k] - p;
+                        let d = positions[j as usize] - p;
                         row[count] = j;
                         count += (d.dot(d) < h2 && j as usize != i) as usize;
                     }

@@ -111,7 +111,7 @@ fn every_particle_is_in_exactly_one_bucket() {
         for k in grid.bucket_range(b) {
             let i = grid.sorted()[k] as usize;
             seen[i] += 1;
-            assert_eq!(grid.sorted_positions()[k], pos[i]);
+            assert_eq!(grid.particle_cell(i), grid.cell_of(pos[i]));
             let (cx, cy) = grid.cell_of(pos[i]);
             assert_eq!(grid.bucket_of_cell(cx, cy), b);
         }
