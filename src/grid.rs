@@ -1,4 +1,5 @@
-//! Spatial hash over cells of size `h`, rebuilt each substep by counting sort.
+//! Spatial hash over cells of size `h`, rebuilt by counting sort whenever the neighbour
+//! lists are (see [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin)).
 //!
 //! Cells are grouped in tiles of 8×8. Inside a tile, the 64 cells get consecutive buckets in
 //! z-order (Morton order), so particles of neighbouring cells lie close together in memory;

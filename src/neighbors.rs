@@ -1,5 +1,7 @@
-//! Neighbour pairs within `h`, rebuilt once per substep and stored in compressed sparse row
-//! (CSR) form: per particle an offset into one index array.
+//! Neighbour pairs within a radius, stored in compressed sparse row (CSR) form: per particle
+//! an offset into one index array. [`FluidWorld`](crate::FluidWorld) builds them with a
+//! skin beyond `h` and keeps them over substeps while they stay valid (Verlet lists, see
+//! [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin)).
 //!
 //! The rows are cut into blocks of [`exec::CHUNK`] particles, each block with its own
 //! offsets and indices, so that blocks are built in parallel straight into their final
