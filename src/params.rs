@@ -87,9 +87,10 @@ pub struct FluidParams {
     /// since then. Until that, every pair within `h` is still in them (triangle inequality),
     /// and each stage keeps only the pairs within `h`. A calm liquid then rebuilds every few
     /// to few dozen substeps, at the price of `(1 + skin)²` more pairs to test; a violent
-    /// flow rebuilds every substep and pays that price for nothing (measured: a settled
-    /// pool steps 30% faster with `0.1` than with `0`, a dam break in full flow 19%
-    /// slower; `cargo bench --bench step -- skin`). `0` rebuilds every substep.
+    /// flow rebuilds every substep and pays that price for nothing (measured at 16k
+    /// particles: a settled pool steps about 30% faster with `0.1` than with `0`, a dam
+    /// break in full flow 11–19% slower; `cargo bench --bench step -- skin`). `0` rebuilds
+    /// every substep.
     ///
     /// The skin also changes the motion slightly: the relaxation runs at the predicted
     /// positions, so a pair that closes to within `h` during a substep is seen at once if
