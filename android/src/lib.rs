@@ -94,7 +94,7 @@ mod tests {
     fn a_simulated_accelerometer_drives_the_scene_gravity() {
         let mut scene = Scene::new(500).unwrap();
         // Phone held in landscape, tilted: the reader's closure as the app calls it.
-        let mut reader = || Some(([6.0, 2.0, 7.0], 1));
+        let reader = || Some(([6.0, 2.0, 7.0], 1));
         let (reading, turns) = reader().unwrap();
         let g = gravity_from_accelerometer(reading, turns).unwrap();
         scene.apply(Action::SetGravityDirection(g)).unwrap();
