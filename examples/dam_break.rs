@@ -84,7 +84,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             mean_density / rho0,
             max_speed,
             ms,
-            world.stats().neighbor_pairs as f32 / n,
+            // The lists refer to the positions the last substep started from.
+            world
+                .neighbors()
+                .count_within(p.previous_positions(), world.params().interaction_radius)
+                as f32
+                / n,
             p.state_hash()
         );
     }

@@ -153,18 +153,21 @@ where
     }
 }
 
-/// `max(0, max_i f(i, &items[i]))`. Exact for any thread count (a maximum does not depend
-/// on the order it is taken in).
+/// `max(0, max_i f(i, &items[i]))`, or NaN if any `f` is NaN (a NaN must not pass for
+/// small). Exact for any thread count (a maximum does not depend on the order it is taken
+/// in).
 pub(crate) fn max_map<T, F>(items: &[T], f: F) -> f32
 where
     T: Sync,
     F: Fn(usize, &T) -> f32 + Sync + Send,
 {
+    // `f32::max` would drop a NaN; this keeps it once seen.
+    let keep = |m: f32, d: f32| if d > m || d.is_nan() { d } else { m };
     let chunk_max = |base: usize, items: &[T]| {
         items
             .iter()
             .enumerate()
-            .fold(0.0f32, |m, (k, x)| m.max(f(base + k, x)))
+            .fold(0.0f32, |m, (k, x)| keep(m, f(base + k, x)))
     };
     #[cfg(feature = "parallel")]
     if items.len() > 16 * CHUNK {
@@ -173,7 +176,7 @@ where
             .par_chunks(16 * CHUNK)
             .enumerate()
             .map(|(c, items)| chunk_max(c * 16 * CHUNK, items))
-            .reduce(|| 0.0, f32::max);
+            .reduce(|| 0.0, keep);
     }
     chunk_max(0, items)
 }

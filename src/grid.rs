@@ -1,5 +1,8 @@
-//! Spatial hash over cells of size `h`, rebuilt by counting sort whenever the neighbour
-//! lists are (see [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin)).
+//! Spatial hash over square cells, rebuilt by counting sort. The step builds it with cells
+//! of `h·(1 + skin)` whenever it rebuilds the neighbour lists (see
+//! [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin)), and in every substep
+//! when an [`Obstacles`](crate::Obstacles) hook queries it; emitters build their own with
+//! cells of `h`.
 //!
 //! Cells are grouped in tiles of 8×8. Inside a tile, the 64 cells get consecutive buckets in
 //! z-order (Morton order), so particles of neighbouring cells lie close together in memory;

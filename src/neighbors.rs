@@ -13,8 +13,10 @@ use glam::Vec2;
 use crate::exec::{self, CHUNK};
 use crate::grid::SpatialHash;
 
-/// Most neighbours kept per particle. A settled liquid has 15–25; only pathological
-/// clumps (thousands of particles spawned at one point) reach this. Capping keeps memory
+/// Most neighbours within `h` kept per particle. A settled liquid has 15–25; only
+/// pathological clumps (thousands of particles spawned at one point) reach this. Lists
+/// built with a skin (see [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin))
+/// keep up to `MAX_NEIGHBORS·(1 + skin)²` entries per row. Capping keeps memory
 /// and time linear in the particle count there; the relaxation then separates the clump
 /// over a few steps. Capped particles are counted in [`Neighbors::capped`].
 pub const MAX_NEIGHBORS: usize = 128;
@@ -27,8 +29,9 @@ struct Block {
     capped: usize,
 }
 
-/// Neighbour lists (CSR, in blocks). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < h²`,
-/// in a deterministic order (bucket order of the 3×3 cells, then index).
+/// Neighbour lists (CSR, in blocks). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < r²`
+/// for the build radius `r`, in a deterministic order (bucket order of the 3×3 cells, then
+/// index).
 #[derive(Debug, Clone, Default)]
 pub struct Neighbors {
     blocks: Vec<Block>,
@@ -41,8 +44,15 @@ impl Neighbors {
         Self::default()
     }
 
-    /// Rebuilds the lists for `positions`, which `grid` was built from with radius `h`.
+    /// Rebuilds the lists for `positions`, which `grid` was built from with a cell size of
+    /// at least `h`: every pair closer than `h`, at most [`MAX_NEIGHBORS`] per row.
     pub fn build(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32) {
+        self.build_capped(grid, positions, h, MAX_NEIGHBORS);
+    }
+
+    /// [`build`](Self::build) with at most `cap` entries per row (at least one).
+    pub fn build_capped(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32, cap: usize) {
+        let cap = cap.max(1);
         let n = positions.len();
         self.len = n;
         let blocks = n.div_ceil(CHUNK);
@@ -72,7 +82,7 @@ impl Neighbors {
                 // Grow by a quarter at a time (not Vec's doubling) so the index array
                 // carries little slack: it is most of the memory per particle.
                 if block.indices.capacity() - row_start < candidates {
-                    let extra = (block.indices.capacity() / 4).max(candidates + 2 * MAX_NEIGHBORS);
+                    let extra = (block.indices.capacity() / 4).max(candidates + 2 * cap);
                     block.indices.reserve_exact(extra);
                 }
                 // Branch-free filter: write every candidate, advance only past accepted ones.
@@ -89,8 +99,8 @@ impl Neighbors {
                         count += (d.dot(d) < h2 && j as usize != i) as usize;
                     }
                 }
-                block.capped += (count > MAX_NEIGHBORS) as usize;
-                block.indices.truncate(row_start + count.min(MAX_NEIGHBORS));
+                block.capped += (count > cap) as usize;
+                block.indices.truncate(row_start + count.min(cap));
                 block.offsets.push(block.indices.len() as u32);
             }
         });
@@ -119,7 +129,25 @@ impl Neighbors {
         self.blocks.iter().map(|b| b.indices.len()).sum()
     }
 
-    /// Particles whose row hit [`MAX_NEIGHBORS`] in the last build.
+    /// Directed pairs `(i, j)` in the lists that are closer than `h` at `positions` (the
+    /// positions the rows refer to): the neighbours the stages use, without the skin.
+    pub fn count_within(&self, positions: &[Vec2], h: f32) -> usize {
+        let h2 = h * h;
+        (0..self.len.min(positions.len()))
+            .map(|i| {
+                self.of(i)
+                    .iter()
+                    .filter(|&&j| {
+                        positions
+                            .get(j as usize)
+                            .is_some_and(|p| p.distance_squared(positions[i]) < h2)
+                    })
+                    .count()
+            })
+            .sum()
+    }
+
+    /// Particles whose row hit its cap in the last build.
     pub fn capped(&self) -> usize {
         self.blocks.iter().map(|b| b.capped).sum()
     }

@@ -20,8 +20,9 @@ pub struct SubstepView<'a> {
     pub positions: &'a mut [Vec2],
     /// Positions at the start of the substep. Unit: m.
     pub previous: &'a [Vec2],
-    /// The spatial hash of `previous` (cell size `h`), for finding particles near a shape
-    /// with [`SpatialHash::for_each_in_rect`].
+    /// The spatial hash of `previous` (cell size `h·(1 + skin)`, see
+    /// [`FluidParams::neighbor_skin`]), for finding particles near a shape with
+    /// [`SpatialHash::for_each_in_rect`].
     pub grid: &'a SpatialHash,
     /// The fluid's parameters.
     pub params: &'a FluidParams,

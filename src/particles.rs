@@ -32,8 +32,9 @@ fn check_spacing(spacing: f32) -> Result<(), Error> {
 /// Particle state, struct-of-arrays over glam [`Vec2`] (f32).
 ///
 /// Indices are positions in these arrays. They stay valid until the next removal or the
-/// next reorder by cell (every [`reorder_interval`](crate::FluidParams::reorder_interval)
-/// substeps), which permutes all arrays together; keep indices only within a frame.
+/// next reorder by cell (at the first neighbour-list rebuild after
+/// [`reorder_interval`](crate::FluidParams::reorder_interval) substeps), which permutes all
+/// arrays together; keep indices only within a frame.
 ///
 /// Every removal returns how many particles it removed. Besides these calls, only a step
 /// removes particles: those that outlive their [`Template::lifetime`] and those that enter

@@ -23,6 +23,19 @@ pub const MIN_FRAME_DT: f32 = 1e-6;
 /// Largest accepted frame time; split longer pauses into several steps. Unit: s.
 pub const MAX_FRAME_DT: f32 = 1.0;
 
+/// Slack, as a fraction of `h`, taken off the distance a particle may move before the
+/// neighbour lists are rebuilt (`skin·h/2`): the triangle inequality that makes reuse safe
+/// holds for exact distances, and this covers their f32 round-off near `h`. A pair it could
+/// still miss lies at `h` within round-off, where its kernel weight `(1 − r/h)` is zero.
+const LIST_MARGIN: f32 = 1e-5;
+
+/// Entries kept per neighbour-list row with the given skin: [`MAX_NEIGHBORS`] scaled by
+/// the area of the list radius, so the skin does not make pathological clumps hit the cap
+/// sooner than pairs within `h` alone would.
+fn list_cap(skin: f32) -> usize {
+    (crate::MAX_NEIGHBORS as f32 * (1.0 + skin) * (1.0 + skin)).ceil() as usize
+}
+
 /// A stage of the substep, in execution order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Stage {
@@ -99,8 +112,9 @@ pub struct StepStats {
     pub neighbor_pairs: usize,
     /// Substeps that rebuilt the neighbour lists (the others reused them).
     pub neighbor_rebuilds: u32,
-    /// Particles whose neighbour list hit [`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS) in the
-    /// last substep (0 in any normal liquid).
+    /// Particles whose neighbour list hit its cap at the last rebuild
+    /// ([`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS), scaled by `(1 + skin)²`; 0 in any normal
+    /// liquid).
     pub capped_particles: usize,
     /// Particles the emitters spawned this step.
     pub emitted: usize,
@@ -232,7 +246,9 @@ impl FluidWorld {
 
     /// Neighbour lists of the last substep: every pair within `h·(1 + skin)` of the
     /// positions at their last rebuild (see [`FluidParams::neighbor_skin`]), a superset of
-    /// the pairs within `h` at the start of that substep. When the step removed particles at
+    /// the pairs within `h` at the start of that substep (except in rows that hit the cap,
+    /// counted in [`StepStats::capped_particles`]).
+    /// [`Neighbors::count_within`] counts the pairs within `h`. When the step removed particles at
     /// its end (lifetimes, drains: see [`StepStats::expired`] and [`StepStats::drained`])
     /// the indices refer to the arrays before those removals.
     /// Clavet et al. search at the predicted positions; the lists serve both the viscosity
@@ -481,13 +497,13 @@ impl FluidWorld {
         scratch.resize(particles.len(), Vec2::ZERO);
 
         // Verlet lists (see `FluidParams::neighbor_skin`): reuse the lists while no particle
-        // has moved more than skin·h/2 since they were built. The margin keeps the triangle
-        // inequality safe from f32 round-off.
+        // has moved more than skin·h/2 since they were built.
         let skin = params.neighbor_skin;
         let (list_h, list_skin) = *list_shape;
         let list_pos = &mut self.list_pos;
         let reuse = timed(stats, Stage::Neighbors, || {
-            let allowed = (0.5 - 1e-4) * list_skin * h;
+            // A NaN distance (a position made non-finite by a hook) is not `<=`: rebuild.
+            let allowed = (0.5 * list_skin - LIST_MARGIN).max(0.0) * h;
             list_h == h
                 && list_skin == skin
                 && list_pos.len() == particles.len()
@@ -513,13 +529,13 @@ impl FluidWorld {
         }
         if !reuse {
             timed(stats, Stage::Neighbors, || {
-                neighbors.build(grid, &particles.pos, radius);
+                neighbors.build_capped(grid, &particles.pos, radius, list_cap(build_skin));
                 list_pos.clone_from(&particles.pos);
                 *list_shape = (h, build_skin);
             });
             stats.neighbor_rebuilds += 1;
         }
-        *since_reorder += 1;
+        *since_reorder = since_reorder.saturating_add(1);
         if params.gravity != Vec2::ZERO {
             timed(stats, Stage::Gravity, || {
                 step::apply_gravity(&mut particles.vel, params.gravity, dt)

@@ -63,7 +63,11 @@ fn settled_density() {
         "not at rest: {}",
         kinetic_energy(&world)
     );
-    let neighbours = world.stats().neighbor_pairs as f32 / world.particles().len() as f32;
+    // Pairs within h (the lists also hold the skin's), at the positions they refer to.
+    let p = world.particles();
+    let h = world.params().interaction_radius;
+    let neighbours =
+        world.neighbors().count_within(p.previous_positions(), h) as f32 / p.len() as f32;
     assert!(
         (13.0..20.0).contains(&neighbours),
         "{neighbours} neighbours per particle"

@@ -1,17 +1,21 @@
-//! Bitwise determinism: the same dam break gives the same state hash on 1, 2 and 8
-//! threads, with or without the `parallel` feature, and matches a committed constant.
+//! Bitwise determinism: the same dam break, then the same resting pool, give the same state
+//! hash on 1, 2 and 8 threads, with or without the `parallel` feature, and match a
+//! committed constant. The dam break rebuilds the neighbour lists in every substep; the
+//! pool reuses them (the skin), so both paths are covered.
 
 mod common;
 
 use common::dam_break;
-use sph2d::FluidParams;
+use sph2d::glam::Vec2;
+use sph2d::{Container, FluidParams, FluidWorld};
 
-/// State hash after [`FRAMES`] frames of the reference dam break.
+/// State hash after [`FRAMES`] frames of the reference dam break, combined with that of a
+/// resting pool after [`FRAMES`] frames.
 ///
 /// If you changed the numerics on purpose, run
 /// `cargo test --test determinism -- --nocapture`, check the behaviour is still right
 /// (the other tests), and paste the printed hash here.
-const EXPECTED_HASH: u64 = 0x063ffe99c7a05838;
+const EXPECTED_HASH: u64 = 0xa5079bbc4cc46715;
 const FRAMES: usize = 300;
 
 fn run() -> u64 {
@@ -21,7 +25,27 @@ fn run() -> u64 {
     for _ in 0..FRAMES {
         world.step(1.0 / 60.0).unwrap();
     }
-    world.particles().state_hash()
+    let dam = world.particles().state_hash();
+
+    let params = FluidParams::default();
+    let spacing = params.rest_spacing();
+    let walls = Container::aabb(Vec2::ZERO, Vec2::new(6.0, 2.0)).unwrap();
+    let mut pool = FluidWorld::new(params, walls).unwrap();
+    pool.particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(6.0, 0.9), spacing)
+        .unwrap();
+    assert!(pool.particles().len() > 3 * 1024);
+    let (mut rebuilds, mut substeps) = (0, 0);
+    for _ in 0..FRAMES {
+        let stats = pool.step(1.0 / 60.0).unwrap();
+        rebuilds += stats.neighbor_rebuilds;
+        substeps += stats.substeps;
+    }
+    assert!(
+        rebuilds < substeps / 2,
+        "{rebuilds} rebuilds in {substeps} substeps"
+    );
+    dam ^ pool.particles().state_hash().rotate_left(1)
 }
 
 fn check(hash: u64, what: &str) {

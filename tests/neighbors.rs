@@ -166,40 +166,35 @@ fn rebuilding_reuses_memory() {
     assert_eq!((grid.heap_bytes(), nb.heap_bytes()), (g, n));
 }
 
-/// The reused (Verlet) lists never miss a pair: before every substep of a violent dam
-/// break, every pair within `h` of the positions the substep starts from is in the lists
-/// that substep used, with the default skin and with a large one.
+/// The reused (Verlet) lists never miss a pair: after every substep of a violent dam break,
+/// every pair within `h` of the positions that substep started from (saved as the previous
+/// positions, in the indexing the lists refer to, reorders included) is in the lists it
+/// used. Checked with the default skin and with large ones.
 #[test]
 fn reused_lists_hold_every_pair_within_h() {
-    for skin in [0.1, 0.5] {
+    for skin in [0.1, 0.5, 1.0] {
         let params = sph2d::FluidParams {
             substeps: 1,
             neighbor_skin: skin,
+            reorder_interval: 3,
             ..Default::default()
         };
         let h = params.interaction_radius;
         let mut world = common::dam_break(params, 0.4);
         let (mut rebuilds, mut substeps) = (0, 0);
         for step in 0..900 {
-            let before = world.particles().positions().to_vec();
             let stats = world.step(1.0 / 240.0).unwrap();
             rebuilds += stats.neighbor_rebuilds;
             substeps += stats.substeps;
-            // A reorder permutes the particles only at a rebuild, before the lists are
-            // built; compare with the lists in that case against the reordered positions.
-            let pos = if stats.neighbor_rebuilds > 0 {
-                continue;
-            } else {
-                before
-            };
+            let start = world.particles().previous_positions();
             let nb = world.neighbors();
-            for (i, want) in brute_force(&pos, h).iter().enumerate() {
+            for (i, want) in brute_force(start, h).iter().enumerate() {
                 let row = nb.of(i);
                 for j in want {
                     assert!(
                         row.contains(j),
                         "skin {skin}, step {step}: pair ({i}, {j}) at distance {} missing",
-                        (pos[*j as usize] - pos[i]).length() / h
+                        (start[*j as usize] - start[i]).length() / h
                     );
                 }
             }
@@ -242,4 +237,49 @@ fn skin_sets_how_often_lists_are_rebuilt() {
     let calm = rebuilds(0.1);
     eprintln!("resting pool, skin 0.1: {calm} rebuilds in 240 substeps");
     assert!(calm < 120, "{calm}");
+}
+
+/// An obstacle hook finds every particle through the hash in every substep, also when the
+/// neighbour lists are reused (the hash is rebuilt for it at the positions the substep
+/// starts from), and also when the same world is stepped without the hook in between.
+#[test]
+fn obstacles_see_a_current_hash_when_lists_are_reused() {
+    struct Probe {
+        substeps: usize,
+        missed: usize,
+    }
+    impl sph2d::Obstacles for Probe {
+        fn collide(&mut self, s: sph2d::SubstepView<'_>) {
+            self.substeps += 1;
+            for (i, &p) in s.previous.iter().enumerate() {
+                let mut found = false;
+                s.grid.for_each_in_rect(p, p, |k| found |= k == i);
+                self.missed += !found as usize;
+            }
+        }
+    }
+    let params = sph2d::FluidParams::default();
+    let spacing = params.rest_spacing();
+    let walls = sph2d::Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0)).unwrap();
+    let mut world = sph2d::FluidWorld::new(params, walls).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), spacing)
+        .unwrap();
+    let mut probe = Probe {
+        substeps: 0,
+        missed: 0,
+    };
+    let mut rebuilds = 0;
+    for frame in 0..120 {
+        let stats = if frame % 2 == 0 {
+            world.step_with(1.0 / 60.0, &mut probe).unwrap()
+        } else {
+            world.step(1.0 / 60.0).unwrap()
+        };
+        rebuilds += stats.neighbor_rebuilds;
+    }
+    assert_eq!(probe.substeps, 240);
+    assert!(rebuilds < 240, "the lists were never reused: {rebuilds}");
+    assert_eq!(probe.missed, 0, "particles the hash did not find");
 }

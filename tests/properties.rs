@@ -16,34 +16,36 @@ fn valid_params() -> impl Strategy<Value = FluidParams> {
             any::<bool>(),
             prop_oneof![Just(f32::INFINITY), 0.1f32..100.0],
         ),
-        0u32..16,
+        (0u32..16, 0u32..5),
     )
         .prop_map(
-            |((h, rho0, k, kn), (sigma, beta, gx, gy), (sub, it, gs, vmax), reorder)| FluidParams {
-                interaction_radius: h,
-                rest_density: rho0,
-                stiffness: k,
-                near_stiffness: kn,
-                viscosity_linear: sigma,
-                viscosity_quadratic: beta,
-                gravity: Vec2::new(gx, gy),
-                substeps: sub,
-                relaxation: if gs {
-                    Relaxation::GaussSeidel
-                } else {
-                    Relaxation::Jacobi
-                },
-                relaxation_iterations: it,
-                max_speed: vmax,
-                reorder_interval: reorder,
-                // 0, 0.25, ..., 1: the whole documented range of the skin.
-                neighbor_skin: (reorder % 5) as f32 * 0.25,
-                adaptive_substeps: if sub % 2 == 0 {
-                    Some(0.1 + 0.1 * it as f32)
-                } else {
-                    None
-                },
-                effects: Default::default(),
+            |((h, rho0, k, kn), (sigma, beta, gx, gy), (sub, it, gs, vmax), (reorder, skin))| {
+                FluidParams {
+                    interaction_radius: h,
+                    rest_density: rho0,
+                    stiffness: k,
+                    near_stiffness: kn,
+                    viscosity_linear: sigma,
+                    viscosity_quadratic: beta,
+                    gravity: Vec2::new(gx, gy),
+                    substeps: sub,
+                    relaxation: if gs {
+                        Relaxation::GaussSeidel
+                    } else {
+                        Relaxation::Jacobi
+                    },
+                    relaxation_iterations: it,
+                    max_speed: vmax,
+                    reorder_interval: reorder,
+                    // 0, 0.25, ..., 1: the whole documented range of the skin.
+                    neighbor_skin: skin as f32 * 0.25,
+                    adaptive_substeps: if sub % 2 == 0 {
+                        Some(0.1 + 0.1 * it as f32)
+                    } else {
+                        None
+                    },
+                    effects: Default::default(),
+                }
             },
         )
 }

@@ -48,3 +48,59 @@ fn fuzz_d75c748d_huge_coordinates_and_viscosity_gave_nan() {
         })
     ));
 }
+
+/// Review of the Verlet lists: a NaN written by an obstacle hook passed the reuse check
+/// (`f32::max` drops NaN), so the lists kept pointing at the NaN particle (NaN spread to
+/// its neighbours within the step) and, once the user repaired the position, the repaired
+/// particle was missing from the reused lists.
+#[test]
+fn nan_from_a_hook_forces_a_list_rebuild() {
+    struct Poison(bool);
+    impl sph2d::Obstacles for Poison {
+        fn collide(&mut self, s: sph2d::SubstepView<'_>) {
+            if self.0 && s.index == 1 {
+                s.positions[0] = Vec2::NAN;
+                self.0 = false;
+            }
+        }
+    }
+    let params = FluidParams::default();
+    let (h, spacing) = (params.interaction_radius, params.rest_spacing());
+    let walls = Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0)).unwrap();
+    let mut world = FluidWorld::new(params, walls).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), spacing)
+        .unwrap();
+    for _ in 0..120 {
+        world.step(1.0 / 60.0).unwrap();
+    }
+    let safe = world.particles().positions()[0];
+    world.step_with(1.0 / 60.0, &mut Poison(true)).unwrap();
+    let bad = |w: &FluidWorld| {
+        w.particles()
+            .positions()
+            .iter()
+            .filter(|p| !p.is_finite())
+            .count()
+    };
+    assert_eq!(bad(&world), 1, "NaN spread within the step");
+    assert!(world.step(1.0 / 60.0).is_err());
+    world.particles_mut().positions_mut()[0] = safe;
+    world.particles_mut().velocities_mut()[0] = Vec2::ZERO;
+    for _ in 0..10 {
+        world.step(1.0 / 60.0).unwrap();
+        assert_eq!(bad(&world), 0);
+        let start = world.particles().previous_positions();
+        for (i, &p) in start.iter().enumerate() {
+            for (j, &q) in start.iter().enumerate() {
+                if i != j && p.distance(q) < h {
+                    assert!(
+                        world.neighbors().of(i).contains(&(j as u32)),
+                        "pair ({i}, {j}) missing after the repair"
+                    );
+                }
+            }
+        }
+    }
+}
