@@ -35,78 +35,6 @@ where
     }
 }
 
-/// `(a[i], b[i], c[i], d[i]) = f(i)` for every `i`; the slices have the same length.
-#[inline]
-pub(crate) fn map_into4<A, B, C, D, F>(a: &mut [A], b: &mut [B], c: &mut [C], d: &mut [D], f: F)
-where
-    A: Send,
-    B: Send,
-    C: Send,
-    D: Send,
-    F: Fn(usize) -> (A, B, C, D) + Sync + Send,
-{
-    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
-    #[cfg(feature = "parallel")]
-    if a.len() > CHUNK {
-        use rayon::prelude::*;
-        a.par_chunks_mut(CHUNK)
-            .zip(b.par_chunks_mut(CHUNK))
-            .zip(c.par_chunks_mut(CHUNK))
-            .zip(d.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(n, (((ca, cb), cc), cd))| {
-                let base = n * CHUNK;
-                for (k, (((oa, ob), oc), od)) in ca
-                    .iter_mut()
-                    .zip(cb.iter_mut())
-                    .zip(cc.iter_mut())
-                    .zip(cd.iter_mut())
-                    .enumerate()
-                {
-                    (*oa, *ob, *oc, *od) = f(base + k);
-                }
-            });
-        return;
-    }
-    for (i, (((oa, ob), oc), od)) in a
-        .iter_mut()
-        .zip(b.iter_mut())
-        .zip(c.iter_mut())
-        .zip(d.iter_mut())
-        .enumerate()
-    {
-        (*oa, *ob, *oc, *od) = f(i);
-    }
-}
-
-/// `out[i] = f(i, &mut other[i])` for every `i`; the slices have the same length.
-#[inline]
-pub(crate) fn map_into_with<A, B, F>(out: &mut [A], other: &mut [B], f: F)
-where
-    A: Send,
-    B: Send,
-    F: Fn(usize, &mut B) -> A + Sync + Send,
-{
-    debug_assert!(out.len() == other.len());
-    #[cfg(feature = "parallel")]
-    if out.len() > CHUNK {
-        use rayon::prelude::*;
-        out.par_chunks_mut(CHUNK)
-            .zip(other.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(c, (ca, cb))| {
-                let base = c * CHUNK;
-                for (k, (oa, ob)) in ca.iter_mut().zip(cb.iter_mut()).enumerate() {
-                    *oa = f(base + k, ob);
-                }
-            });
-        return;
-    }
-    for (i, (oa, ob)) in out.iter_mut().zip(other.iter_mut()).enumerate() {
-        *oa = f(i, ob);
-    }
-}
-
 /// `f(i, &mut out[i])` for every `i`.
 #[inline]
 pub(crate) fn update<T, F>(out: &mut [T], f: F)
@@ -179,4 +107,207 @@ where
             .reduce(|| 0.0, keep);
     }
     chunk_max(0, items)
+}
+
+/// A per-particle computation whose loop over a chunk may be compiled twice: for the
+/// baseline instruction set and, on x86_64 CPUs that have it, for AVX2 (picked at run time).
+/// Both compile the same IEEE operations in the same order, with no fused multiply-adds, so
+/// they give bitwise the same results; the AVX2 build is faster through its three-operand
+/// and blend instructions (measured 10% on the whole step, the same as building the crate
+/// for x86-64-v3).
+pub(crate) trait Kernel: Sync {
+    type Out: Send;
+    /// The output of particle `i`. Implementations mark this `#[inline(always)]`, so that
+    /// it is compiled into each chunk loop.
+    fn run(&self, i: usize) -> Self::Out;
+}
+
+/// `out[i] = kernel.run(i)` for every `i`, like [`map_into`].
+pub(crate) fn map_kernel<K: Kernel>(out: &mut [K::Out], kernel: &K) {
+    #[cfg(feature = "parallel")]
+    if out.len() > CHUNK {
+        use rayon::prelude::*;
+        out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
+            dispatch(Assign {
+                kernel,
+                base: c * CHUNK,
+                out,
+            })
+        });
+        return;
+    }
+    dispatch(Assign {
+        kernel,
+        base: 0,
+        out,
+    });
+}
+
+/// `(a[i], b[i], c[i], d[i]) = kernel.run(i)` for every `i`, like [`map_into4`]; the slices
+/// have the same length.
+pub(crate) fn map_kernel4<A, B, C, D, K>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    d: &mut [D],
+    kernel: &K,
+) where
+    A: Send,
+    B: Send,
+    C: Send,
+    D: Send,
+    K: Kernel<Out = (A, B, C, D)>,
+{
+    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
+    #[cfg(feature = "parallel")]
+    if a.len() > CHUNK {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .zip(c.par_chunks_mut(CHUNK))
+            .zip(d.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(n, (((a, b), c), d))| {
+                dispatch(Assign4 {
+                    kernel,
+                    base: n * CHUNK,
+                    a,
+                    b,
+                    c,
+                    d,
+                })
+            });
+        return;
+    }
+    dispatch(Assign4 {
+        kernel,
+        base: 0,
+        a,
+        b,
+        c,
+        d,
+    });
+}
+
+/// `(a[i], x) = kernel.run(i); b[i] += x` for every `i`; the slices have the same length.
+pub(crate) fn map_kernel_add<A, P, K>(a: &mut [A], b: &mut [P], kernel: &K)
+where
+    A: Send,
+    P: Send + std::ops::AddAssign,
+    K: Kernel<Out = (A, P)>,
+{
+    debug_assert_eq!(a.len(), b.len());
+    #[cfg(feature = "parallel")]
+    if a.len() > CHUNK {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(n, (a, b))| {
+                dispatch(AssignAdd {
+                    kernel,
+                    base: n * CHUNK,
+                    a,
+                    b,
+                })
+            });
+        return;
+    }
+    dispatch(AssignAdd {
+        kernel,
+        base: 0,
+        a,
+        b,
+    });
+}
+
+/// One chunk of a [`Kernel`] pass: the loop that [`dispatch`] compiles twice.
+trait ChunkJob {
+    fn run(self);
+}
+
+struct Assign<'a, K: Kernel> {
+    kernel: &'a K,
+    base: usize,
+    out: &'a mut [K::Out],
+}
+
+impl<K: Kernel> ChunkJob for Assign<'_, K> {
+    #[inline(always)]
+    fn run(self) {
+        for (k, o) in self.out.iter_mut().enumerate() {
+            *o = self.kernel.run(self.base + k);
+        }
+    }
+}
+
+struct Assign4<'a, A, B, C, D, K> {
+    kernel: &'a K,
+    base: usize,
+    a: &'a mut [A],
+    b: &'a mut [B],
+    c: &'a mut [C],
+    d: &'a mut [D],
+}
+
+impl<A, B, C, D, K: Kernel<Out = (A, B, C, D)>> ChunkJob for Assign4<'_, A, B, C, D, K> {
+    #[inline(always)]
+    fn run(self) {
+        let outs = self
+            .a
+            .iter_mut()
+            .zip(self.b.iter_mut())
+            .zip(self.c.iter_mut());
+        for (k, (((a, b), c), d)) in outs.zip(self.d.iter_mut()).enumerate() {
+            (*a, *b, *c, *d) = self.kernel.run(self.base + k);
+        }
+    }
+}
+
+struct AssignAdd<'a, A, P, K> {
+    kernel: &'a K,
+    base: usize,
+    a: &'a mut [A],
+    b: &'a mut [P],
+}
+
+impl<A, P: std::ops::AddAssign, K: Kernel<Out = (A, P)>> ChunkJob for AssignAdd<'_, A, P, K> {
+    #[inline(always)]
+    fn run(self) {
+        for (k, (a, b)) in self.a.iter_mut().zip(self.b.iter_mut()).enumerate() {
+            let (x, y) = self.kernel.run(self.base + k);
+            *a = x;
+            *b += y;
+        }
+    }
+}
+
+#[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
+static BASELINE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Makes [`Kernel`]s use the baseline build even where AVX2 is available (for tests that
+/// compare the two). Not part of the public API.
+#[doc(hidden)]
+pub fn force_baseline_kernels(on: bool) {
+    BASELINE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Runs `job` compiled for AVX2 where the CPU has it, else for the baseline.
+#[inline]
+fn dispatch<J: ChunkJob>(job: J) {
+    #[cfg(target_arch = "x86_64")]
+    if !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        && std::arch::is_x86_feature_detected!("avx2")
+    {
+        // SAFETY: the CPU has AVX2 (checked just above).
+        unsafe { dispatch_avx2(job) };
+        return;
+    }
+    job.run();
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn dispatch_avx2<J: ChunkJob>(job: J) {
+    job.run();
 }

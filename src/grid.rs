@@ -31,6 +31,18 @@ const MIN_TABLE_BITS: u32 = 6;
 /// other even when that round-off goes the wrong way, so no neighbour is ever missed.
 const CELL_SLACK: f64 = 1e-5;
 
+/// `x.floor() as i64` (saturating), without the libm call that `f64::floor` compiles to
+/// on baseline x86_64: truncate, then step down where truncation rounded up.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t.saturating_sub(1)
+    } else {
+        t
+    }
+}
+
 /// Interleaves the low 3 bits of `x` and `y` (x in the even bits).
 #[inline]
 fn morton3(x: u32, y: u32) -> u32 {
@@ -63,9 +75,10 @@ impl SpatialHash {
     #[inline]
     pub fn cell_of(&self, p: Vec2) -> (i32, i32) {
         // f64 keeps the division exact enough at 1e6·h and beyond; `as i64` saturates.
-        let cx = (p.x as f64 * self.inv_cell).floor() as i64 as i32;
-        let cy = (p.y as f64 * self.inv_cell).floor() as i64 as i32;
-        (cx, cy)
+        (
+            floor_i64(p.x as f64 * self.inv_cell) as i32,
+            floor_i64(p.y as f64 * self.inv_cell) as i32,
+        )
     }
 
     /// The bucket of cell `(cx, cy)`.
@@ -199,5 +212,40 @@ impl SpatialHash {
     /// Heap bytes held (capacities), for memory reports.
     pub fn heap_bytes(&self) -> usize {
         (self.cell_start.capacity() + self.sorted.capacity()) * 4 + self.cell.capacity() * 8
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::floor_i64;
+
+    #[test]
+    fn floor_matches_f64_floor() {
+        let edge = [
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999,
+            -2.999_999,
+            1e15 + 0.5,
+            -1e15 - 0.5,
+            9.3e18,
+            -9.3e18,
+            1e300,
+            -1e300,
+            f64::MAX,
+            f64::MIN,
+        ];
+        for x in edge {
+            assert_eq!(floor_i64(x), x.floor() as i64, "{x}");
+        }
+        let mut v = 0.123_456_789f64;
+        for _ in 0..10_000 {
+            v = (v * 7919.0 + 0.1).sin() * 1e6;
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
     }
 }

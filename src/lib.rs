@@ -101,6 +101,8 @@ mod world;
 
 pub use container::{Container, HalfPlane};
 pub use error::Error;
+#[doc(hidden)]
+pub use exec::force_baseline_kernels;
 pub use grid::SpatialHash;
 pub use neighbors::{Neighbors, MAX_NEIGHBORS};
 pub use obstacles::{BoundaryView, Obstacles, SubstepView};

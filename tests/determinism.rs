@@ -76,3 +76,14 @@ fn same_hash_on_1_2_and_8_threads() {
 fn same_hash_without_the_parallel_feature() {
     check(run(), "parallel feature off");
 }
+
+/// The pair loops are compiled twice on x86_64 (baseline and AVX2, picked at run time);
+/// both must give the committed hash. (On a CPU without AVX2 both runs take the baseline.)
+#[test]
+fn baseline_and_avx2_builds_give_the_same_hash() {
+    sph2d::force_baseline_kernels(true);
+    let baseline = run();
+    sph2d::force_baseline_kernels(false);
+    check(baseline, "baseline instruction set");
+    check(run(), "run-time dispatch");
+}

@@ -408,135 +408,223 @@ fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
         }) if B => (&slot[..], &samples[..], Some(push)),
         _ => (&[], &[], None),
     };
-    let sample_of = |i: usize| -> Option<&BoundarySample> {
-        match slots.get(i) {
-            Some(&k) if B && k != u32::MAX => Some(&list[k as usize].1),
-            _ => None,
-        }
-    };
+    let samples = Samples::<B> { slots, list };
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
     let scale = 0.5 * dt * dt;
-    let gain_scale = scale * inv_h;
-    let max_dx = MAX_DISPLACEMENT * h;
     let n = particles.len();
-    let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
-    let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
     scratch.resize(n, Vec2::ZERO);
     coeffs.packed.resize(n, [0.0; 4]);
     coeffs.limit.resize(n, 0.0);
     for _ in 0..params.relaxation_iterations {
-        {
-            let pos = &particles.pos;
-            exec::map_into4(
-                &mut particles.density,
-                &mut particles.near_density,
-                &mut coeffs.packed,
-                &mut coeffs.limit,
-                |i| {
-                    #[allow(unused_mut)]
-                    let mut sums = kernel_sums(pos, neighbors, i, h2, inv_h);
-                    if let Some(b) = sample_of(i) {
-                        sums.rho += b.rho;
-                        sums.near += b.near;
-                        sums.sum_a += b.sum_a;
-                        sums.sum_a4 += b.sum_a4;
-                        sums.count += b.count;
-                    }
-                    let (rho, near) = (sums.rho, sums.near);
-                    let [rho0, k, k_near] = material(i);
-                    let p = k * (rho - rho0);
-                    let pn = k_near * near;
-                    let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
-                    let xi = pos[i];
-                    (rho, near, [xi.x, xi.y, p, pn], limiter(lambda))
-                },
-            );
-        }
-        let (packed, limit) = (&coeffs.packed, &coeffs.limit);
-        let displace = |i: usize| -> (Vec2, Vec2) {
-            let [xix, xiy, p_i, pn_i] = packed[i];
-            let (xi, lim_i) = (Vec2::new(xix, xiy), limit[i]);
-            let pair = |j: usize| -> Vec2 {
-                let [xjx, xjy, p_j, pn_j] = packed[j];
-                let d = Vec2::new(xjx, xjy) - xi;
-                let r2 = d.dot(d);
-                if r2 < h2 {
-                    let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                    let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(limit[j]);
-                    -m * rhat
-                } else {
-                    Vec2::ZERO
-                }
-            };
-            // Four neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
-            // each neighbour's position and pressures are one 16-byte load, transposed into
-            // lanes. A quad with a coincident pair takes the scalar path for its safe
-            // direction.
-            let row = neighbors.of(i);
-            let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
-            let (pis, pnis, limis) = (Vec4::splat(p_i), Vec4::splat(pn_i), Vec4::splat(lim_i));
-            let (mut sx, mut sy) = (Vec4::ZERO, Vec4::ZERO);
-            let mut dx = Vec2::ZERO;
-            let mut quads = row.chunks_exact(4);
-            for q in &mut quads {
-                let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-                let t = Mat4::from_cols_array_2d(&[
-                    packed[j[0]],
-                    packed[j[1]],
-                    packed[j[2]],
-                    packed[j[3]],
-                ])
-                .transpose();
-                let (ddx, ddy) = (t.x_axis - xs, t.y_axis - ys);
-                let r2 = ddx * ddx + ddy * ddy;
-                let inside = r2.cmplt(h2v);
-                if (r2.cmple(coincident) & inside).any() {
-                    for &jj in &j {
-                        dx += pair(jj);
-                    }
-                    continue;
-                }
-                let limj = Vec4::new(limit[j[0]], limit[j[1]], limit[j[2]], limit[j[3]]);
-                let r = r2.sqrt();
-                let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
-                let m = a * ((pis + t.z_axis) + (pnis + t.w_axis) * a) * limis.min(limj);
-                let inv_r = r.recip();
-                sx -= m * (ddx * inv_r);
-                sy -= m * (ddy * inv_r);
-            }
-            dx += Vec2::new(sx.element_sum(), sy.element_sum());
-            for &j in quads.remainder() {
-                dx += pair(j as usize);
-            }
-            if let Some(b) = sample_of(i) {
-                // The virtual particles of the solid, with the mirrored pressure.
-                // The mirrored pair term, tension included: the bulk of a Clavet liquid at
-                // rest is below ρ₀ (negative P) and held apart by the near-pressure, and
-                // the solid's virtual particles must see the same balance.
-                let wall = (2.0 * lim_i * (p_i * b.push + pn_i * b.near_push)) * b.normal;
-                let total = scale * (dx + wall);
-                let clamped = total.clamp_length_max(max_dx);
-                let share = if total == clamped {
-                    1.0
-                } else {
-                    clamped.length() / total.length()
-                };
-                (xi + clamped, (scale * share) * wall)
-            } else {
-                (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
-            }
+        let density = DensityPass {
+            pos: &particles.pos,
+            neighbors,
+            samples,
+            material: &material,
+            h2,
+            inv_h,
+            gain_scale: scale * inv_h,
+        };
+        exec::map_kernel4(
+            &mut particles.density,
+            &mut particles.near_density,
+            &mut coeffs.packed,
+            &mut coeffs.limit,
+            &density,
+        );
+        let displace = DisplacePass {
+            packed: &coeffs.packed,
+            limit: &coeffs.limit,
+            neighbors,
+            samples,
+            h2,
+            inv_h,
+            scale,
+            max_dx: MAX_DISPLACEMENT * h,
         };
         if let Some(push) = pushed.as_deref_mut() {
-            exec::map_into_with(scratch, push, |i, acc| {
-                let (x, push) = displace(i);
-                *acc += push;
-                x
-            });
+            exec::map_kernel_add(scratch, push, &displace);
         } else {
-            exec::map_into(scratch, |i| displace(i).0);
+            exec::map_kernel(scratch, &FirstOf(&displace));
         }
         std::mem::swap(&mut particles.pos, scratch);
+    }
+}
+
+/// The boundary samples of one substep as the passes read them (none unless `B`).
+#[derive(Clone, Copy)]
+struct Samples<'a, const B: bool> {
+    slots: &'a [u32],
+    list: &'a [(u32, BoundarySample)],
+}
+
+impl<const B: bool> Samples<'_, B> {
+    #[inline(always)]
+    fn of(&self, i: usize) -> Option<&BoundarySample> {
+        match self.slots.get(i) {
+            Some(&k) if B && k != u32::MAX => Some(&self.list[k as usize].1),
+            _ => None,
+        }
+    }
+}
+
+/// First pass of a Jacobi iteration: each particle's density, near-density, pressures and
+/// limiter, as `(ρ, ρⁿ, [x, y, P, Pⁿ], limiter)`.
+struct DensityPass<'a, M, const B: bool> {
+    pos: &'a [Vec2],
+    neighbors: &'a Neighbors,
+    samples: Samples<'a, B>,
+    material: &'a M,
+    h2: f32,
+    inv_h: f32,
+    gain_scale: f32,
+}
+
+impl<M: Fn(usize) -> [f32; 3] + Sync, const B: bool> exec::Kernel for DensityPass<'_, M, B> {
+    type Out = (f32, f32, [f32; 4], f32);
+
+    #[inline(always)]
+    fn run(&self, i: usize) -> Self::Out {
+        let Self {
+            pos,
+            neighbors,
+            samples,
+            material,
+            h2,
+            inv_h,
+            gain_scale,
+        } = *self;
+        let sample_of = |i: usize| samples.of(i);
+        #[allow(unused_mut)]
+        let mut sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+        if let Some(b) = sample_of(i) {
+            sums.rho += b.rho;
+            sums.near += b.near;
+            sums.sum_a += b.sum_a;
+            sums.sum_a4 += b.sum_a4;
+            sums.count += b.count;
+        }
+        let (rho, near) = (sums.rho, sums.near);
+        let [rho0, k, k_near] = material(i);
+        let p = k * (rho - rho0);
+        let pn = k_near * near;
+        let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
+        let xi = pos[i];
+        (rho, near, [xi.x, xi.y, p, pn], limiter(lambda))
+    }
+}
+
+/// Second pass of a Jacobi iteration: each particle's new position, and the part of its
+/// displacement due to the solid (for the boundary's push).
+struct DisplacePass<'a, const B: bool> {
+    packed: &'a [[f32; 4]],
+    limit: &'a [f32],
+    neighbors: &'a Neighbors,
+    samples: Samples<'a, B>,
+    h2: f32,
+    inv_h: f32,
+    scale: f32,
+    max_dx: f32,
+}
+
+impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
+    type Out = (Vec2, Vec2);
+
+    #[inline(always)]
+    fn run(&self, i: usize) -> (Vec2, Vec2) {
+        let Self {
+            packed,
+            limit,
+            neighbors,
+            samples,
+            h2,
+            inv_h,
+            scale,
+            max_dx,
+        } = *self;
+        let sample_of = |i: usize| samples.of(i);
+        let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
+        let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
+        let [xix, xiy, p_i, pn_i] = packed[i];
+        let (xi, lim_i) = (Vec2::new(xix, xiy), limit[i]);
+        let pair = |j: usize| -> Vec2 {
+            let [xjx, xjy, p_j, pn_j] = packed[j];
+            let d = Vec2::new(xjx, xjy) - xi;
+            let r2 = d.dot(d);
+            if r2 < h2 {
+                let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
+                let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(limit[j]);
+                -m * rhat
+            } else {
+                Vec2::ZERO
+            }
+        };
+        // Four neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
+        // each neighbour's position and pressures are one 16-byte load, transposed into
+        // lanes. A quad with a coincident pair takes the scalar path for its safe
+        // direction.
+        let row = neighbors.of(i);
+        let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
+        let (pis, pnis, limis) = (Vec4::splat(p_i), Vec4::splat(pn_i), Vec4::splat(lim_i));
+        let (mut sx, mut sy) = (Vec4::ZERO, Vec4::ZERO);
+        let mut dx = Vec2::ZERO;
+        let mut quads = row.chunks_exact(4);
+        for q in &mut quads {
+            let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+            let t =
+                Mat4::from_cols_array_2d(&[packed[j[0]], packed[j[1]], packed[j[2]], packed[j[3]]])
+                    .transpose();
+            let (ddx, ddy) = (t.x_axis - xs, t.y_axis - ys);
+            let r2 = ddx * ddx + ddy * ddy;
+            let inside = r2.cmplt(h2v);
+            if (r2.cmple(coincident) & inside).any() {
+                for &jj in &j {
+                    dx += pair(jj);
+                }
+                continue;
+            }
+            let limj = Vec4::new(limit[j[0]], limit[j[1]], limit[j[2]], limit[j[3]]);
+            let r = r2.sqrt();
+            let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
+            let m = a * ((pis + t.z_axis) + (pnis + t.w_axis) * a) * limis.min(limj);
+            let inv_r = r.recip();
+            sx -= m * (ddx * inv_r);
+            sy -= m * (ddy * inv_r);
+        }
+        dx += Vec2::new(sx.element_sum(), sy.element_sum());
+        for &j in quads.remainder() {
+            dx += pair(j as usize);
+        }
+        if let Some(b) = sample_of(i) {
+            // The virtual particles of the solid, with the mirrored pressure.
+            // The mirrored pair term, tension included: the bulk of a Clavet liquid at
+            // rest is below ρ₀ (negative P) and held apart by the near-pressure, and
+            // the solid's virtual particles must see the same balance.
+            let wall = (2.0 * lim_i * (p_i * b.push + pn_i * b.near_push)) * b.normal;
+            let total = scale * (dx + wall);
+            let clamped = total.clamp_length_max(max_dx);
+            let share = if total == clamped {
+                1.0
+            } else {
+                clamped.length() / total.length()
+            };
+            (xi + clamped, (scale * share) * wall)
+        } else {
+            (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
+        }
+    }
+}
+
+/// A kernel's first output only.
+struct FirstOf<'a, K>(&'a K);
+
+impl<A: Send, P, K: exec::Kernel<Out = (A, P)>> exec::Kernel for FirstOf<'_, K> {
+    type Out = A;
+
+    #[inline(always)]
+    fn run(&self, i: usize) -> A {
+        self.0.run(i).0
     }
 }
 

@@ -28,13 +28,49 @@ pub fn apply_viscosity(
     beta: f32,
     dt: f32,
 ) {
-    let h2 = h * h;
-    let inv_h = 1.0 / h;
-    let half_dt = 0.5 * dt;
-    let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
-    let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
-    let (sigmav, betav) = (Vec4::splat(sigma), Vec4::splat(beta));
-    exec::map_into(out, |i| {
+    let kernel = Viscosity {
+        pos,
+        vel,
+        neighbors,
+        h,
+        sigma,
+        beta,
+        dt,
+    };
+    exec::map_kernel(out, &kernel);
+}
+
+/// The inputs of [`apply_viscosity`].
+struct Viscosity<'a> {
+    pos: &'a [Vec2],
+    vel: &'a [Vec2],
+    neighbors: &'a Neighbors,
+    h: f32,
+    sigma: f32,
+    beta: f32,
+    dt: f32,
+}
+
+impl exec::Kernel for Viscosity<'_> {
+    type Out = Vec2;
+
+    #[inline(always)]
+    fn run(&self, i: usize) -> Vec2 {
+        let Viscosity {
+            pos,
+            vel,
+            neighbors,
+            h,
+            sigma,
+            beta,
+            dt,
+        } = *self;
+        let h2 = h * h;
+        let inv_h = 1.0 / h;
+        let half_dt = 0.5 * dt;
+        let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
+        let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
+        let (sigmav, betav) = (Vec4::splat(sigma), Vec4::splat(beta));
         let (xi, vi) = (pos[i], vel[i]);
         let pair = |j: usize| -> (Vec2, f32) {
             let d = pos[j] - xi;
@@ -102,5 +138,5 @@ pub fn apply_viscosity(
         // the common path (the result is the same either way).
         let g = dt * gain;
         vi + (if g > 1.0 { half_dt / g } else { half_dt }) * dv
-    });
+    }
 }
