@@ -88,7 +88,7 @@ pub struct FluidParams {
     /// and each stage keeps only the pairs within `h`. A calm liquid then rebuilds every few
     /// to few dozen substeps, at the price of `(1 + skin)²` more pairs to test; a violent
     /// flow rebuilds every substep and pays that price for nothing (measured at 16k
-    /// particles: a settled pool steps about 30% faster with `0.1` than with `0`, a dam
+    /// particles: a settled pool steps about 35% faster with `0.1` than with `0`, a dam
     /// break in full flow 11–19% slower; `cargo bench --bench step -- skin`). `0` rebuilds
     /// every substep.
     ///
