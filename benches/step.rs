@@ -30,18 +30,11 @@ fn pool(threads: usize) -> rayon::ThreadPool {
 
 fn report(world: &FluidWorld) {
     let n = world.particles().len();
-    let (pos, h) = (
-        world.particles().positions(),
+    // The lists refer to the positions the last substep started from.
+    let within_h = world.neighbors().count_within(
+        world.particles().previous_positions(),
         world.params().interaction_radius,
     );
-    let within_h: usize = (0..n)
-        .map(|i| {
-            let row = world.neighbors().of(i);
-            row.iter()
-                .filter(|&&j| pos[j as usize].distance(pos[i]) < h)
-                .count()
-        })
-        .sum();
     eprintln!(
         "  {n} particles: {:.1} neighbours within h/particle ({:.1} list entries with the \
          skin), {:.0} heap bytes/particle",

@@ -6,8 +6,7 @@
 mod common;
 
 use common::dam_break;
-use sph2d::glam::Vec2;
-use sph2d::{Container, FluidParams, FluidWorld};
+use sph2d::FluidParams;
 
 /// State hash after [`FRAMES`] frames of the reference dam break, combined with that of a
 /// resting pool after [`FRAMES`] frames.
@@ -27,13 +26,7 @@ fn run() -> u64 {
     }
     let dam = world.particles().state_hash();
 
-    let params = FluidParams::default();
-    let spacing = params.rest_spacing();
-    let walls = Container::aabb(Vec2::ZERO, Vec2::new(6.0, 2.0)).unwrap();
-    let mut pool = FluidWorld::new(params, walls).unwrap();
-    pool.particles_mut()
-        .spawn_block(Vec2::ZERO, Vec2::new(6.0, 0.9), spacing)
-        .unwrap();
+    let mut pool = common::still_pool(FluidParams::default(), 6.0, 0.9, 2.0);
     assert!(pool.particles().len() > 3 * 1024);
     let (mut rebuilds, mut substeps) = (0, 0);
     for _ in 0..FRAMES {

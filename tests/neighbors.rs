@@ -217,13 +217,7 @@ fn skin_sets_how_often_lists_are_rebuilt() {
             neighbor_skin: skin,
             ..Default::default()
         };
-        let spacing = params.rest_spacing();
-        let walls = sph2d::Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0)).unwrap();
-        let mut world = sph2d::FluidWorld::new(params, walls).unwrap();
-        world
-            .particles_mut()
-            .spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), spacing)
-            .unwrap();
+        let mut world = common::still_pool(params, 1.0, 0.3, 1.0);
         for _ in 0..120 {
             world.step(1.0 / 60.0).unwrap();
         }
@@ -258,14 +252,7 @@ fn obstacles_see_a_current_hash_when_lists_are_reused() {
             }
         }
     }
-    let params = sph2d::FluidParams::default();
-    let spacing = params.rest_spacing();
-    let walls = sph2d::Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0)).unwrap();
-    let mut world = sph2d::FluidWorld::new(params, walls).unwrap();
-    world
-        .particles_mut()
-        .spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), spacing)
-        .unwrap();
+    let mut world = common::still_pool(sph2d::FluidParams::default(), 1.0, 0.3, 1.0);
     let mut probe = Probe {
         substeps: 0,
         missed: 0,

@@ -1,5 +1,7 @@
 //! One test per fixed bug, named after it.
 
+mod common;
+
 use sph2d::glam::Vec2;
 use sph2d::{Container, Error, FluidParams, FluidWorld};
 
@@ -65,13 +67,8 @@ fn nan_from_a_hook_forces_a_list_rebuild() {
         }
     }
     let params = FluidParams::default();
-    let (h, spacing) = (params.interaction_radius, params.rest_spacing());
-    let walls = Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0)).unwrap();
-    let mut world = FluidWorld::new(params, walls).unwrap();
-    world
-        .particles_mut()
-        .spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), spacing)
-        .unwrap();
+    let h = params.interaction_radius;
+    let mut world = common::still_pool(params, 1.0, 0.3, 1.0);
     for _ in 0..120 {
         world.step(1.0 / 60.0).unwrap();
     }

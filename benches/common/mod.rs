@@ -17,16 +17,24 @@ pub fn settled_pool(n: usize) -> FluidWorld {
     let spacing = params.rest_spacing();
     let layers = (POOL_DEPTH / spacing).floor();
     let width = (n as f32 / layers).ceil() * spacing;
-    let tank = Container::aabb(Vec2::ZERO, Vec2::new(width, 3.0 * POOL_DEPTH))
+    let tank = Vec2::new(width, 3.0 * POOL_DEPTH);
+    released(params, tank, Vec2::new(width, layers * spacing), 240)
+}
+
+/// `params` in a tank of `size` with friction 0.1, a block of `block` at rest spacing in
+/// its lower left corner, after `substeps` steps of 1/240 s.
+fn released(params: FluidParams, size: Vec2, block: Vec2, substeps: usize) -> FluidWorld {
+    let spacing = params.rest_spacing();
+    let tank = Container::aabb(Vec2::ZERO, size)
         .unwrap()
         .with_friction(0.1)
         .unwrap();
     let mut world = FluidWorld::new(params, tank).unwrap();
     world
         .particles_mut()
-        .spawn_block(Vec2::ZERO, Vec2::new(width, layers * spacing), spacing)
+        .spawn_block(Vec2::ZERO, block, spacing)
         .unwrap();
-    for _ in 0..240 {
+    for _ in 0..substeps {
         world.step(1.0 / 240.0).unwrap();
     }
     world
@@ -42,19 +50,7 @@ pub fn flowing_dam_break(n: usize, neighbor_skin: f32) -> FluidWorld {
         neighbor_skin,
         ..FluidParams::default()
     };
-    let spacing = params.rest_spacing();
-    let width = (n as f32 / 2.0).sqrt() * spacing;
-    let tank = Container::aabb(Vec2::ZERO, Vec2::new(4.0 * width, 3.0 * width))
-        .unwrap()
-        .with_friction(0.1)
-        .unwrap();
-    let mut world = FluidWorld::new(params, tank).unwrap();
-    world
-        .particles_mut()
-        .spawn_block(Vec2::ZERO, Vec2::new(width, 2.0 * width), spacing)
-        .unwrap();
-    for _ in 0..72 {
-        world.step(1.0 / 240.0).unwrap();
-    }
-    world
+    let width = (n as f32 / 2.0).sqrt() * params.rest_spacing();
+    let tank = Vec2::new(4.0 * width, 3.0 * width);
+    released(params, tank, Vec2::new(width, 2.0 * width), 72)
 }

@@ -332,123 +332,101 @@ pub(crate) fn relax_jacobi_general(
     boundary: Option<&mut Boundary>,
     pressure: Option<&[[f32; 3]]>,
 ) {
-    let uniform = [params.rest_density, params.stiffness, params.near_stiffness];
-    match pressure {
-        None => relax_jacobi_dispatch(
-            particles,
-            neighbors,
-            params,
-            dt,
-            scratch,
-            coeffs,
-            boundary,
-            |_| uniform,
-        ),
-        Some(p) => relax_jacobi_dispatch(
-            particles,
-            neighbors,
-            params,
-            dt,
-            scratch,
-            coeffs,
-            boundary,
-            |i| p[i],
-        ),
-    }
-}
-
-/// Picks the loop with (`B = true`) or without boundary terms.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn relax_jacobi_dispatch<M: Fn(usize) -> [f32; 3] + Sync>(
-    particles: &mut Particles,
-    neighbors: &Neighbors,
-    params: &FluidParams,
-    dt: f32,
-    scratch: &mut Vec<Vec2>,
-    coeffs: &mut RelaxCoeffs,
-    boundary: Option<&mut Boundary>,
-    material: M,
-) {
-    match boundary {
-        Some(b) => relax_jacobi_inner::<true, _>(
-            particles,
-            neighbors,
-            params,
-            dt,
-            scratch,
-            coeffs,
-            Some(b),
-            material,
-        ),
-        None => relax_jacobi_inner::<false, _>(
-            particles, neighbors, params, dt, scratch, coeffs, None, material,
-        ),
-    }
-}
-
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn relax_jacobi_inner<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
-    particles: &mut Particles,
-    neighbors: &Neighbors,
-    params: &FluidParams,
-    dt: f32,
-    scratch: &mut Vec<Vec2>,
-    coeffs: &mut RelaxCoeffs,
-    boundary: Option<&mut Boundary>,
-    material: M,
-) {
-    // Split borrows: the samples are read by both passes, the pushes written by the second.
-    let (slots, list, mut pushed): BoundaryParts<'_> = match boundary {
-        Some(Boundary {
-            samples,
-            slot,
-            push,
-        }) if B => (&slot[..], &samples[..], Some(push)),
-        _ => (&[], &[], None),
+    let job = Jacobi {
+        particles,
+        neighbors,
+        params,
+        dt,
+        scratch,
+        coeffs,
     };
-    let samples = Samples::<B> { slots, list };
-    let h = params.interaction_radius;
-    let (h2, inv_h) = (h * h, 1.0 / h);
-    let scale = 0.5 * dt * dt;
-    let n = particles.len();
-    scratch.resize(n, Vec2::ZERO);
-    coeffs.packed.resize(n, [0.0; 4]);
-    coeffs.limit.resize(n, 0.0);
-    for _ in 0..params.relaxation_iterations {
-        let density = DensityPass {
-            pos: &particles.pos,
+    let uniform = [params.rest_density, params.stiffness, params.near_stiffness];
+    match (boundary, pressure) {
+        (None, None) => job.run::<false, _>(None, |_| uniform),
+        (None, Some(p)) => job.run::<false, _>(None, |i| p[i]),
+        (Some(b), None) => job.run::<true, _>(Some(b), |_| uniform),
+        (Some(b), Some(p)) => job.run::<true, _>(Some(b), |i| p[i]),
+    }
+}
+
+/// The state one Jacobi relaxation works on.
+struct Jacobi<'a> {
+    particles: &'a mut Particles,
+    neighbors: &'a Neighbors,
+    params: &'a FluidParams,
+    dt: f32,
+    scratch: &'a mut Vec<Vec2>,
+    coeffs: &'a mut RelaxCoeffs,
+}
+
+impl Jacobi<'_> {
+    /// The iterations, with (`B = true`) or without boundary terms and with the pressure
+    /// parameters of particle `i` from `material(i)`.
+    #[inline(always)]
+    fn run<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
+        self,
+        boundary: Option<&mut Boundary>,
+        material: M,
+    ) {
+        let Jacobi {
+            particles,
             neighbors,
-            samples,
-            material: &material,
-            h2,
-            inv_h,
-            gain_scale: scale * inv_h,
+            params,
+            dt,
+            scratch,
+            coeffs,
+        } = self;
+        // Split borrows: the samples are read by both passes, the pushes written by the second.
+        let (slots, list, mut pushed): BoundaryParts<'_> = match boundary {
+            Some(Boundary {
+                samples,
+                slot,
+                push,
+            }) if B => (&slot[..], &samples[..], Some(push)),
+            _ => (&[], &[], None),
         };
-        exec::map_kernel4(
-            &mut particles.density,
-            &mut particles.near_density,
-            &mut coeffs.packed,
-            &mut coeffs.limit,
-            &density,
-        );
-        let displace = DisplacePass {
-            packed: &coeffs.packed,
-            limit: &coeffs.limit,
-            neighbors,
-            samples,
-            h2,
-            inv_h,
-            scale,
-            max_dx: MAX_DISPLACEMENT * h,
-        };
-        if let Some(push) = pushed.as_deref_mut() {
-            exec::map_kernel_add(scratch, push, &displace);
-        } else {
-            exec::map_kernel(scratch, &FirstOf(&displace));
+        let samples = Samples::<B> { slots, list };
+        let h = params.interaction_radius;
+        let (h2, inv_h) = (h * h, 1.0 / h);
+        let scale = 0.5 * dt * dt;
+        let n = particles.len();
+        scratch.resize(n, Vec2::ZERO);
+        coeffs.packed.resize(n, [0.0; 4]);
+        coeffs.limit.resize(n, 0.0);
+        for _ in 0..params.relaxation_iterations {
+            let density = DensityPass {
+                pos: &particles.pos,
+                neighbors,
+                samples,
+                material: &material,
+                h2,
+                inv_h,
+                gain_scale: scale * inv_h,
+            };
+            exec::map_kernel4(
+                &mut particles.density,
+                &mut particles.near_density,
+                &mut coeffs.packed,
+                &mut coeffs.limit,
+                &density,
+            );
+            let displace = DisplacePass {
+                packed: &coeffs.packed,
+                limit: &coeffs.limit,
+                neighbors,
+                samples,
+                h2,
+                inv_h,
+                scale,
+                max_dx: MAX_DISPLACEMENT * h,
+            };
+            if let Some(push) = pushed.as_deref_mut() {
+                exec::map_kernel_add(scratch, push, &displace);
+            } else {
+                exec::map_kernel(scratch, &FirstOf(&displace));
+            }
+            std::mem::swap(&mut particles.pos, scratch);
         }
-        std::mem::swap(&mut particles.pos, scratch);
     }
 }
 

@@ -32,7 +32,8 @@ pub fn apply_viscosity(
         pos,
         vel,
         neighbors,
-        h,
+        h2: h * h,
+        inv_h: 1.0 / h,
         sigma,
         beta,
         dt,
@@ -40,12 +41,13 @@ pub fn apply_viscosity(
     exec::map_kernel(out, &kernel);
 }
 
-/// The inputs of [`apply_viscosity`].
+/// The inputs of [`apply_viscosity`], with `h²` and `1/h`.
 struct Viscosity<'a> {
     pos: &'a [Vec2],
     vel: &'a [Vec2],
     neighbors: &'a Neighbors,
-    h: f32,
+    h2: f32,
+    inv_h: f32,
     sigma: f32,
     beta: f32,
     dt: f32,
@@ -60,13 +62,12 @@ impl exec::Kernel for Viscosity<'_> {
             pos,
             vel,
             neighbors,
-            h,
+            h2,
+            inv_h,
             sigma,
             beta,
             dt,
         } = *self;
-        let h2 = h * h;
-        let inv_h = 1.0 / h;
         let half_dt = 0.5 * dt;
         let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
         let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);

@@ -42,6 +42,19 @@ pub fn dam_break(params: FluidParams, width: f32) -> FluidWorld {
     world
 }
 
+/// A pool released at rest: a `width × depth` block at rest spacing on the floor of a
+/// `width × height` box without friction.
+pub fn still_pool(params: FluidParams, width: f32, depth: f32, height: f32) -> FluidWorld {
+    let spacing = params.rest_spacing();
+    let walls = Container::aabb(Vec2::ZERO, Vec2::new(width, height)).unwrap();
+    let mut world = FluidWorld::new(params, walls).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(width, depth), spacing)
+        .unwrap();
+    world
+}
+
 /// Panics with a useful message if any particle is non-finite or outside the container.
 pub fn assert_valid(world: &FluidWorld, step: usize) {
     let tol = 1e-4 * world.params().interaction_radius;
