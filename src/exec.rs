@@ -292,13 +292,20 @@ pub fn force_baseline_kernels(on: bool) {
     BASELINE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
 }
 
+/// Whether code paths built for AVX2 may run: the CPU has it and
+/// [`force_baseline_kernels`] is off.
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn avx2() -> bool {
+    !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+        && std::arch::is_x86_feature_detected!("avx2")
+}
+
 /// Runs `job` compiled for AVX2 where the CPU has it, else for the baseline.
 #[inline]
 fn dispatch<J: ChunkJob>(job: J) {
     #[cfg(target_arch = "x86_64")]
-    if !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
-        && std::arch::is_x86_feature_detected!("avx2")
-    {
+    if avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).
         unsafe { dispatch_avx2(job) };
         return;

@@ -138,6 +138,26 @@ fn a_3x3_neighbourhood_never_shares_a_bucket() {
 }
 
 #[test]
+fn neighbourhoods_denser_than_the_gather_buffer_match_brute_force() {
+    // 700 particles in one cell: the 3×3 neighbourhoods around it hold more candidates than
+    // the build gathers into contiguous arrays (512), so their rows are filtered straight
+    // from the hash. Probes in the cell beside it have only a few neighbours within h.
+    let h = 0.1;
+    let mut rng = Rng::new(4);
+    let mut pos: Vec<Vec2> = (0..700)
+        .map(|_| Vec2::new(rng.range(1.0, 1.999) * h, rng.range(0.0, 0.999) * h))
+        .collect();
+    pos.extend((0..40).map(|_| Vec2::new(rng.range(0.0, 0.2) * h, rng.range(0.0, 0.999) * h)));
+    assert_matches_brute_force(&pos, h, "dense cell");
+    let mut grid = SpatialHash::new();
+    grid.build(&pos, h);
+    let mut nb = Neighbors::new();
+    nb.build(&grid, &pos, h);
+    assert_eq!(nb.capped(), 700, "every particle of the dense cell is capped");
+    assert!((700..pos.len()).all(|i| !nb.of(i).is_empty() && nb.of(i).len() < MAX_NEIGHBORS));
+}
+
+#[test]
 fn a_clump_at_one_point_is_capped_and_counted() {
     let pos = vec![Vec2::new(0.3, 0.3); 400];
     let mut grid = SpatialHash::new();
