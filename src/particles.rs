@@ -564,12 +564,14 @@ impl Particles {
     /// particle and field.
     pub fn check_state(&self) -> Result<(), Error> {
         for (field, values) in [("position", &self.pos), ("velocity", &self.vel)] {
-            // One cheap pass; the slow path only runs to name the culprit.
-            let worst = values
-                .iter()
-                .fold(0.0f32, |m, v| m.max(v.x.abs()).max(v.y.abs()));
-            let bad_value = values.iter().any(|v| !v.is_finite());
-            if bad_value || worst > MAX_STATE_MAGNITUDE {
+            // One branch-free pass (it vectorises); the slow path only runs to name the
+            // culprit. `!(|x| <= M)` also catches NaN and ±∞.
+            let all_ok = values.chunks(64).all(|chunk| {
+                chunk.iter().fold(true, |ok, v| {
+                    ok & (v.x.abs() <= MAX_STATE_MAGNITUDE) & (v.y.abs() <= MAX_STATE_MAGNITUDE)
+                })
+            });
+            if !all_ok {
                 let particle = values
                     .iter()
                     .position(|v| !v.is_finite() || v.abs().max_element() > MAX_STATE_MAGNITUDE)
