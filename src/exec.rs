@@ -17,22 +17,43 @@ where
     T: Send,
     F: Fn(usize) -> T + Sync + Send,
 {
-    #[cfg(feature = "parallel")]
-    if out.len() > CHUNK {
-        use rayon::prelude::*;
-        out.par_chunks_mut(CHUNK)
-            .enumerate()
-            .for_each(|(c, chunk)| {
-                let base = c * CHUNK;
-                for (k, o) in chunk.iter_mut().enumerate() {
-                    *o = f(base + k);
-                }
-            });
-        return;
-    }
-    for (i, o) in out.iter_mut().enumerate() {
-        *o = f(i);
-    }
+    map_over(out, CHUNK, f)
+}
+
+/// Loops whose work per particle is a few operations (no neighbours) run on one thread up
+/// to this many particles: splitting them would cost more in synchronisation (a few µs per
+/// parallel loop) than it saves, and fewer parallel loops per substep make small scenes
+/// scale better on two threads.
+const CHEAP_SERIAL_MAX: usize = 8 * CHUNK;
+
+/// [`map_into`] for a loop of a few operations per particle (see `CHEAP_SERIAL_MAX`).
+#[inline]
+pub(crate) fn map_cheap<T, F>(out: &mut [T], f: F)
+where
+    T: Send,
+    F: Fn(usize) -> T + Sync + Send,
+{
+    map_over(out, CHEAP_SERIAL_MAX, f)
+}
+
+/// [`update`] for a loop of a few operations per particle (see `CHEAP_SERIAL_MAX`).
+#[inline]
+pub(crate) fn update_cheap<T, F>(out: &mut [T], f: F)
+where
+    T: Send,
+    F: Fn(usize, &mut T) + Sync + Send,
+{
+    update_over(out, CHEAP_SERIAL_MAX, f)
+}
+
+/// `out[i] = f(i)`, in parallel chunks when there are more than `serial_max` items.
+#[inline]
+fn map_over<T, F>(out: &mut [T], serial_max: usize, f: F)
+where
+    T: Send,
+    F: Fn(usize) -> T + Sync + Send,
+{
+    update_over(out, serial_max, |i, o| *o = f(i))
 }
 
 /// `f(i, &mut out[i])` for every `i`.
@@ -42,8 +63,18 @@ where
     T: Send,
     F: Fn(usize, &mut T) + Sync + Send,
 {
+    update_over(out, CHUNK, f)
+}
+
+/// `f(i, &mut out[i])`, in parallel chunks when there are more than `serial_max` items.
+#[inline]
+fn update_over<T, F>(out: &mut [T], serial_max: usize, f: F)
+where
+    T: Send,
+    F: Fn(usize, &mut T) + Sync + Send,
+{
     #[cfg(feature = "parallel")]
-    if out.len() > CHUNK {
+    if out.len() > serial_max {
         use rayon::prelude::*;
         out.par_chunks_mut(CHUNK)
             .enumerate()
@@ -55,6 +86,8 @@ where
             });
         return;
     }
+    #[cfg(not(feature = "parallel"))]
+    let _ = serial_max;
     for (i, o) in out.iter_mut().enumerate() {
         f(i, o);
     }

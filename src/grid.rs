@@ -112,7 +112,7 @@ impl SpatialHash {
         let mut cell = std::mem::take(&mut self.cell);
         {
             let this = &*self;
-            exec::map_into(&mut cell, |i| this.cell_of(positions[i]));
+            exec::map_cheap(&mut cell, |i| this.cell_of(positions[i]));
         }
         self.cell = cell;
 

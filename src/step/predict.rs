@@ -7,5 +7,5 @@ use crate::exec;
 pub fn predict_positions(pos: &mut Vec<Vec2>, prev: &mut Vec<Vec2>, vel: &[Vec2], dt: f32) {
     std::mem::swap(pos, prev);
     let prev = &*prev;
-    exec::map_into(pos, |i| prev[i] + dt * vel[i]);
+    exec::map_cheap(pos, |i| prev[i] + dt * vel[i]);
 }

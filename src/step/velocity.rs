@@ -7,10 +7,10 @@ use crate::exec;
 pub fn update_velocities(vel: &mut [Vec2], pos: &[Vec2], prev: &[Vec2], dt: f32, max_speed: f32) {
     let inv_dt = 1.0 / dt;
     if max_speed.is_finite() {
-        exec::map_into(vel, |i| {
+        exec::map_cheap(vel, |i| {
             ((pos[i] - prev[i]) * inv_dt).clamp_length_max(max_speed)
         });
     } else {
-        exec::map_into(vel, |i| (pos[i] - prev[i]) * inv_dt);
+        exec::map_cheap(vel, |i| (pos[i] - prev[i]) * inv_dt);
     }
 }
