@@ -8,7 +8,7 @@
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use sph2d::{step, FluidParams, FluidWorld, Neighbors, SpatialHash};
+use sph2d::{step, FluidParams, FluidWorld, Neighbors, SpatialHash, Stage};
 
 mod common;
 use common::{flowing_dam_break, settled_pool};
@@ -70,27 +70,30 @@ fn stages(c: &mut Criterion) {
     let pool = pool(1);
     let world = pool.install(|| settled_pool(16_000));
     let n = world.particles().len();
+    in_step_split(&pool, &world);
     group.throughput(Throughput::Elements(n as u64));
     let params = world.params().clone();
     let h = params.interaction_radius;
     let dt = 1.0 / 240.0;
     let pos = world.particles().positions().to_vec();
     let vel = world.particles().velocities().to_vec();
+    // Hash and lists as the step builds them: cells and list radius h·(1 + skin).
+    let radius = h * (1.0 + params.neighbor_skin);
     let mut grid = SpatialHash::new();
-    grid.build(&pos, h);
+    grid.build(&pos, radius);
     let mut nb = Neighbors::new();
-    nb.build(&grid, &pos, h);
+    nb.build(&grid, &pos, radius);
 
     group.bench_function("hash", |b| {
         let mut g = SpatialHash::new();
-        b.iter(|| pool.install(|| g.build(&pos, h)))
+        b.iter(|| pool.install(|| g.build(&pos, radius)))
     });
     group.bench_function("neighbors", |b| {
         let mut nb2 = Neighbors::new();
-        b.iter(|| pool.install(|| nb2.build(&grid, &pos, h)))
+        b.iter(|| pool.install(|| nb2.build(&grid, &pos, radius)))
     });
     group.bench_function("viscosity", |b| {
-        let mut out = vel.clone();
+        let (mut out, mut scratch) = (vel.clone(), step::RelaxCoeffs::new());
         b.iter(|| {
             pool.install(|| {
                 step::apply_viscosity(
@@ -98,6 +101,7 @@ fn stages(c: &mut Criterion) {
                     &vel,
                     &mut out,
                     &nb,
+                    &mut scratch,
                     h,
                     params.viscosity_linear,
                     params.viscosity_quadratic,
@@ -122,6 +126,38 @@ fn stages(c: &mut Criterion) {
         b.iter(|| pool.install(|| step::collide_container(&mut p, &prev, world.container(), dt)))
     });
     group.finish();
+}
+
+/// Prints each stage's share of the full step as the step's own timers see it (over 480
+/// substeps, so rebuilds of the neighbour lists are averaged in), in ns per particle per
+/// substep.
+fn in_step_split(pool: &rayon::ThreadPool, world: &FluidWorld) {
+    let mut w = world.clone();
+    let mut total = [Duration::ZERO; Stage::ALL.len()];
+    let (substeps, mut rebuilds) = (480, 0);
+    pool.install(|| {
+        for _ in 0..substeps {
+            let stats = w.step(1.0 / 240.0).unwrap();
+            rebuilds += stats.neighbor_rebuilds;
+            for (t, s) in total.iter_mut().zip(stats.stage_time) {
+                *t += s;
+            }
+        }
+    });
+    let per = |t: Duration| t.as_nanos() as f64 / (substeps as f64 * w.particles().len() as f64);
+    let split: Vec<String> = Stage::ALL
+        .iter()
+        .zip(total)
+        .filter(|(_, t)| !t.is_zero())
+        .map(|(s, t)| format!("{} {:.1}", s.name(), per(t)))
+        .collect();
+    eprintln!(
+        "  in-step split, ns/particle/substep: {} (total {:.1}; lists rebuilt every {:.1} \
+         substeps)",
+        split.join(", "),
+        per(total.iter().sum()),
+        substeps as f64 / rebuilds.max(1) as f64
+    );
 }
 
 /// What the neighbour-list skin (`FluidParams::neighbor_skin`) costs and saves: 16k

@@ -565,6 +565,7 @@ impl FluidWorld {
                     &particles.vel,
                     scratch,
                     neighbors,
+                    relax_coeffs,
                     h,
                     params.viscosity_linear,
                     params.viscosity_quadratic,

@@ -72,26 +72,17 @@ pub(crate) fn pair_terms(d: Vec2, r2: f32, h2: f32, inv_h: f32, i: usize, j: usi
     }
 }
 
-/// Four neighbours of one particle in SIMD lanes: their indices, their offsets
-/// `xⱼ − xᵢ` per axis and the squared distances.
-pub(crate) struct Quad {
-    pub j: [usize; 4],
-    pub dx: Vec4,
-    pub dy: Vec4,
-    pub r2: Vec4,
-}
-
-/// Gathers the neighbours `q` (four indices) of the particle at `(xs, ys)` (splatted).
+/// The squared distances, in SIMD lanes, from the particle at `(xs, ys)` (splatted) to its
+/// four neighbours `q`.
 #[inline]
-pub(crate) fn gather_quad(pos: &[Vec2], q: &[u32], xs: Vec4, ys: Vec4) -> Quad {
-    let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-    let p = [pos[j[0]], pos[j[1]], pos[j[2]], pos[j[3]]];
+pub(crate) fn quad_distances2(pos: &[Vec2], q: &[u32], xs: Vec4, ys: Vec4) -> Vec4 {
+    let p = [
+        pos[q[0] as usize],
+        pos[q[1] as usize],
+        pos[q[2] as usize],
+        pos[q[3] as usize],
+    ];
     let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
     let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
-    Quad {
-        j,
-        dx,
-        dy,
-        r2: dx * dx + dy * dy,
-    }
+    dx * dx + dy * dy
 }

@@ -1,6 +1,6 @@
 use glam::{Mat4, Vec2, Vec4};
 
-use super::{gather_quad, pair_terms, COINCIDENT_EPS2};
+use super::{pair_terms, quad_distances2, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -133,11 +133,14 @@ impl Boundary {
     }
 }
 
-/// Per-particle scratch of the Jacobi relaxation, reused between calls (it allocates only
-/// when the particle count grows).
+/// Per-particle scratch of the pair passes, reused between calls (it allocates only when the
+/// particle count grows): the Jacobi relaxation's coefficients, and the packed positions and
+/// velocities of [`apply_viscosity`](crate::step::apply_viscosity), which share one buffer
+/// (the passes run one after the other).
 #[derive(Debug, Clone, Default)]
 pub struct RelaxCoeffs {
-    /// `[x, y, P, Pⁿ]` of each particle: what a neighbour reads of it, in one 16-byte load.
+    /// `[x, y, P, Pⁿ]` of each particle in the relaxation, `[x, y, vx, vy]` in the
+    /// viscosity pass: what a neighbour reads of it, in one 16-byte load.
     packed: Vec<[f32; 4]>,
     /// The stability limiter's `1/max(1, λ/1.5)` of each particle.
     limit: Vec<f32>,
@@ -152,6 +155,12 @@ impl RelaxCoeffs {
     /// Heap bytes held (capacities).
     pub fn heap_bytes(&self) -> usize {
         self.packed.capacity() * 16 + self.limit.capacity() * 4
+    }
+
+    /// The packed buffer, `n` long (contents unspecified).
+    pub(crate) fn packed_for(&mut self, n: usize) -> &mut [[f32; 4]] {
+        self.packed.resize(n, [0.0; 4]);
+        &mut self.packed
     }
 }
 
@@ -182,7 +191,7 @@ fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f3
         (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
     let mut quads = row.chunks_exact(4);
     for q in &mut quads {
-        let r2 = gather_quad(pos, q, xs, ys).r2;
+        let r2 = quad_distances2(pos, q, xs, ys);
         let inside = r2.cmplt(h2v);
         let a = Vec4::select(inside, Vec4::ONE - r2.sqrt() * inv_hv, Vec4::ZERO);
         let a2 = a * a;

@@ -1,6 +1,6 @@
-use glam::{Vec2, Vec4};
+use glam::{Mat4, Vec2, Vec4};
 
-use super::{gather_quad, pair_terms, Quad, COINCIDENT_EPS2};
+use super::{pair_terms, RelaxCoeffs, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 
@@ -17,20 +17,26 @@ use crate::neighbors::Neighbors;
 /// and reverse the approach (and blow up); particle `i`'s change is then divided by that
 /// sum. Inactive (and momentum exact) below it, which covers water at the default step up
 /// to relative speeds of several m/s.
+///
+/// `scratch` is the pair passes' shared per-particle buffer (see [`RelaxCoeffs`]): each
+/// particle's position and velocity are copied into it first, so that a neighbour's are one
+/// 16-byte load. `vel.len()` and `out.len()` must equal `pos.len()`.
 #[allow(clippy::too_many_arguments)]
 pub fn apply_viscosity(
     pos: &[Vec2],
     vel: &[Vec2],
     out: &mut [Vec2],
     neighbors: &Neighbors,
+    scratch: &mut RelaxCoeffs,
     h: f32,
     sigma: f32,
     beta: f32,
     dt: f32,
 ) {
+    let packed = scratch.packed_for(pos.len());
+    exec::map_cheap(packed, |i| [pos[i].x, pos[i].y, vel[i].x, vel[i].y]);
     let kernel = Viscosity {
-        pos,
-        vel,
+        packed,
         neighbors,
         h2: h * h,
         inv_h: 1.0 / h,
@@ -41,10 +47,9 @@ pub fn apply_viscosity(
     exec::map_kernel(out, &kernel);
 }
 
-/// The inputs of [`apply_viscosity`], with `h²` and `1/h`.
+/// The inputs of [`apply_viscosity`], with `h²` and `1/h`; `packed[i]` is `[x, y, vx, vy]`.
 struct Viscosity<'a> {
-    pos: &'a [Vec2],
-    vel: &'a [Vec2],
+    packed: &'a [[f32; 4]],
     neighbors: &'a Neighbors,
     h2: f32,
     inv_h: f32,
@@ -59,8 +64,7 @@ impl exec::Kernel for Viscosity<'_> {
     #[inline(always)]
     fn run(&self, i: usize) -> Vec2 {
         let Viscosity {
-            pos,
-            vel,
+            packed,
             neighbors,
             h2,
             inv_h,
@@ -72,15 +76,17 @@ impl exec::Kernel for Viscosity<'_> {
         let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
         let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
         let (sigmav, betav) = (Vec4::splat(sigma), Vec4::splat(beta));
-        let (xi, vi) = (pos[i], vel[i]);
+        let [xix, xiy, vix, viy] = packed[i];
+        let (xi, vi) = (Vec2::new(xix, xiy), Vec2::new(vix, viy));
         let pair = |j: usize| -> (Vec2, f32) {
-            let d = pos[j] - xi;
+            let [xjx, xjy, vjx, vjy] = packed[j];
+            let d = Vec2::new(xjx, xjy) - xi;
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
                 // Only approaching pairs; `max` instead of a branch the predictor would
                 // miss half the time.
-                let u_raw = (vi - vel[j]).dot(rhat);
+                let u_raw = (vi - Vec2::new(vjx, vjy)).dot(rhat);
                 let u = u_raw.max(0.0);
                 let g = a * (sigma + beta * u) * (u_raw > 0.0) as u32 as f32;
                 (-(a * (sigma * u + beta * u * u)) * rhat, g)
@@ -97,7 +103,12 @@ impl exec::Kernel for Viscosity<'_> {
         let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
-            let Quad { j, dx, dy, r2 } = gather_quad(pos, q, xs, ys);
+            let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
+            let t =
+                Mat4::from_cols_array_2d(&[packed[j[0]], packed[j[1]], packed[j[2]], packed[j[3]]])
+                    .transpose();
+            let (dx, dy) = (t.x_axis - xs, t.y_axis - ys);
+            let r2 = dx * dx + dy * dy;
             let inside = r2.cmplt(h2v);
             if (r2.cmple(coincident) & inside).any() {
                 for &jj in &j {
@@ -107,12 +118,10 @@ impl exec::Kernel for Viscosity<'_> {
                 }
                 continue;
             }
-            let w = [vel[j[0]], vel[j[1]], vel[j[2]], vel[j[3]]];
             let r = r2.sqrt();
             let inv_r = r.recip();
             let (rx, ry) = (dx * inv_r, dy * inv_r);
-            let wx = vxs - Vec4::new(w[0].x, w[1].x, w[2].x, w[3].x);
-            let wy = vys - Vec4::new(w[0].y, w[1].y, w[2].y, w[3].y);
+            let (wx, wy) = (vxs - t.z_axis, vys - t.w_axis);
             let u_raw = wx * rx + wy * ry;
             let u = u_raw.max(Vec4::ZERO);
             let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
