@@ -142,6 +142,34 @@ impl SpatialHash {
         self.cell_start[0] = 0;
     }
 
+    /// Updates the hash for particles that were just renumbered into its
+    /// [`sorted`](Self::sorted) order (particle `sorted[k]` moved to index `k`), with
+    /// unchanged positions: exactly what [`build`](Self::build) would produce for them (the
+    /// buckets keep their ranges, and within each the new indices ascend, as the stable
+    /// sort gives), at the cost of one in-place permutation instead of a rebuild.
+    pub(crate) fn renumber_to_sorted(&mut self) {
+        // cell[k] ← cell[sorted[k]], following the permutation's cycles; sorted[j] = j marks
+        // a slot done, and is also its final value.
+        let (cell, sorted) = (&mut self.cell, &mut self.sorted);
+        for k in 0..sorted.len() {
+            if sorted[k] as usize == k {
+                continue;
+            }
+            let first = cell[k];
+            let mut j = k;
+            loop {
+                let next = sorted[j] as usize;
+                sorted[j] = j as u32;
+                if next == k {
+                    cell[j] = first;
+                    break;
+                }
+                cell[j] = cell[next];
+                j = next;
+            }
+        }
+    }
+
     /// The range in [`sorted`](Self::sorted) of bucket `b`.
     #[inline]
     pub fn bucket_range(&self, b: u32) -> Range<usize> {
@@ -217,7 +245,37 @@ impl SpatialHash {
 
 #[cfg(test)]
 mod tests {
-    use super::floor_i64;
+    use super::{floor_i64, SpatialHash};
+    use glam::Vec2;
+
+    #[test]
+    fn renumbering_equals_a_rebuild_of_the_reordered_particles() {
+        let mut seed = 0x9e37_79b9u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 10_000) as f32 / 10_000.0
+        };
+        for n in [0, 1, 2, 5, 300, 4000] {
+            // A clump too, so some buckets hold many particles.
+            let pos: Vec<Vec2> = (0..n)
+                .map(|k| match k % 7 {
+                    0 => Vec2::new(0.5, 0.5),
+                    _ => Vec2::new(4.0 * next() - 2.0, 3.0 * next() - 1.0),
+                })
+                .collect();
+            let mut grid = SpatialHash::new();
+            grid.build(&pos, 0.1);
+            let reordered: Vec<Vec2> = grid.sorted().iter().map(|&i| pos[i as usize]).collect();
+            grid.renumber_to_sorted();
+            let mut rebuilt = SpatialHash::new();
+            rebuilt.build(&reordered, 0.1);
+            assert_eq!(grid.sorted, rebuilt.sorted, "n = {n}");
+            assert_eq!(grid.cell, rebuilt.cell, "n = {n}");
+            assert_eq!(grid.cell_start, rebuilt.cell_start, "n = {n}");
+        }
+    }
 
     #[test]
     fn floor_matches_f64_floor() {

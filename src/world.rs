@@ -522,7 +522,7 @@ impl FluidWorld {
                 let interval = params.reorder_interval as u64;
                 if !reuse && interval > 0 && *since_reorder >= interval {
                     particles.permute(grid.sorted(), scratch);
-                    grid.build(&particles.pos, radius);
+                    grid.renumber_to_sorted();
                     *since_reorder = 0;
                 }
             });
