@@ -58,7 +58,7 @@ fn coupling(c: &mut Criterion) {
         group.throughput(Throughput::Elements(world.particles().len() as u64));
         let mut w = world.clone();
         group.bench_function(BenchmarkId::new(label, "no bodies"), |b| {
-            b.iter(|| pool.install(|| w.step(DT).map(|_| ()).unwrap()))
+            pool.install(|| b.iter(|| w.step(DT).map(|_| ()).unwrap()))
         });
         for count in [1, 10, 100] {
             let (mut bodies, colliders) = bodies(&world, count);
@@ -77,8 +77,8 @@ fn coupling(c: &mut Criterion) {
                 w.stats().time(Stage::Obstacles)
             );
             group.bench_function(BenchmarkId::new(label, format!("{count} bodies")), |b| {
-                b.iter(|| {
-                    pool.install(|| {
+                pool.install(|| {
+                    b.iter(|| {
                         coupling
                             .step(&mut w, DT, &mut bodies, &colliders)
                             .map(|_| ())

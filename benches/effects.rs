@@ -86,7 +86,7 @@ fn effects(c: &mut Criterion) {
             // Let springs form and temperatures exist before measuring.
             pool.install(|| w.step(1.0 / 240.0).unwrap());
             group.bench_function(BenchmarkId::new(label, name), |b| {
-                b.iter(|| pool.install(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+                pool.install(|| b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
             });
         }
     }

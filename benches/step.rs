@@ -55,10 +55,18 @@ fn full_step(c: &mut Criterion) {
         for threads in [1, 2] {
             let pool = pool(threads);
             let mut w = world.clone();
+            // The whole loop inside the pool: what is timed is the step, not the hand-over
+            // from the bench thread to the pool (about 25 µs per call on this VM).
             group.bench_function(BenchmarkId::new(label, format!("{threads}t")), |b| {
-                b.iter(|| pool.install(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+                pool.install(|| b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
             });
         }
+        // As a game calls it: from its main thread, on rayon's global pool (one thread per
+        // core), hand-over included.
+        let mut w = world.clone();
+        group.bench_function(BenchmarkId::new(label, "main-thread"), |b| {
+            b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap())
+        });
     }
     group.finish();
 }
@@ -86,16 +94,16 @@ fn stages(c: &mut Criterion) {
 
     group.bench_function("hash", |b| {
         let mut g = SpatialHash::new();
-        b.iter(|| pool.install(|| g.build(&pos, radius)))
+        pool.install(|| b.iter(|| g.build(&pos, radius)))
     });
     group.bench_function("neighbors", |b| {
         let mut nb2 = Neighbors::new();
-        b.iter(|| pool.install(|| nb2.build(&grid, &pos, radius)))
+        pool.install(|| b.iter(|| nb2.build(&grid, &pos, radius)))
     });
     group.bench_function("viscosity", |b| {
         let (mut out, mut scratch) = (vel.clone(), step::RelaxCoeffs::new());
-        b.iter(|| {
-            pool.install(|| {
+        pool.install(|| {
+            b.iter(|| {
                 step::apply_viscosity(
                     &pos,
                     &vel,
@@ -113,8 +121,8 @@ fn stages(c: &mut Criterion) {
     group.bench_function("relax", |b| {
         let mut particles = world.particles().clone();
         let (mut scratch, mut limit) = (Vec::new(), step::RelaxCoeffs::new());
-        b.iter(|| {
-            pool.install(|| {
+        pool.install(|| {
+            b.iter(|| {
                 particles.positions_mut().copy_from_slice(&pos);
                 step::relax_jacobi(&mut particles, &nb, &params, dt, &mut scratch, &mut limit)
             })
@@ -123,7 +131,7 @@ fn stages(c: &mut Criterion) {
     group.bench_function("collide", |b| {
         let mut p = pos.clone();
         let prev = world.particles().previous_positions().to_vec();
-        b.iter(|| pool.install(|| step::collide_container(&mut p, &prev, world.container(), dt)))
+        pool.install(|| b.iter(|| step::collide_container(&mut p, &prev, world.container(), dt)))
     });
     group.finish();
 }
@@ -177,7 +185,7 @@ fn skin(c: &mut Criterion) {
         .unwrap();
         group.throughput(Throughput::Elements(w.particles().len() as u64));
         group.bench_function(BenchmarkId::new("settled", skin), |b| {
-            b.iter(|| pool1.install(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+            pool1.install(|| b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
         });
         let flowing = pool(2).install(|| flowing_dam_break(16_000, skin));
         let rebuilds: u32 = {

@@ -93,6 +93,21 @@ where
     }
 }
 
+/// Runs `f` on a thread of rayon's current pool (the global one, from outside any pool), so
+/// that the parallel loops inside it start from a worker and do not each hand their work
+/// over from the calling thread and wait to be woken. With at most one chunk of `n`
+/// particles, or without `parallel`, `f` just runs here.
+#[inline]
+pub(crate) fn in_pool<R: Send>(n: usize, f: impl FnOnce() -> R + Send) -> R {
+    #[cfg(feature = "parallel")]
+    if n > CHUNK && rayon::current_thread_index().is_none() {
+        return rayon::scope(|_| f());
+    }
+    #[cfg(not(feature = "parallel"))]
+    let _ = n;
+    f()
+}
+
 /// `f(c, &mut items[c])` for every item, in parallel when there is more than one.
 #[inline]
 pub(crate) fn for_each_item<T, F>(items: &mut [T], f: F)

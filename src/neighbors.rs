@@ -403,13 +403,16 @@ mod tests {
             seed ^= seed << 5;
             seed
         };
-        for m in (0..=GATHER).step_by(13).chain([1, 7, 8, 9, GATHER - 1, GATHER]) {
+        for m in (0..=GATHER)
+            .step_by(13)
+            .chain([1, 7, 8, 9, GATHER - 1, GATHER])
+        {
             let mut g = Gathered::new();
             for k in 0..m {
                 let angle = (next() % 6283) as f32 / 1000.0;
                 let r = match next() % 5 {
-                    0 => h,             // exactly h (rejected unless round-off says < h)
-                    1 => 0.0,           // coincident
+                    0 => h,   // exactly h (rejected unless round-off says < h)
+                    1 => 0.0, // coincident
                     _ => (next() % 1500) as f32 / 1000.0 * h,
                 };
                 let q = p + r * Vec2::new(angle.cos(), angle.sin());

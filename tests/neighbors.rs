@@ -153,7 +153,11 @@ fn neighbourhoods_denser_than_the_gather_buffer_match_brute_force() {
     grid.build(&pos, h);
     let mut nb = Neighbors::new();
     nb.build(&grid, &pos, h);
-    assert_eq!(nb.capped(), 700, "every particle of the dense cell is capped");
+    assert_eq!(
+        nb.capped(),
+        700,
+        "every particle of the dense cell is capped"
+    );
     assert!((700..pos.len()).all(|i| !nb.of(i).is_empty() && nb.of(i).len() < MAX_NEIGHBORS));
 }
 

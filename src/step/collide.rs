@@ -22,7 +22,7 @@ pub fn collide_container(pos: &mut [Vec2], prev: &[Vec2], container: &Container,
     }
     let mu = container.friction();
     let inv_dt = 1.0 / dt;
-    exec::update_cheap(pos, |i, x| {
+    exec::update(pos, |i, x| {
         let mut touched = false;
         for wall in planes {
             let s = wall.distance(*x);
