@@ -137,15 +137,16 @@ fn stages(c: &mut Criterion) {
 }
 
 /// Prints each stage's share of the full step as the step's own timers see it (over 480
-/// substeps, so rebuilds of the neighbour lists are averaged in), in ns per particle per
+/// frames of one substep, so rebuilds of the neighbour lists are averaged in), in ns per particle per
 /// substep.
 fn in_step_split(pool: &rayon::ThreadPool, world: &FluidWorld) {
     let mut w = world.clone();
     let mut total = [Duration::ZERO; Stage::ALL.len()];
-    let (substeps, mut rebuilds) = (480, 0);
+    let (mut substeps, mut rebuilds) = (0, 0);
     pool.install(|| {
-        for _ in 0..substeps {
+        for _ in 0..480 {
             let stats = w.step(1.0 / 240.0).unwrap();
+            substeps += stats.substeps;
             rebuilds += stats.neighbor_rebuilds;
             for (t, s) in total.iter_mut().zip(stats.stage_time) {
                 *t += s;

@@ -6,8 +6,9 @@
 //! bitwise identical for any thread count and with the `parallel` feature off.
 
 /// Particles per work item. Large enough to amortise rayon's scheduling (a few µs of work
-/// per item), small enough that 1000 particles already split over several threads
-/// (measured: 1k particles on 2 threads 1.85× faster than with 1024-particle items).
+/// per item), small enough that the pair loops of 1000 particles already split over several
+/// threads (measured: 1k particles on 2 threads 1.85× faster than with 1024-particle items).
+/// Loops of a few operations per particle stay serial longer (`CHEAP_SERIAL_MAX`).
 pub(crate) const CHUNK: usize = 256;
 
 /// `out[i] = f(i)` for every `i`.
@@ -333,8 +334,8 @@ impl<A, P: std::ops::AddAssign, K: Kernel<Out = (A, P)>> ChunkJob for AssignAdd<
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 static BASELINE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Makes [`Kernel`]s use the baseline build even where AVX2 is available (for tests that
-/// compare the two). Not part of the public API.
+/// Makes [`Kernel`]s and the neighbour-list build use their baseline code even where AVX2
+/// is available (for tests that compare the two). Not part of the public API.
 #[doc(hidden)]
 pub fn force_baseline_kernels(on: bool) {
     BASELINE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);

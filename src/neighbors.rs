@@ -171,6 +171,7 @@ impl Gathered {
                 m += 1;
             }
         }
+        debug_assert!(m <= GATHER, "callers gather at most GATHER candidates");
         self.len = m;
     }
 
@@ -206,7 +207,8 @@ impl Gathered {
     #[target_feature(enable = "avx2")]
     unsafe fn accept_avx2(&self, p: Vec2, i: u32, h2: f32, row: &mut [u32; GATHER]) -> usize {
         use std::arch::x86_64::*;
-        let m = self.len;
+        // `fill` keeps len ≤ GATHER; the bounds below rest on it, so it is enforced here.
+        let m = self.len.min(GATHER);
         let (px, py) = (_mm256_set1_ps(p.x), _mm256_set1_ps(p.y));
         let (h2v, iv) = (_mm256_set1_ps(h2), _mm256_set1_epi32(i as i32));
         let mut count = 0usize;
@@ -288,8 +290,9 @@ impl BuildBlock<'_> {
         self.rows::<true>();
     }
 
-    /// The loop over the block's rows; `AVX2` picks [`Gathered::accept_avx2`], which only
-    /// [`run_avx2`](Self::run_avx2) may ask for.
+    /// The loop over the block's rows; `AVX2` picks [`Gathered::accept_avx2`].
+    ///
+    /// `rows::<true>` requires a CPU with AVX2: only [`run_avx2`](Self::run_avx2) calls it.
     #[inline(always)]
     fn rows<const AVX2: bool>(self) {
         let Self {

@@ -141,13 +141,22 @@ fn a_3x3_neighbourhood_never_shares_a_bucket() {
 fn neighbourhoods_denser_than_the_gather_buffer_match_brute_force() {
     // 700 particles in one cell: the 3×3 neighbourhoods around it hold more candidates than
     // the build gathers into contiguous arrays (512), so their rows are filtered straight
-    // from the hash. Probes in the cell beside it have only a few neighbours within h.
+    // from the hash. Probes at the far side of the cell beside it see a thin slice of the
+    // dense cell (under the cap). Sparse particles elsewhere, before and after them in
+    // index order, take the gathered path in the same blocks, so blocks switch between
+    // the two paths.
     let h = 0.1;
     let mut rng = Rng::new(4);
-    let mut pos: Vec<Vec2> = (0..700)
-        .map(|_| Vec2::new(rng.range(1.0, 1.999) * h, rng.range(0.0, 0.999) * h))
-        .collect();
-    pos.extend((0..40).map(|_| Vec2::new(rng.range(0.0, 0.2) * h, rng.range(0.0, 0.999) * h)));
+    let sparse = |rng: &mut Rng| Vec2::new(rng.range(1.0, 2.0), rng.range(1.0, 2.0));
+    let mut pos: Vec<Vec2> = (0..100).map(|_| sparse(&mut rng)).collect();
+    pos.extend((0..700).map(|_| Vec2::new(rng.range(1.0, 1.999) * h, rng.range(0.0, 0.999) * h)));
+    let probes = pos.len()..pos.len() + 40;
+    pos.extend(
+        probes
+            .clone()
+            .map(|_| Vec2::new(rng.range(0.0, 0.1) * h, rng.range(0.0, 0.999) * h)),
+    );
+    pos.extend((0..100).map(|_| sparse(&mut rng)));
     assert_matches_brute_force(&pos, h, "dense cell");
     let mut grid = SpatialHash::new();
     grid.build(&pos, h);
@@ -158,7 +167,10 @@ fn neighbourhoods_denser_than_the_gather_buffer_match_brute_force() {
         700,
         "every particle of the dense cell is capped"
     );
-    assert!((700..pos.len()).all(|i| !nb.of(i).is_empty() && nb.of(i).len() < MAX_NEIGHBORS));
+    for i in probes {
+        let n = nb.of(i).len();
+        assert!(n > 0 && n < MAX_NEIGHBORS, "probe {i}: {n} neighbours");
+    }
 }
 
 #[test]

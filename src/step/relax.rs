@@ -136,7 +136,8 @@ impl Boundary {
 /// Per-particle scratch of the pair passes, reused between calls (it allocates only when the
 /// particle count grows): the Jacobi relaxation's coefficients, and the packed positions and
 /// velocities of [`apply_viscosity`](crate::step::apply_viscosity), which share one buffer
-/// (the passes run one after the other).
+/// (the passes run one after the other). 20 bytes per particle with the Jacobi relaxation,
+/// 16 with Gauss–Seidel (only the viscosity pass uses it then).
 #[derive(Debug, Clone, Default)]
 pub struct RelaxCoeffs {
     /// `[x, y, P, Pⁿ]` of each particle in the relaxation, `[x, y, vx, vy]` in the
