@@ -305,8 +305,8 @@ impl FluidWorld {
     /// hand-over per step instead of one per parallel stage (measured here: a 1000-particle
     /// step from the main thread 89 → 76 µs on two threads). Called from inside a pool
     /// (`ThreadPool::install`), it runs there. [`step_with`](Self::step_with) always runs
-    /// on the calling thread (its obstacles need not be `Send`); call it inside
-    /// `ThreadPool::install` for the same effect.
+    /// on the calling thread (its obstacles need not be `Send`); where they are, calling it
+    /// inside `ThreadPool::install` has the same effect.
     pub fn step(&mut self, frame_dt: f32) -> Result<&StepStats, Error> {
         let n = self.particles.len();
         exec::in_pool(n, || self.step_inner(frame_dt, None).map(|_| ()))?;
