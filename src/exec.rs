@@ -18,7 +18,7 @@ where
     T: Send,
     F: Fn(usize) -> T + Sync + Send,
 {
-    map_over(out, CHUNK, f)
+    update_over(out, CHUNK, |i, o| *o = f(i))
 }
 
 /// Loops whose work per particle is a few operations (no neighbours) run on one thread up
@@ -34,7 +34,7 @@ where
     T: Send,
     F: Fn(usize) -> T + Sync + Send,
 {
-    map_over(out, CHEAP_SERIAL_MAX, f)
+    update_over(out, CHEAP_SERIAL_MAX, |i, o| *o = f(i))
 }
 
 /// [`update`] for a loop of a few operations per particle (see `CHEAP_SERIAL_MAX`).
@@ -45,16 +45,6 @@ where
     F: Fn(usize, &mut T) + Sync + Send,
 {
     update_over(out, CHEAP_SERIAL_MAX, f)
-}
-
-/// `out[i] = f(i)`, in parallel chunks when there are more than `serial_max` items.
-#[inline]
-fn map_over<T, F>(out: &mut [T], serial_max: usize, f: F)
-where
-    T: Send,
-    F: Fn(usize) -> T + Sync + Send,
-{
-    update_over(out, serial_max, |i, o| *o = f(i))
 }
 
 /// `f(i, &mut out[i])` for every `i`.

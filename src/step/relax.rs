@@ -1,6 +1,6 @@
-use glam::{Mat4, Vec2, Vec4};
+use glam::{Vec2, Vec4};
 
-use super::{pair_terms, quad_distances2, COINCIDENT_EPS2};
+use super::{packed_quad, pair_terms, quad_distances2, PackedQuad, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -559,12 +559,14 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
         let mut dx = Vec2::ZERO;
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
-            let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-            let t =
-                Mat4::from_cols_array_2d(&[packed[j[0]], packed[j[1]], packed[j[2]], packed[j[3]]])
-                    .transpose();
-            let (ddx, ddy) = (t.x_axis - xs, t.y_axis - ys);
-            let r2 = ddx * ddx + ddy * ddy;
+            let PackedQuad {
+                j,
+                dx: ddx,
+                dy: ddy,
+                r2,
+                a: p_j,
+                b: pn_j,
+            } = packed_quad(packed, q, xs, ys);
             let inside = r2.cmplt(h2v);
             if (r2.cmple(coincident) & inside).any() {
                 for &jj in &j {
@@ -575,7 +577,7 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
             let limj = Vec4::new(limit[j[0]], limit[j[1]], limit[j[2]], limit[j[3]]);
             let r = r2.sqrt();
             let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
-            let m = a * ((pis + t.z_axis) + (pnis + t.w_axis) * a) * limis.min(limj);
+            let m = a * ((pis + p_j) + (pnis + pn_j) * a) * limis.min(limj);
             let inv_r = r.recip();
             sx -= m * (ddx * inv_r);
             sy -= m * (ddy * inv_r);

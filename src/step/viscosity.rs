@@ -1,6 +1,6 @@
-use glam::{Mat4, Vec2, Vec4};
+use glam::{Vec2, Vec4};
 
-use super::{pair_terms, RelaxCoeffs, COINCIDENT_EPS2};
+use super::{packed_quad, pair_terms, PackedQuad, RelaxCoeffs, COINCIDENT_EPS2};
 use crate::exec;
 use crate::neighbors::Neighbors;
 
@@ -103,12 +103,14 @@ impl exec::Kernel for Viscosity<'_> {
         let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
         let mut quads = row.chunks_exact(4);
         for q in &mut quads {
-            let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-            let t =
-                Mat4::from_cols_array_2d(&[packed[j[0]], packed[j[1]], packed[j[2]], packed[j[3]]])
-                    .transpose();
-            let (dx, dy) = (t.x_axis - xs, t.y_axis - ys);
-            let r2 = dx * dx + dy * dy;
+            let PackedQuad {
+                j,
+                dx,
+                dy,
+                r2,
+                a: vxj,
+                b: vyj,
+            } = packed_quad(packed, q, xs, ys);
             let inside = r2.cmplt(h2v);
             if (r2.cmple(coincident) & inside).any() {
                 for &jj in &j {
@@ -121,7 +123,7 @@ impl exec::Kernel for Viscosity<'_> {
             let r = r2.sqrt();
             let inv_r = r.recip();
             let (rx, ry) = (dx * inv_r, dy * inv_r);
-            let (wx, wy) = (vxs - t.z_axis, vys - t.w_axis);
+            let (wx, wy) = (vxs - vxj, vys - vyj);
             let u_raw = wx * rx + wy * ry;
             let u = u_raw.max(Vec4::ZERO);
             let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
