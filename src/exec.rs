@@ -5,6 +5,8 @@
 //! in index order. Because no value depends on which thread ran which chunk, results are
 //! bitwise identical for any thread count and with the `parallel` feature off.
 
+use crate::lanes::{Lanes, Portable};
+
 /// Particles per work item. Large enough to amortise rayon's scheduling (a few µs of work
 /// per item), small enough that the pair loops of 1000 particles already split over several
 /// threads (measured: 1k particles on 2 threads 1.85× faster than with 1024-particle items).
@@ -149,16 +151,17 @@ where
 }
 
 /// A per-particle computation whose loop over a chunk may be compiled twice: for the
-/// baseline instruction set and, on x86_64 CPUs that have it, for AVX2 (picked at run time).
-/// Both compile the same IEEE operations in the same order, with no fused multiply-adds, so
-/// they give bitwise the same results; the AVX2 build is faster through its three-operand
-/// and blend instructions (measured 10% on the whole step, the same as building the crate
-/// for x86-64-v3).
+/// baseline instruction set with [`Portable`] lanes and, on x86_64 CPUs that have it, for
+/// AVX2 with [`Avx2`](crate::lanes::Avx2) lanes (picked at run time). Both compile the same
+/// IEEE operations in the same order, with no fused multiply-adds, so they give bitwise the
+/// same results (see [`lanes`](crate::lanes)); the AVX2 build is faster through its wider
+/// registers and its three-operand and blend instructions.
 pub(crate) trait Kernel: Sync {
     type Out: Send;
-    /// The output of particle `i`. Implementations mark this `#[inline(always)]`, so that
-    /// it is compiled into each chunk loop.
-    fn run(&self, i: usize) -> Self::Out;
+    /// The output of particle `i`, with eight-lane arithmetic from `lanes`.
+    /// Implementations mark this `#[inline(always)]`, so that it is compiled into each
+    /// chunk loop.
+    fn run<L: Lanes>(&self, lanes: L, i: usize) -> Self::Out;
 }
 
 /// `out[i] = kernel.run(i)` for every `i`, like [`map_into`].
@@ -262,7 +265,7 @@ where
 
 /// One chunk of a [`Kernel`] pass: the loop that [`dispatch`] compiles twice.
 trait ChunkJob {
-    fn run(self);
+    fn run<L: Lanes>(self, lanes: L);
 }
 
 struct Assign<'a, K: Kernel> {
@@ -273,9 +276,9 @@ struct Assign<'a, K: Kernel> {
 
 impl<K: Kernel> ChunkJob for Assign<'_, K> {
     #[inline(always)]
-    fn run(self) {
+    fn run<L: Lanes>(self, lanes: L) {
         for (k, o) in self.out.iter_mut().enumerate() {
-            *o = self.kernel.run(self.base + k);
+            *o = self.kernel.run(lanes, self.base + k);
         }
     }
 }
@@ -291,14 +294,14 @@ struct Assign4<'a, A, B, C, D, K> {
 
 impl<A, B, C, D, K: Kernel<Out = (A, B, C, D)>> ChunkJob for Assign4<'_, A, B, C, D, K> {
     #[inline(always)]
-    fn run(self) {
+    fn run<L: Lanes>(self, lanes: L) {
         let outs = self
             .a
             .iter_mut()
             .zip(self.b.iter_mut())
             .zip(self.c.iter_mut());
         for (k, (((a, b), c), d)) in outs.zip(self.d.iter_mut()).enumerate() {
-            (*a, *b, *c, *d) = self.kernel.run(self.base + k);
+            (*a, *b, *c, *d) = self.kernel.run(lanes, self.base + k);
         }
     }
 }
@@ -312,9 +315,9 @@ struct AssignAdd<'a, A, P, K> {
 
 impl<A, P: std::ops::AddAssign, K: Kernel<Out = (A, P)>> ChunkJob for AssignAdd<'_, A, P, K> {
     #[inline(always)]
-    fn run(self) {
+    fn run<L: Lanes>(self, lanes: L) {
         for (k, (a, b)) in self.a.iter_mut().zip(self.b.iter_mut()).enumerate() {
-            let (x, y) = self.kernel.run(self.base + k);
+            let (x, y) = self.kernel.run(lanes, self.base + k);
             *a = x;
             *b += y;
         }
@@ -349,11 +352,14 @@ fn dispatch<J: ChunkJob>(job: J) {
         unsafe { dispatch_avx2(job) };
         return;
     }
-    job.run();
+    job.run(Portable);
 }
 
+/// # Safety
+/// The CPU must have AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn dispatch_avx2<J: ChunkJob>(job: J) {
-    job.run();
+    // SAFETY: the caller checked AVX2.
+    job.run(unsafe { crate::lanes::Avx2::new_unchecked() });
 }

@@ -90,6 +90,7 @@ pub mod effects;
 mod error;
 mod exec;
 mod grid;
+mod lanes;
 mod neighbors;
 mod obstacles;
 mod params;

@@ -33,7 +33,9 @@ struct Block {
 
 /// Neighbour lists (CSR, in blocks). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < r²`
 /// for the build radius `r`, in a deterministic order (bucket order of the 3×3 cells, then
-/// index).
+/// index). Every index in every row is below [`len`](Self::len) (each was read from the
+/// positions the lists were built for): the pair passes rely on this to gather without
+/// bounds checks from arrays at least `len` long.
 #[derive(Debug, Clone, Default)]
 pub struct Neighbors {
     blocks: Vec<Block>,

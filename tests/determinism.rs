@@ -14,7 +14,7 @@ use sph2d::FluidParams;
 /// If you changed the numerics on purpose, run
 /// `cargo test --test determinism -- --nocapture`, check the behaviour is still right
 /// (the other tests), and paste the printed hash here.
-const EXPECTED_HASH: u64 = 0xa5079bbc4cc46715;
+const EXPECTED_HASH: u64 = 0xcfd2b9fcdc5b2efd;
 const FRAMES: usize = 300;
 
 fn run() -> u64 {

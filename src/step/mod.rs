@@ -23,7 +23,7 @@ pub use relax::{
 pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;
 
-use glam::{Mat4, Vec2, Vec4};
+use glam::Vec2;
 
 /// Squared distance, relative to `h²`, below which two particles count as coincident
 /// (`r < 1e-6·h`): `r̂ = d/r` would lose all precision or divide by zero, so the pair gets a
@@ -70,52 +70,4 @@ pub(crate) fn pair_terms(d: Vec2, r2: f32, h2: f32, inv_h: f32, i: usize, j: usi
     } else {
         (1.0, coincident_direction(i, j))
     }
-}
-
-/// Four neighbours of one particle read from a per-particle `[x, y, a, b]` array (one
-/// 16-byte load each) and transposed into SIMD lanes.
-pub(crate) struct PackedQuad {
-    /// The neighbours' indices.
-    pub j: [usize; 4],
-    /// Offsets `xⱼ − xᵢ` per axis.
-    pub dx: Vec4,
-    pub dy: Vec4,
-    /// Squared distances.
-    pub r2: Vec4,
-    /// The neighbours' third and fourth fields.
-    pub a: Vec4,
-    pub b: Vec4,
-}
-
-/// Reads the neighbours `q` (four indices) of the particle at `(xs, ys)` (splatted) from
-/// `packed`.
-#[inline(always)]
-pub(crate) fn packed_quad(packed: &[[f32; 4]], q: &[u32], xs: Vec4, ys: Vec4) -> PackedQuad {
-    let j = [q[0] as usize, q[1] as usize, q[2] as usize, q[3] as usize];
-    let t = Mat4::from_cols_array_2d(&[packed[j[0]], packed[j[1]], packed[j[2]], packed[j[3]]])
-        .transpose();
-    let (dx, dy) = (t.x_axis - xs, t.y_axis - ys);
-    PackedQuad {
-        j,
-        dx,
-        dy,
-        r2: dx * dx + dy * dy,
-        a: t.z_axis,
-        b: t.w_axis,
-    }
-}
-
-/// The squared distances, in SIMD lanes, from the particle at `(xs, ys)` (splatted) to its
-/// four neighbours `q`.
-#[inline]
-pub(crate) fn quad_distances2(pos: &[Vec2], q: &[u32], xs: Vec4, ys: Vec4) -> Vec4 {
-    let p = [
-        pos[q[0] as usize],
-        pos[q[1] as usize],
-        pos[q[2] as usize],
-        pos[q[3] as usize],
-    ];
-    let dx = Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x) - xs;
-    let dy = Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y) - ys;
-    dx * dx + dy * dy
 }

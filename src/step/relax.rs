@@ -1,7 +1,8 @@
-use glam::{Vec2, Vec4};
+use glam::Vec2;
 
-use super::{packed_quad, pair_terms, quad_distances2, PackedQuad, COINCIDENT_EPS2};
+use super::{pair_terms, COINCIDENT_EPS2};
 use crate::exec;
+use crate::lanes::{octets, Lanes, Portable, F8};
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
 use crate::particles::Particles;
@@ -180,60 +181,53 @@ struct KernelSums {
     count: f32,
 }
 
-/// Kernel sums of particle `i`: four neighbours at a time in SIMD lanes, the rest one by
-/// one. The lane order is fixed by the row, so results stay identical on any thread count.
+/// Kernel sums of particle `i`: eight neighbours at a time in SIMD lanes (the last octet
+/// padded, see [`octets`]). The lane order is fixed by the row, so results stay identical on
+/// any thread count.
 #[inline(always)]
-fn kernel_sums(pos: &[Vec2], neighbors: &Neighbors, i: usize, h2: f32, inv_h: f32) -> KernelSums {
+fn kernel_sums<L: Lanes>(
+    l: L,
+    pos: &[Vec2],
+    neighbors: &Neighbors,
+    i: usize,
+    h2: f32,
+    inv_h: f32,
+) -> KernelSums {
     let xi = pos[i];
-    let row = neighbors.of(i);
-    let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
-    let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
-    let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) =
-        (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
-    let mut quads = row.chunks_exact(4);
-    for q in &mut quads {
-        let r2 = quad_distances2(pos, q, xs, ys);
-        let inside = r2.cmplt(h2v);
-        let a = Vec4::select(inside, Vec4::ONE - r2.sqrt() * inv_hv, Vec4::ZERO);
+    let (zero, one) = (l.splat(0.0), l.splat(1.0));
+    let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
+    let (h2v, inv_hv) = (l.splat(h2), l.splat(inv_h));
+    let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) = (zero, zero, zero, zero, zero);
+    debug_assert!(neighbors.len() <= pos.len());
+    for o in octets(l, neighbors.of(i), i) {
+        // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
+        // both callers check that `pos` is at least that long.
+        let [xj, yj] = unsafe { l.positions(pos, &o.j) };
+        let (dx, dy) = (xj - xs, yj - ys);
+        let r2 = dx * dx + dy * dy;
+        let inside = r2.lt(h2v) & l.first(o.len);
+        let a = L::F::select(inside, one - r2.sqrt() * inv_hv, zero);
         let a2 = a * a;
-        rho += a2;
-        near += a2 * a;
-        sum_a += a;
-        sum_a4 += a2 * a2;
-        count += Vec4::select(inside, Vec4::ONE, Vec4::ZERO);
+        rho = rho + a2;
+        near = near + a2 * a;
+        sum_a = sum_a + a;
+        sum_a4 = sum_a4 + a2 * a2;
+        count = count + L::F::select(inside, one, zero);
     }
-    let mut s = KernelSums {
-        rho: rho.element_sum(),
-        near: near.element_sum(),
-        sum_a: sum_a.element_sum(),
-        sum_a4: sum_a4.element_sum(),
-        count: count.element_sum(),
-    };
-    for &j in quads.remainder() {
-        let d = pos[j as usize] - xi;
-        let r2 = d.dot(d);
-        if r2 < h2 {
-            let a = 1.0 - r2.sqrt() * inv_h;
-            let a2 = a * a;
-            s.rho += a2;
-            s.near += a2 * a;
-            s.sum_a += a;
-            s.sum_a4 += a2 * a2;
-            s.count += 1.0;
-        }
+    KernelSums {
+        rho: rho.sum(),
+        near: near.sum(),
+        sum_a: sum_a.sum(),
+        sum_a4: sum_a4.sum(),
+        count: count.sum(),
     }
-    s
 }
 
-/// `1/max(1, λ/1.5)`, with the division only where the limiter is active (the same value).
+/// `1/max(1, λ/1.5)`, without a branch (the limiter is active in part of the bulk and
+/// not in the rest, so a branch on it mispredicts). A NaN `λ` gives 1.
 #[inline]
 fn limiter(lambda: f32) -> f32 {
-    let x = lambda / LIMITER_TARGET;
-    if x > 1.0 {
-        1.0 / x
-    } else {
-        1.0
-    }
+    1.0 / (lambda / LIMITER_TARGET).max(1.0)
 }
 
 /// `Gᵢ·2h/Δt²·(1 + 1/Nᵢ)`: the limiter's estimate of the largest eigenvalue of one
@@ -400,6 +394,11 @@ impl Jacobi<'_> {
         let (h2, inv_h) = (h * h, 1.0 / h);
         let scale = 0.5 * dt * dt;
         let n = particles.len();
+        // The passes gather without bounds checks (see `Neighbors`).
+        assert!(
+            neighbors.len() <= n,
+            "relax_jacobi: the neighbour lists are for more particles than there are"
+        );
         scratch.resize(n, Vec2::ZERO);
         coeffs.packed.resize(n, [0.0; 4]);
         coeffs.limit.resize(n, 0.0);
@@ -473,7 +472,7 @@ impl<M: Fn(usize) -> [f32; 3] + Sync, const B: bool> exec::Kernel for DensityPas
     type Out = (f32, f32, [f32; 4], f32);
 
     #[inline(always)]
-    fn run(&self, i: usize) -> Self::Out {
+    fn run<L: Lanes>(&self, lanes: L, i: usize) -> Self::Out {
         let Self {
             pos,
             neighbors,
@@ -485,7 +484,7 @@ impl<M: Fn(usize) -> [f32; 3] + Sync, const B: bool> exec::Kernel for DensityPas
         } = *self;
         let sample_of = |i: usize| samples.of(i);
         #[allow(unused_mut)]
-        let mut sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+        let mut sums = kernel_sums(lanes, pos, neighbors, i, h2, inv_h);
         if let Some(b) = sample_of(i) {
             sums.rho += b.rho;
             sums.near += b.near;
@@ -520,7 +519,7 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
     type Out = (Vec2, Vec2);
 
     #[inline(always)]
-    fn run(&self, i: usize) -> (Vec2, Vec2) {
+    fn run<L: Lanes>(&self, lanes: L, i: usize) -> (Vec2, Vec2) {
         let Self {
             packed,
             limit,
@@ -532,8 +531,6 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
             max_dx,
         } = *self;
         let sample_of = |i: usize| samples.of(i);
-        let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
-        let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
         let [xix, xiy, p_i, pn_i] = packed[i];
         let (xi, lim_i) = (Vec2::new(xix, xiy), limit[i]);
         let pair = |j: usize| -> Vec2 {
@@ -548,44 +545,42 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
                 Vec2::ZERO
             }
         };
-        // Four neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
+        // Eight neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
         // each neighbour's position and pressures are one 16-byte load, transposed into
-        // lanes. A quad with a coincident pair takes the scalar path for its safe
-        // direction.
-        let row = neighbors.of(i);
-        let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
-        let (pis, pnis, limis) = (Vec4::splat(p_i), Vec4::splat(pn_i), Vec4::splat(lim_i));
-        let (mut sx, mut sy) = (Vec4::ZERO, Vec4::ZERO);
+        // lanes. Lanes outside `h` (and the padding of the last octet) get `r = h` so that
+        // nothing divides by zero, and add exact zeros. An octet with a coincident pair
+        // takes the scalar path for its safe direction.
+        let l = lanes;
+        let (zero, one) = (l.splat(0.0), l.splat(1.0));
+        let (h2v, inv_hv, coincident) =
+            (l.splat(h2), l.splat(inv_h), l.splat(h2 * COINCIDENT_EPS2));
+        let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
+        let (pis, pnis, limis) = (l.splat(p_i), l.splat(pn_i), l.splat(lim_i));
+        let (mut sx, mut sy) = (zero, zero);
         let mut dx = Vec2::ZERO;
-        let mut quads = row.chunks_exact(4);
-        for q in &mut quads {
-            let PackedQuad {
-                j,
-                dx: ddx,
-                dy: ddy,
-                r2,
-                a: p_j,
-                b: pn_j,
-            } = packed_quad(packed, q, xs, ys);
-            let inside = r2.cmplt(h2v);
-            if (r2.cmple(coincident) & inside).any() {
-                for &jj in &j {
-                    dx += pair(jj);
+        for o in octets(l, neighbors.of(i), i) {
+            // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
+            // `Jacobi::run` checked that `packed` and `limit` are at least that long.
+            let [xj, yj, p_j, pn_j] = unsafe { l.packed(packed, &o.j) };
+            let (ddx, ddy) = (xj - xs, yj - ys);
+            let r2 = ddx * ddx + ddy * ddy;
+            let inside = r2.lt(h2v) & l.first(o.len);
+            if L::F::any(r2.le(coincident) & inside) {
+                for &j in &o.j[..o.len] {
+                    dx += pair(j as usize);
                 }
                 continue;
             }
-            let limj = Vec4::new(limit[j[0]], limit[j[1]], limit[j[2]], limit[j[3]]);
-            let r = r2.sqrt();
-            let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
+            // SAFETY: as for `packed`.
+            let limj = unsafe { l.gather(limit, &o.j) };
+            let r = L::F::select(inside, r2, h2v).sqrt();
+            let a = L::F::select(inside, one - r * inv_hv, zero);
             let m = a * ((pis + p_j) + (pnis + pn_j) * a) * limis.min(limj);
-            let inv_r = r.recip();
-            sx -= m * (ddx * inv_r);
-            sy -= m * (ddy * inv_r);
+            let inv_r = one / r;
+            sx = sx - m * (ddx * inv_r);
+            sy = sy - m * (ddy * inv_r);
         }
-        dx += Vec2::new(sx.element_sum(), sy.element_sum());
-        for &j in quads.remainder() {
-            dx += pair(j as usize);
-        }
+        dx += Vec2::new(sx.sum(), sy.sum());
         if let Some(b) = sample_of(i) {
             // The virtual particles of the solid, with the mirrored pressure.
             // The mirrored pair term, tension included: the bulk of a Clavet liquid at
@@ -613,8 +608,8 @@ impl<A: Send, P, K: exec::Kernel<Out = (A, P)>> exec::Kernel for FirstOf<'_, K> 
     type Out = A;
 
     #[inline(always)]
-    fn run(&self, i: usize) -> A {
-        self.0.run(i).0
+    fn run<L: Lanes>(&self, lanes: L, i: usize) -> A {
+        self.0.run(lanes, i).0
     }
 }
 
@@ -637,9 +632,14 @@ pub fn relax_gauss_seidel(
     let gain_scale = 0.5 * dt2 * inv_h;
     let max_d = MAX_DISPLACEMENT * h;
     let pos = &mut particles.pos;
+    // `kernel_sums` gathers without bounds checks (see `Neighbors`).
+    assert!(
+        neighbors.len() <= pos.len(),
+        "relax_gauss_seidel: the neighbour lists are for more particles than there are"
+    );
     for _ in 0..params.relaxation_iterations {
         for i in 0..pos.len() {
-            let sums = kernel_sums(pos, neighbors, i, h2, inv_h);
+            let sums = kernel_sums(Portable, pos, neighbors, i, h2, inv_h);
             let (rho, near) = (sums.rho, sums.near);
             particles.density[i] = rho;
             particles.near_density[i] = near;

@@ -1,7 +1,8 @@
-use glam::{Vec2, Vec4};
+use glam::Vec2;
 
-use super::{packed_quad, pair_terms, PackedQuad, RelaxCoeffs, COINCIDENT_EPS2};
+use super::{pair_terms, RelaxCoeffs, COINCIDENT_EPS2};
 use crate::exec;
+use crate::lanes::{octets, Lanes, F8};
 use crate::neighbors::Neighbors;
 
 /// Viscosity impulses (Clavet et al. 2005, §5.3, Algorithm 5), in gather form.
@@ -33,6 +34,10 @@ pub fn apply_viscosity(
     beta: f32,
     dt: f32,
 ) {
+    assert!(
+        neighbors.len() <= pos.len() && vel.len() == pos.len() && out.len() == pos.len(),
+        "apply_viscosity: the lists and the velocity and output arrays must match the positions"
+    );
     let packed = scratch.packed_for(pos.len());
     exec::map_cheap(packed, |i| [pos[i].x, pos[i].y, vel[i].x, vel[i].y]);
     let kernel = Viscosity {
@@ -62,7 +67,7 @@ impl exec::Kernel for Viscosity<'_> {
     type Out = Vec2;
 
     #[inline(always)]
-    fn run(&self, i: usize) -> Vec2 {
+    fn run<L: Lanes>(&self, lanes: L, i: usize) -> Vec2 {
         let Viscosity {
             packed,
             neighbors,
@@ -73,9 +78,6 @@ impl exec::Kernel for Viscosity<'_> {
             dt,
         } = *self;
         let half_dt = 0.5 * dt;
-        let (h2v, inv_hv) = (Vec4::splat(h2), Vec4::splat(inv_h));
-        let coincident = Vec4::splat(h2 * COINCIDENT_EPS2);
-        let (sigmav, betav) = (Vec4::splat(sigma), Vec4::splat(beta));
         let [xix, xiy, vix, viy] = packed[i];
         let (xi, vi) = (Vec2::new(xix, xiy), Vec2::new(vix, viy));
         let pair = |j: usize| -> (Vec2, f32) {
@@ -94,55 +96,48 @@ impl exec::Kernel for Viscosity<'_> {
                 (Vec2::ZERO, 0.0)
             }
         };
-        // Four neighbours at a time in SIMD lanes (the same per-pair arithmetic as `pair`);
-        // a quad with a coincident pair takes the scalar path for its safe direction.
-        let row = neighbors.of(i);
-        let (xs, ys) = (Vec4::splat(xi.x), Vec4::splat(xi.y));
-        let (vxs, vys) = (Vec4::splat(vi.x), Vec4::splat(vi.y));
-        let (mut sx, mut sy, mut sg) = (Vec4::ZERO, Vec4::ZERO, Vec4::ZERO);
+        // Eight neighbours at a time in SIMD lanes (the same per-pair arithmetic as
+        // `pair`). Lanes outside `h` (and the padding of the last octet) get `r = h` so
+        // that nothing divides by zero, and add exact zeros. An octet with a coincident
+        // pair takes the scalar path for its safe direction.
+        let l = lanes;
+        let (zero, one) = (l.splat(0.0), l.splat(1.0));
+        let (h2v, inv_hv) = (l.splat(h2), l.splat(inv_h));
+        let coincident = l.splat(h2 * COINCIDENT_EPS2);
+        let (sigmav, betav) = (l.splat(sigma), l.splat(beta));
+        let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
+        let (vxs, vys) = (l.splat(vi.x), l.splat(vi.y));
+        let (mut sx, mut sy, mut sg) = (zero, zero, zero);
         let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
-        let mut quads = row.chunks_exact(4);
-        for q in &mut quads {
-            let PackedQuad {
-                j,
-                dx,
-                dy,
-                r2,
-                a: vxj,
-                b: vyj,
-            } = packed_quad(packed, q, xs, ys);
-            let inside = r2.cmplt(h2v);
-            if (r2.cmple(coincident) & inside).any() {
-                for &jj in &j {
-                    let (d, g) = pair(jj);
+        for o in octets(l, neighbors.of(i), i) {
+            // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
+            // `apply_viscosity` checked that `packed` (as long as `pos`) is at least as long.
+            let [xj, yj, vxj, vyj] = unsafe { l.packed(packed, &o.j) };
+            let (dx, dy) = (xj - xs, yj - ys);
+            let r2 = dx * dx + dy * dy;
+            let inside = r2.lt(h2v) & l.first(o.len);
+            if L::F::any(r2.le(coincident) & inside) {
+                for &j in &o.j[..o.len] {
+                    let (d, g) = pair(j as usize);
                     dv += d;
                     gain += g;
                 }
                 continue;
             }
-            let r = r2.sqrt();
-            let inv_r = r.recip();
+            let r = L::F::select(inside, r2, h2v).sqrt();
+            let inv_r = one / r;
             let (rx, ry) = (dx * inv_r, dy * inv_r);
             let (wx, wy) = (vxs - vxj, vys - vyj);
             let u_raw = wx * rx + wy * ry;
-            let u = u_raw.max(Vec4::ZERO);
-            let a = Vec4::select(inside, Vec4::ONE - r * inv_hv, Vec4::ZERO);
+            let u = u_raw.max(zero);
+            let a = L::F::select(inside, one - r * inv_hv, zero);
             let m = a * (sigmav * u + betav * u * u);
-            sx -= m * rx;
-            sy -= m * ry;
-            sg += Vec4::select(
-                u_raw.cmpgt(Vec4::ZERO),
-                a * (sigmav + betav * u),
-                Vec4::ZERO,
-            );
+            sx = sx - m * rx;
+            sy = sy - m * ry;
+            sg = sg + L::F::select(u_raw.gt(zero), a * (sigmav + betav * u), zero);
         }
-        dv += Vec2::new(sx.element_sum(), sy.element_sum());
-        gain += sg.element_sum();
-        for &j in quads.remainder() {
-            let (d, g) = pair(j as usize);
-            dv += d;
-            gain += g;
-        }
+        dv += Vec2::new(sx.sum(), sy.sum());
+        gain += sg.sum();
         // Stability limiter (ours): `Δt·Σ(1−q)(σ + βu)` is the fraction of the approach
         // speeds the impulses remove; above 1 the explicit impulses would overshoot and
         // reverse them, so the change is scaled back to at most that.
