@@ -116,30 +116,28 @@ impl SpatialHash {
         }
         self.cell = cell;
 
-        // Counting sort: histogram into cell_start[b + 1], prefix sum, stable scatter.
+        // Counting sort: histogram into cell_start[b], inclusive prefix sum (cell_start[b]
+        // is then the end of bucket b), stable scatter in reverse that moves each
+        // cell_start[b] down to the start of bucket b: no third pass to shift the starts.
         self.cell_start.clear();
         self.cell_start.resize(table + 1, 0);
         for &(cx, cy) in &self.cell {
             let b = self.bucket_of_cell(cx, cy);
-            self.cell_start[b as usize + 1] += 1;
+            self.cell_start[b as usize] += 1;
         }
-        for b in 0..table {
-            self.cell_start[b + 1] += self.cell_start[b];
+        let mut sum = 0u32;
+        for c in &mut self.cell_start[..table] {
+            sum += *c;
+            *c = sum;
         }
+        self.cell_start[table] = n as u32;
         self.sorted.resize(n, 0);
-        // The scatter advances cell_start[b] from the start of bucket b to its end.
-        for (i, &(cx, cy)) in self.cell.iter().enumerate() {
+        for (i, &(cx, cy)) in self.cell.iter().enumerate().rev() {
             let b = self.bucket_of_cell(cx, cy);
             let slot = &mut self.cell_start[b as usize];
-            let k = *slot as usize;
-            *slot += 1;
-            self.sorted[k] = i as u32;
+            *slot -= 1;
+            self.sorted[*slot as usize] = i as u32;
         }
-        // Now cell_start[b] holds the start of bucket b + 1: shift back by one.
-        for b in (1..=table).rev() {
-            self.cell_start[b] = self.cell_start[b - 1];
-        }
-        self.cell_start[0] = 0;
     }
 
     /// Updates the hash for particles that were just renumbered into its

@@ -8,11 +8,11 @@
 //! [`exec`](crate::exec) picks the implementation at run time.
 //!
 //! A row of neighbours is read eight at a time ([`octets`]); its last octet is padded with
-//! the particle's own index and a lane mask, so a pair loop has no scalar remainder. Padded
-//! and outside-`h` lanes add an exact zero to the sums, and a sum that starts at `+0` and
-//! only ever has values added or subtracted is never `−0`, so adding those zeros changes
-//! nothing: the portable build may skip a half-octet that is all padding and still agree
-//! bit for bit with the AVX2 build that computes it.
+//! the particle's own index and a lane mask, so a pair loop has no scalar remainder. The
+//! pair loops give padded and outside-`h` lanes finite, zero contributions (their distance
+//! is replaced by `h` and their kernel weight by zero), so padding never brings in a NaN as
+//! long as the offsets between particles, divided by `h`, are finite (always so within
+//! [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE)).
 
 use std::ops::{Add, BitAnd, Div, Mul, Sub};
 
@@ -26,9 +26,10 @@ pub(crate) trait F8:
     type M: Copy + BitAnd<Output = Self::M>;
     /// Correctly rounded square root per lane.
     fn sqrt(self) -> Self;
-    /// `min` per lane with SSE's rule (the second operand where either is NaN).
+    /// `min` per lane, with the same rule for NaN as glam's [`Vec4::min`] on this target
+    /// (on x86_64 SSE's: the second operand where either is NaN).
     fn min(self, other: Self) -> Self;
-    /// `max` per lane with SSE's rule.
+    /// `max` per lane, with the same NaN rule as [`Vec4::max`] on this target.
     fn max(self, other: Self) -> Self;
     /// `self < other` per lane (false for NaN).
     fn lt(self, other: Self) -> Self::M;
@@ -448,7 +449,8 @@ mod avx2 {
                 // (x, y, 0, 0) as one 8-byte load.
                 unsafe {
                     let q: *const Vec2 = pos.get_unchecked(j[l] as usize);
-                    _mm_castpd_ps(_mm_load_sd(q.cast()))
+                    // An unaligned 8-byte load (`Vec2` is only 4-byte aligned).
+                    _mm_castsi128_ps(_mm_loadl_epi64(q.cast()))
                 }
             };
             unsafe {
@@ -555,13 +557,21 @@ mod tests {
         }
     }
 
+    fn first_lanes<L: Lanes>(l: L, n: usize) -> [f32; 8] {
+        lanes::<L>(L::F::select(l.first(n), l.splat(1.0), l.splat(0.0)))
+    }
+
     #[test]
     fn first_sets_the_lanes_below_n() {
         for n in 0..=8 {
-            let m = Portable.first(n);
-            let got = lanes::<Portable>(Quad2::select(m, Portable.splat(1.0), Portable.splat(0.0)));
             let want: [f32; 8] = std::array::from_fn(|l| if l < n { 1.0 } else { 0.0 });
-            assert_eq!(got, want, "n = {n}");
+            assert_eq!(first_lanes(Portable, n), want, "n = {n}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 checked just above.
+                let avx = unsafe { Avx2::new_unchecked() };
+                assert_eq!(first_lanes(avx, n), want, "n = {n}");
+            }
         }
     }
 

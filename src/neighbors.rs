@@ -58,7 +58,9 @@ impl Neighbors {
     pub fn build_capped(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32, cap: usize) {
         let cap = cap.max(1);
         let n = positions.len();
-        self.len = n;
+        // Set once every block is built: lists whose build panicked (and was caught) have no
+        // rows, so the passes' length checks reject them instead of reading stale blocks.
+        self.len = 0;
         let blocks = n.div_ceil(CHUNK);
         self.blocks.resize_with(blocks, Block::default);
         let h2 = h * h;
@@ -74,6 +76,7 @@ impl Neighbors {
             }
             .run()
         });
+        self.len = n;
     }
 
     /// Neighbours of particle `i`.

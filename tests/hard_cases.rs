@@ -402,3 +402,34 @@ fn a_sharp_wedge_does_not_leak() {
     run(&mut w, 2000, DT, fall_energy(2.5));
     assert!(w.particles().positions().iter().all(|p| p.y >= -1e-4));
 }
+
+/// Regression (octet passes): a list entry that has moved far beyond `h` (here 1e12 away,
+/// with a huge relative velocity) is outside the kernel and must add nothing. Before its
+/// offset was zeroed, `(v·d/h)²` overflowed and `0·∞` made the viscosity NaN.
+#[test]
+fn far_stale_list_entry_adds_nothing_to_viscosity() {
+    use sph2d::{step, Neighbors, SpatialHash};
+    let h = 0.1;
+    let mut pos = vec![Vec2::ZERO, Vec2::new(0.05, 0.0)];
+    let mut grid = SpatialHash::new();
+    grid.build(&pos, h);
+    let mut lists = Neighbors::new();
+    lists.build(&grid, &pos, h);
+    assert_eq!(lists.of(0), &[1]);
+    pos[1] = Vec2::new(1e12, 0.0);
+    let vel = vec![Vec2::new(1e10, 0.0), Vec2::ZERO];
+    let mut out = vec![Vec2::ZERO; 2];
+    let mut scratch = step::RelaxCoeffs::new();
+    step::apply_viscosity(
+        &pos,
+        &vel,
+        &mut out,
+        &lists,
+        &mut scratch,
+        h,
+        0.5,
+        0.5,
+        0.01,
+    );
+    assert_eq!(out, vel, "an entry beyond h changed the velocities");
+}

@@ -198,7 +198,7 @@ fn kernel_sums<L: Lanes>(
     let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
     let (h2v, inv_hv) = (l.splat(h2), l.splat(inv_h));
     let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) = (zero, zero, zero, zero, zero);
-    debug_assert!(neighbors.len() <= pos.len());
+    debug_assert_eq!(neighbors.len(), pos.len());
     for o in octets(l, neighbors.of(i), i) {
         // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
         // both callers check that `pos` is at least that long.
@@ -264,6 +264,9 @@ fn stiffness_bound(p: f32, k: f32, k_near: f32, s: &KernelSums) -> f32 {
 /// softly. With the defaults it is already active in the bulk (doubling the stiffness
 /// changes nothing, see `docs/accuracy.md`). `Lᵢⱼ` is symmetric, so momentum is conserved
 /// exactly (unless the displacement clamp engages).
+///
+/// # Panics
+/// If `neighbors` was built for a different number of particles.
 pub fn relax_jacobi(
     particles: &mut Particles,
     neighbors: &Neighbors,
@@ -287,7 +290,8 @@ pub fn relax_jacobi(
 /// lag behind the particles' motion.
 ///
 /// # Panics
-/// If `boundary` was not [`begun`](Boundary::begin) for this many particles.
+/// If `boundary` was not [`begun`](Boundary::begin) for this many particles, or `neighbors`
+/// was built for a different number of particles.
 pub fn relax_jacobi_with_boundary(
     particles: &mut Particles,
     neighbors: &Neighbors,
@@ -395,9 +399,10 @@ impl Jacobi<'_> {
         let scale = 0.5 * dt * dt;
         let n = particles.len();
         // The passes gather without bounds checks (see `Neighbors`).
-        assert!(
-            neighbors.len() <= n,
-            "relax_jacobi: the neighbour lists are for more particles than there are"
+        assert_eq!(
+            neighbors.len(),
+            n,
+            "relax_jacobi: the neighbour lists were built for a different number of particles"
         );
         scratch.resize(n, Vec2::ZERO);
         coeffs.packed.resize(n, [0.0; 4]);
@@ -547,7 +552,7 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
         };
         // Eight neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
         // each neighbour's position and pressures are one 16-byte load, transposed into
-        // lanes. Lanes outside `h` (and the padding of the last octet) get `r = h` so that
+        // lanes. Lanes outside `h` (and the padding of the last octet) get `r = h`, so
         // nothing divides by zero, and add exact zeros. An octet with a coincident pair
         // takes the scalar path for its safe direction.
         let l = lanes;
@@ -619,6 +624,9 @@ impl<A: Send, P, K: exec::Kernel<Out = (A, P)>> exec::Kernel for FirstOf<'_, K> 
 /// to [`MAX_DISPLACEMENT`]`·h`, and scaled by the same stability limiter as
 /// [`relax_jacobi`] (from particle `i`'s own kernel sums). Single-threaded by nature; see
 /// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel).
+///
+/// # Panics
+/// If `neighbors` was built for a different number of particles.
 pub fn relax_gauss_seidel(
     particles: &mut Particles,
     neighbors: &Neighbors,
@@ -633,9 +641,10 @@ pub fn relax_gauss_seidel(
     let max_d = MAX_DISPLACEMENT * h;
     let pos = &mut particles.pos;
     // `kernel_sums` gathers without bounds checks (see `Neighbors`).
-    assert!(
-        neighbors.len() <= pos.len(),
-        "relax_gauss_seidel: the neighbour lists are for more particles than there are"
+    assert_eq!(
+        neighbors.len(),
+        pos.len(),
+        "relax_gauss_seidel: the neighbour lists were built for a different number of particles"
     );
     for _ in 0..params.relaxation_iterations {
         for i in 0..pos.len() {

@@ -21,7 +21,11 @@ use crate::neighbors::Neighbors;
 ///
 /// `scratch` is the pair passes' shared per-particle buffer (see [`RelaxCoeffs`]): each
 /// particle's position and velocity are copied into it first, so that a neighbour's are one
-/// 16-byte load. `vel.len()` and `out.len()` must equal `pos.len()`.
+/// 16-byte load.
+///
+/// # Panics
+/// If `vel` or `out` is not as long as `pos`, or `neighbors` was built for a different
+/// number of particles.
 #[allow(clippy::too_many_arguments)]
 pub fn apply_viscosity(
     pos: &[Vec2],
@@ -35,7 +39,7 @@ pub fn apply_viscosity(
     dt: f32,
 ) {
     assert!(
-        neighbors.len() <= pos.len() && vel.len() == pos.len() && out.len() == pos.len(),
+        neighbors.len() == pos.len() && vel.len() == pos.len() && out.len() == pos.len(),
         "apply_viscosity: the lists and the velocity and output arrays must match the positions"
     );
     let packed = scratch.packed_for(pos.len());
@@ -97,9 +101,10 @@ impl exec::Kernel for Viscosity<'_> {
             }
         };
         // Eight neighbours at a time in SIMD lanes (the same per-pair arithmetic as
-        // `pair`). Lanes outside `h` (and the padding of the last octet) get `r = h` so
-        // that nothing divides by zero, and add exact zeros. An octet with a coincident
-        // pair takes the scalar path for its safe direction.
+        // `pair`). Lanes outside `h` (and the padding of the last octet) get `r = h` and
+        // `u = 0`, so nothing divides by zero or overflows (a stale entry far away with a
+        // large relative velocity would square to ∞), and add exact zeros. An octet with a
+        // coincident pair takes the scalar path for its safe direction.
         let l = lanes;
         let (zero, one) = (l.splat(0.0), l.splat(1.0));
         let (h2v, inv_hv) = (l.splat(h2), l.splat(inv_h));
@@ -129,7 +134,7 @@ impl exec::Kernel for Viscosity<'_> {
             let (rx, ry) = (dx * inv_r, dy * inv_r);
             let (wx, wy) = (vxs - vxj, vys - vyj);
             let u_raw = wx * rx + wy * ry;
-            let u = u_raw.max(zero);
+            let u = L::F::select(inside, u_raw.max(zero), zero);
             let a = L::F::select(inside, one - r * inv_hv, zero);
             let m = a * (sigmav * u + betav * u * u);
             sx = sx - m * rx;
