@@ -130,14 +130,22 @@ where
     T: Sync,
     F: Fn(usize, &T) -> f32 + Sync + Send,
 {
-    // `f32::max` would drop a NaN; this keeps it once seen.
-    let keep = |m: f32, d: f32| if d > m || d.is_nan() { d } else { m };
+    // `f32::max` would drop a NaN: the maximum and a NaN flag are kept apart, so that
+    // both folds vectorise (a fold that keeps the first NaN it meets does not).
     let chunk_max = |base: usize, items: &[T]| {
-        items
-            .iter()
-            .enumerate()
-            .fold(0.0f32, |m, (k, x)| keep(m, f(base + k, x)))
+        let (mut m, mut nan) = (0.0f32, false);
+        for (k, x) in items.iter().enumerate() {
+            let d = f(base + k, x);
+            m = if d > m { d } else { m };
+            nan |= d.is_nan();
+        }
+        if nan {
+            f32::NAN
+        } else {
+            m
+        }
     };
+    let keep = |m: f32, d: f32| if d > m || d.is_nan() { d } else { m };
     #[cfg(feature = "parallel")]
     if items.len() > 16 * CHUNK {
         use rayon::prelude::*;
@@ -362,4 +370,28 @@ fn dispatch<J: ChunkJob>(job: J) {
 unsafe fn dispatch_avx2<J: ChunkJob>(job: J) {
     // SAFETY: the caller checked AVX2.
     job.run(unsafe { crate::lanes::Avx2::new_unchecked() });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{max_map, CHUNK};
+
+    #[test]
+    fn max_map_keeps_nan_and_the_maximum() {
+        for n in [0, 1, 7, 16 * CHUNK + 3, 40 * CHUNK] {
+            let values: Vec<f32> = (0..n).map(|k| ((k * 37) % 101) as f32 - 50.0).collect();
+            let want = values.iter().fold(0.0f32, |m, &v| m.max(v));
+            assert_eq!(max_map(&values, |_, &v| v), want, "n = {n}");
+            for at in [0, n / 2, n.saturating_sub(1)] {
+                if n == 0 {
+                    continue;
+                }
+                let mut v = values.clone();
+                v[at] = f32::NAN;
+                assert!(max_map(&v, |_, &x| x).is_nan(), "n = {n}, NaN at {at}");
+            }
+        }
+        let neg = [-1.0f32, -2.0];
+        assert_eq!(max_map(&neg, |_, &x| x), 0.0);
+    }
 }

@@ -395,12 +395,22 @@ mod avx2 {
         }
         #[inline(always)]
         fn first(self, n: usize) -> AvxMask {
-            // Lane l is set where l < n: compare the lane numbers with n.
-            unsafe {
-                let lanes = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-                let n = _mm256_set1_epi32(n as i32);
-                AvxMask(_mm256_castsi256_ps(_mm256_cmpgt_epi32(n, lanes)))
-            }
+            // One load from a table (cheaper than comparing lane numbers with n).
+            static FIRST: [[i32; 8]; 9] = {
+                let mut t = [[0i32; 8]; 9];
+                let mut n = 0;
+                while n <= 8 {
+                    let mut l = 0;
+                    while l < n {
+                        t[n][l] = -1;
+                        l += 1;
+                    }
+                    n += 1;
+                }
+                t
+            };
+            // SAFETY: AVX2 present; the row is 32 readable bytes.
+            unsafe { AvxMask(_mm256_loadu_ps(FIRST[n.min(8)].as_ptr().cast())) }
         }
         #[inline(always)]
         fn tail(self, c: &[u32], pad: u32) -> [u32; 8] {
