@@ -145,10 +145,10 @@ where
             m
         }
     };
-    let keep = |m: f32, d: f32| if d > m || d.is_nan() { d } else { m };
     #[cfg(feature = "parallel")]
     if items.len() > 16 * CHUNK {
         use rayon::prelude::*;
+        let keep = |m: f32, d: f32| if d > m || d.is_nan() { d } else { m };
         return items
             .par_chunks(16 * CHUNK)
             .enumerate()
