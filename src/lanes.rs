@@ -221,9 +221,13 @@ impl Lanes for Portable {
     }
     #[inline(always)]
     fn first(self, n: usize) -> Mask2 {
+        // Lane numbers compared with n (cheaper than building masks from eight bools).
+        const LO: Vec4 = Vec4::new(0.0, 1.0, 2.0, 3.0);
+        const HI: Vec4 = Vec4::new(4.0, 5.0, 6.0, 7.0);
+        let n = Vec4::splat(n as f32);
         Mask2 {
-            lo: BVec4A::new(n > 0, n > 1, n > 2, n > 3),
-            hi: BVec4A::new(n > 4, n > 5, n > 6, n > 7),
+            lo: LO.cmplt(n),
+            hi: HI.cmplt(n),
         }
     }
     #[inline(always)]
