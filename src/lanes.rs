@@ -129,68 +129,67 @@ impl BitAnd for Mask2 {
     }
 }
 
+impl Quad2 {
+    /// `f` on each half of `self` and `o`.
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(Vec4, Vec4) -> Vec4) -> Self {
+        Quad2 {
+            lo: f(self.lo, o.lo),
+            hi: f(self.hi, o.hi),
+        }
+    }
+
+    /// The comparison `f` on each half of `self` and `o`.
+    #[inline(always)]
+    fn compare(self, o: Self, f: impl Fn(Vec4, Vec4) -> BVec4A) -> Mask2 {
+        Mask2 {
+            lo: f(self.lo, o.lo),
+            hi: f(self.hi, o.hi),
+        }
+    }
+}
+
 macro_rules! quad2_op {
-    ($tr:ident, $f:ident, $op:tt) => {
+    ($tr:ident, $f:ident) => {
         impl $tr for Quad2 {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                Quad2 {
-                    lo: self.lo $op o.lo,
-                    hi: self.hi $op o.hi,
-                }
+                self.zip(o, $tr::$f)
             }
         }
     };
 }
-quad2_op!(Add, add, +);
-quad2_op!(Sub, sub, -);
-quad2_op!(Mul, mul, *);
-quad2_op!(Div, div, /);
+quad2_op!(Add, add);
+quad2_op!(Sub, sub);
+quad2_op!(Mul, mul);
+quad2_op!(Div, div);
 
 impl F8 for Quad2 {
     type M = Mask2;
     #[inline(always)]
     fn sqrt(self) -> Self {
-        Quad2 {
-            lo: self.lo.sqrt(),
-            hi: self.hi.sqrt(),
-        }
+        self.zip(self, |a, _| a.sqrt())
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        Quad2 {
-            lo: self.lo.min(o.lo),
-            hi: self.hi.min(o.hi),
-        }
+        self.zip(o, Vec4::min)
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        Quad2 {
-            lo: self.lo.max(o.lo),
-            hi: self.hi.max(o.hi),
-        }
+        self.zip(o, Vec4::max)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> Mask2 {
-        Mask2 {
-            lo: self.lo.cmplt(o.lo),
-            hi: self.hi.cmplt(o.hi),
-        }
+        self.compare(o, Vec4::cmplt)
     }
     #[inline(always)]
     fn le(self, o: Self) -> Mask2 {
-        Mask2 {
-            lo: self.lo.cmple(o.lo),
-            hi: self.hi.cmple(o.hi),
-        }
+        self.compare(o, Vec4::cmple)
     }
     #[inline(always)]
     fn gt(self, o: Self) -> Mask2 {
-        Mask2 {
-            lo: self.lo.cmpgt(o.lo),
-            hi: self.hi.cmpgt(o.hi),
-        }
+        self.compare(o, Vec4::cmpgt)
     }
     #[inline(always)]
     fn select(m: Mask2, a: Self, b: Self) -> Self {
