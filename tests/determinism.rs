@@ -1,7 +1,8 @@
 //! Bitwise determinism: the same dam break, then the same resting pool, give the same state
-//! hash on 1, 2 and 8 threads, with or without the `parallel` feature, and match a
-//! committed constant. The dam break rebuilds the neighbour lists in every substep; the
-//! pool reuses them (the skin), so both paths are covered.
+//! hash on 1, 2 and 8 threads, with or without the `parallel` feature, on x86_64 (AVX2 or
+//! baseline) and aarch64, and match a committed constant. The dam break rebuilds the
+//! neighbour lists in every substep; the pool reuses them (the skin), so both paths are
+//! covered.
 
 mod common;
 
@@ -72,11 +73,20 @@ fn same_hash_without_the_parallel_feature() {
 
 /// The pair loops are compiled twice on x86_64 (baseline and AVX2, picked at run time);
 /// both must give the committed hash. (On a CPU without AVX2 both runs take the baseline.)
+/// Other targets have only the portable build (glam's NEON vectors on aarch64, the Android
+/// target), and it must give the same committed hash as x86_64: CI runs this test for
+/// aarch64 Linux under QEMU.
 #[test]
-fn baseline_and_avx2_builds_give_the_same_hash() {
-    sph2d::force_baseline_kernels(true);
-    let baseline = run();
-    sph2d::force_baseline_kernels(false);
-    check(baseline, "baseline instruction set");
-    check(run(), "run-time dispatch");
+fn every_instruction_set_gives_the_committed_hash() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        sph2d::force_baseline_kernels(true);
+        let baseline = run();
+        sph2d::force_baseline_kernels(false);
+        check(baseline, "baseline instruction set");
+    }
+    check(
+        run(),
+        &format!("run-time dispatch on {}", std::env::consts::ARCH),
+    );
 }
