@@ -85,8 +85,10 @@ fn every_instruction_set_gives_the_committed_hash() {
         sph2d::force_baseline_kernels(false);
         check(baseline, "baseline instruction set");
     }
-    check(
-        run(),
-        &format!("run-time dispatch on {}", std::env::consts::ARCH),
-    );
+    let build = if cfg!(target_arch = "x86_64") {
+        "run-time dispatch (AVX2 where the CPU has it)"
+    } else {
+        "portable build"
+    };
+    check(run(), &format!("{build} on {}", std::env::consts::ARCH));
 }
