@@ -1,11 +1,11 @@
-//! Eight f32 lanes for the pair loops: one AVX2 register where the CPU has it, two glam
-//! [`Vec4`]s elsewhere.
+//! SIMD lanes for the pair loops: eight in one AVX2 register where the CPU has it, four in a
+//! glam [`Vec4`] elsewhere.
 //!
 //! Both give bitwise the same results: every lane op is one IEEE operation (no fused
 //! multiply-add, no approximate reciprocal or square root), `min`/`max`/`select` follow the
-//! same operand rules, and a register is reduced through its two [`Vec4`] halves in the same
-//! order. The pair loops are written once, generic over [`Lanes`], and
-//! [`exec`](crate::exec) picks the implementation at run time.
+//! same operand rules, and a row's sums are reduced in the same order. The pair loops are
+//! written once, generic over [`Lanes`], as a [`PairBody`] (the arithmetic of one group of
+//! lanes), and [`exec`](crate::exec) picks the implementation at run time.
 //!
 //! A row of neighbours is read eight at a time ([`octets`]); its last octet is padded with
 //! the particle's own index and a lane mask, so a pair loop has no scalar remainder. The
@@ -13,16 +13,23 @@
 //! is replaced by `h` and their kernel weight by zero), so padding never brings in a NaN as
 //! long as the offsets between particles, divided by `h`, are finite (always so within
 //! [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE)).
+//!
+//! The four-lane build takes each octet as two quads, summed into two sets of accumulators
+//! (the low and high halves of the eight-lane ones), and skips a quad that is all padding.
+//! That changes no bit: a padded lane adds or subtracts a zero (of either sign), and an
+//! accumulator that starts at `+0` and is only added to or subtracted from is never `−0`
+//! (exact cancellation rounds to `+0`), so a zero leaves it as it is. The rows' sums are
+//! those of the eight-lane build (`row_sums_agree_on_both_builds_at_every_length`).
 
 use std::ops::{Add, BitAnd, Div, Mul, Sub};
 
 use glam::{BVec4A, Vec2, Vec4};
 
-/// Eight f32 lanes.
-pub(crate) trait F8:
+/// A register of f32 lanes (eight or four).
+pub(crate) trait Floats:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
 {
-    /// A mask of eight lanes.
+    /// A mask of as many lanes.
     type M: Copy + BitAnd<Output = Self::M>;
     /// Correctly rounded square root per lane.
     fn sqrt(self) -> Self;
@@ -41,43 +48,40 @@ pub(crate) trait F8:
     fn select(mask: Self::M, if_true: Self, if_false: Self) -> Self;
     /// Whether any lane of `mask` is set.
     fn any(mask: Self::M) -> bool;
-    /// Lanes 0–3 and 4–7.
-    fn halves(self) -> (Vec4, Vec4);
-
-    /// `Σ` of the eight lanes as `((l₀+l₄) + (l₁+l₅)) + ((l₂+l₆) + (l₃+l₇))` in glam's
-    /// order: the same on both builds.
-    #[inline(always)]
-    fn sum(self) -> f32 {
-        let (lo, hi) = self.halves();
-        (lo + hi).element_sum()
-    }
+    /// `Σ` of the lanes in glam's order for a [`Vec4`]; eight lanes are first folded to
+    /// four as `lᵢ + lᵢ₊₄`, so both builds sum a row alike.
+    fn sum(self) -> f32;
+    /// The lanes, in order (for tests).
+    #[cfg(test)]
+    fn to_vec(self) -> Vec<f32>;
 }
 
-/// An implementation of eight lanes: a zero-sized token whose methods make lane values.
+/// An implementation of lanes: a zero-sized token whose methods make lane values.
 pub(crate) trait Lanes: Copy + 'static {
-    /// Eight f32 lanes.
-    type F: F8;
+    /// Lanes per register: 8 or 4.
+    const WIDTH: usize;
+    /// A register of `WIDTH` lanes.
+    type F: Floats;
     /// `x` in every lane.
     fn splat(self, x: f32) -> Self::F;
-    /// The mask of the lanes below `n` (`n ≤ 8`).
-    fn first(self, n: usize) -> <Self::F as F8>::M;
-    /// `c` (fewer than eight indices, at least one) followed by copies of `pad`.
-    fn tail(self, c: &[u32], pad: u32) -> [u32; 8];
-    /// The four fields of `packed[j[l]]`, one lane per `l`.
+    /// The mask of the lanes below `n` (`n ≤ WIDTH`).
+    fn first(self, n: usize) -> <Self::F as Floats>::M;
+    /// The four fields of `packed[j[l]]`, one lane per `l < WIDTH`.
     ///
     /// # Safety
-    /// Every `j[l]` must be below `packed.len()`.
-    unsafe fn packed(self, packed: &[[f32; 4]], j: &[u32; 8]) -> [Self::F; 4];
+    /// `j` must hold at least `WIDTH` indices, and each of the first `WIDTH` must be below
+    /// `packed.len()`.
+    unsafe fn packed(self, packed: &[[f32; 4]], j: &[u32]) -> [Self::F; 4];
     /// `pos[j[l]]` per lane, as x and y.
     ///
     /// # Safety
-    /// Every `j[l]` must be below `pos.len()`.
-    unsafe fn positions(self, pos: &[Vec2], j: &[u32; 8]) -> [Self::F; 2];
+    /// As for [`packed`](Self::packed), with `pos`.
+    unsafe fn positions(self, pos: &[Vec2], j: &[u32]) -> [Self::F; 2];
     /// `values[j[l]]` per lane.
     ///
     /// # Safety
-    /// Every `j[l]` must be below `values.len()`.
-    unsafe fn gather(self, values: &[f32], j: &[u32; 8]) -> Self::F;
+    /// As for [`packed`](Self::packed), with `values`.
+    unsafe fn gather(self, values: &[f32], j: &[u32]) -> Self::F;
 }
 
 /// One octet of a neighbour row: eight indices, and how many of them are real (the rest
@@ -87,192 +91,216 @@ pub(crate) struct Octet {
     pub len: usize,
 }
 
+/// `c` (fewer than eight indices, at least one) followed by copies of `pad`.
+#[inline(always)]
+fn tail(c: &[u32], pad: u32) -> [u32; 8] {
+    let last = c.len().max(1) - 1;
+    // Branch-free: the tail's length varies from row to row.
+    std::array::from_fn(|k| if k <= last { c[k.min(last)] } else { pad })
+}
+
 /// The row `row` of particle `i` in octets, the last padded with `i`.
 #[inline(always)]
-pub(crate) fn octets<L: Lanes>(l: L, row: &[u32], i: usize) -> impl Iterator<Item = Octet> + '_ {
+pub(crate) fn octets(row: &[u32], i: usize) -> impl Iterator<Item = Octet> + '_ {
     let pad = i as u32;
     row.chunks(8).map(move |c| match <[u32; 8]>::try_from(c) {
         Ok(j) => Octet { j, len: 8 },
         Err(_) => Octet {
-            j: l.tail(c, pad),
+            j: tail(c, pad),
             len: c.len(),
         },
     })
 }
 
-/// The portable build: two [`Vec4`]s.
+/// The arithmetic of a pair loop on one register of neighbours, summed into `K` lane
+/// accumulators; [`row_sums`] runs it over a row. A body holds its particle's values
+/// already splatted into lanes of `L` (made once per row, not once per octet).
+pub(crate) trait PairBody<L: Lanes, const K: usize> {
+    /// Adds the pair terms of the neighbours `j[..L::WIDTH]`, of which the first `len` are
+    /// real (the rest are the particle itself), to `acc`; `None` where these lanes need the
+    /// scalar path instead (a coincident pair).
+    ///
+    /// # Safety
+    /// Every index in `j[..L::WIDTH]` must be below the length of the arrays the body
+    /// gathers from.
+    unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; K]) -> Option<[L::F; K]>;
+}
+
+/// The `K` sums of `body` over the neighbour row `row` of particle `i`, in octets: the
+/// same, bit for bit, on either build. An octet the body declines is passed entry by entry
+/// (its real ones) to `scalar` instead.
+///
+/// # Safety
+/// Every index in `row`, and `i`, must be below the length of the arrays `body` gathers
+/// from.
+#[inline(always)]
+pub(crate) unsafe fn row_sums<L: Lanes, B: PairBody<L, K>, const K: usize>(
+    l: L,
+    row: &[u32],
+    i: usize,
+    body: &B,
+    mut scalar: impl FnMut(u32),
+) -> [f32; K] {
+    let zero = l.splat(0.0);
+    if L::WIDTH == 8 {
+        let mut acc = [zero; K];
+        for o in octets(row, i) {
+            // SAFETY: the octet holds row indices and `i` (the caller's guarantee).
+            match unsafe { body.lanes(l, &o.j, o.len, acc) } {
+                Some(a) => acc = a,
+                None => cold_scalar(&o.j[..o.len], &mut scalar),
+            }
+        }
+        let mut out = [0.0; K];
+        for (o, a) in out.iter_mut().zip(acc) {
+            *o = a.sum();
+        }
+        return out;
+    }
+    // Four lanes: each octet as two quads, into the low and high accumulators.
+    let (mut lo, mut hi) = ([zero; K], [zero; K]);
+    for o in octets(row, i) {
+        // SAFETY: as above; each quad is four indices of the octet.
+        let sums = unsafe {
+            body.lanes(l, &o.j[..4], o.len.min(4), lo).and_then(|a| {
+                if o.len <= 4 {
+                    Some((a, hi))
+                } else {
+                    body.lanes(l, &o.j[4..], o.len - 4, hi).map(|b| (a, b))
+                }
+            })
+        };
+        match sums {
+            Some(s) => (lo, hi) = s,
+            None => cold_scalar(&o.j[..o.len], &mut scalar),
+        }
+    }
+    // The eight-lane sum folds lane l + 4 onto lane l first: the same here.
+    let mut out = [0.0; K];
+    for ((o, a), b) in out.iter_mut().zip(lo).zip(hi) {
+        *o = (a + b).sum();
+    }
+    out
+}
+
+/// `scalar(j)` for each of `j`: the rare path of [`row_sums`], kept out of line (inlined,
+/// it made the AVX2 viscosity loop keep its accumulators in memory: 3% more instructions).
+#[cold]
+#[inline(never)]
+fn cold_scalar(j: &[u32], scalar: &mut impl FnMut(u32)) {
+    j.iter().for_each(|&j| scalar(j));
+}
+
+/// The portable build: four lanes in a [`Vec4`].
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Portable;
 
-/// Eight lanes as two [`Vec4`]s.
+/// Four lanes in a [`Vec4`].
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Quad2 {
-    lo: Vec4,
-    hi: Vec4,
-}
+pub(crate) struct Quad(Vec4);
 
-/// A mask of eight lanes as two [`BVec4A`]s.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Mask2 {
-    lo: BVec4A,
-    hi: BVec4A,
-}
-
-impl BitAnd for Mask2 {
-    type Output = Self;
-    #[inline(always)]
-    fn bitand(self, o: Self) -> Self {
-        Mask2 {
-            lo: self.lo & o.lo,
-            hi: self.hi & o.hi,
-        }
-    }
-}
-
-impl Quad2 {
-    /// `f` on each half of `self` and `o`.
-    #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(Vec4, Vec4) -> Vec4) -> Self {
-        Quad2 {
-            lo: f(self.lo, o.lo),
-            hi: f(self.hi, o.hi),
-        }
-    }
-
-    /// The comparison `f` on each half of `self` and `o`.
-    #[inline(always)]
-    fn compare(self, o: Self, f: impl Fn(Vec4, Vec4) -> BVec4A) -> Mask2 {
-        Mask2 {
-            lo: f(self.lo, o.lo),
-            hi: f(self.hi, o.hi),
-        }
-    }
-}
-
-macro_rules! quad2_op {
+macro_rules! quad_op {
     ($tr:ident, $f:ident) => {
-        impl $tr for Quad2 {
+        impl $tr for Quad {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                self.zip(o, $tr::$f)
+                Quad($tr::$f(self.0, o.0))
             }
         }
     };
 }
-quad2_op!(Add, add);
-quad2_op!(Sub, sub);
-quad2_op!(Mul, mul);
-quad2_op!(Div, div);
+quad_op!(Add, add);
+quad_op!(Sub, sub);
+quad_op!(Mul, mul);
+quad_op!(Div, div);
 
-impl F8 for Quad2 {
-    type M = Mask2;
+impl Floats for Quad {
+    type M = BVec4A;
     #[inline(always)]
     fn sqrt(self) -> Self {
-        self.zip(self, |a, _| a.sqrt())
+        Quad(self.0.sqrt())
     }
     #[inline(always)]
     fn min(self, o: Self) -> Self {
-        self.zip(o, Vec4::min)
+        Quad(self.0.min(o.0))
     }
     #[inline(always)]
     fn max(self, o: Self) -> Self {
-        self.zip(o, Vec4::max)
+        Quad(self.0.max(o.0))
     }
     #[inline(always)]
-    fn lt(self, o: Self) -> Mask2 {
-        self.compare(o, Vec4::cmplt)
+    fn lt(self, o: Self) -> BVec4A {
+        self.0.cmplt(o.0)
     }
     #[inline(always)]
-    fn le(self, o: Self) -> Mask2 {
-        self.compare(o, Vec4::cmple)
+    fn le(self, o: Self) -> BVec4A {
+        self.0.cmple(o.0)
     }
     #[inline(always)]
-    fn gt(self, o: Self) -> Mask2 {
-        self.compare(o, Vec4::cmpgt)
+    fn gt(self, o: Self) -> BVec4A {
+        self.0.cmpgt(o.0)
     }
     #[inline(always)]
-    fn select(m: Mask2, a: Self, b: Self) -> Self {
-        Quad2 {
-            lo: Vec4::select(m.lo, a.lo, b.lo),
-            hi: Vec4::select(m.hi, a.hi, b.hi),
-        }
+    fn select(m: BVec4A, a: Self, b: Self) -> Self {
+        Quad(Vec4::select(m, a.0, b.0))
     }
     #[inline(always)]
-    fn any(m: Mask2) -> bool {
-        (m.lo | m.hi).any()
+    fn any(m: BVec4A) -> bool {
+        m.any()
     }
     #[inline(always)]
-    fn halves(self) -> (Vec4, Vec4) {
-        (self.lo, self.hi)
+    fn sum(self) -> f32 {
+        self.0.element_sum()
+    }
+    #[cfg(test)]
+    fn to_vec(self) -> Vec<f32> {
+        self.0.to_array().to_vec()
     }
 }
 
 impl Lanes for Portable {
-    type F = Quad2;
+    const WIDTH: usize = 4;
+    type F = Quad;
 
     #[inline(always)]
-    fn splat(self, x: f32) -> Quad2 {
-        Quad2 {
-            lo: Vec4::splat(x),
-            hi: Vec4::splat(x),
-        }
+    fn splat(self, x: f32) -> Quad {
+        Quad(Vec4::splat(x))
     }
     #[inline(always)]
-    fn first(self, n: usize) -> Mask2 {
-        // Lane numbers compared with n (cheaper than building masks from eight bools).
-        const LO: Vec4 = Vec4::new(0.0, 1.0, 2.0, 3.0);
-        const HI: Vec4 = Vec4::new(4.0, 5.0, 6.0, 7.0);
-        let n = Vec4::splat(n as f32);
-        Mask2 {
-            lo: LO.cmplt(n),
-            hi: HI.cmplt(n),
-        }
+    fn first(self, n: usize) -> BVec4A {
+        // Lane numbers compared with n (cheaper than building a mask from four bools).
+        const LANE: Vec4 = Vec4::new(0.0, 1.0, 2.0, 3.0);
+        LANE.cmplt(Vec4::splat(n as f32))
     }
     #[inline(always)]
-    fn tail(self, c: &[u32], pad: u32) -> [u32; 8] {
-        let last = c.len().max(1) - 1;
-        // Branch-free: the tail's length varies from row to row.
-        std::array::from_fn(|k| if k <= last { c[k.min(last)] } else { pad })
-    }
-    #[inline(always)]
-    unsafe fn packed(self, packed: &[[f32; 4]], j: &[u32; 8]) -> [Quad2; 4] {
-        // SAFETY: the caller guarantees every index is in bounds.
-        let at = |l: usize| unsafe { *packed.get_unchecked(j[l] as usize) };
-        let quad = |k: usize| {
-            let r = [at(k), at(k + 1), at(k + 2), at(k + 3)];
-            let t = glam::Mat4::from_cols_array_2d(&r).transpose();
-            [t.x_axis, t.y_axis, t.z_axis, t.w_axis]
-        };
-        let (lo, hi) = (quad(0), quad(4));
-        std::array::from_fn(|f| Quad2 {
-            lo: lo[f],
-            hi: hi[f],
-        })
-    }
-    #[inline(always)]
-    unsafe fn positions(self, pos: &[Vec2], j: &[u32; 8]) -> [Quad2; 2] {
-        // SAFETY: the caller guarantees every index is in bounds.
-        let p: [Vec2; 8] = std::array::from_fn(|l| unsafe { *pos.get_unchecked(j[l] as usize) });
+    unsafe fn packed(self, packed: &[[f32; 4]], j: &[u32]) -> [Quad; 4] {
+        // SAFETY: the caller guarantees four indices, each in bounds.
+        let at = |l: usize| unsafe { *packed.get_unchecked(*j.get_unchecked(l) as usize) };
+        let t = glam::Mat4::from_cols_array_2d(&[at(0), at(1), at(2), at(3)]).transpose();
         [
-            Quad2 {
-                lo: Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x),
-                hi: Vec4::new(p[4].x, p[5].x, p[6].x, p[7].x),
-            },
-            Quad2 {
-                lo: Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y),
-                hi: Vec4::new(p[4].y, p[5].y, p[6].y, p[7].y),
-            },
+            Quad(t.x_axis),
+            Quad(t.y_axis),
+            Quad(t.z_axis),
+            Quad(t.w_axis),
         ]
     }
     #[inline(always)]
-    unsafe fn gather(self, values: &[f32], j: &[u32; 8]) -> Quad2 {
-        // SAFETY: the caller guarantees every index is in bounds.
-        let v: [f32; 8] = std::array::from_fn(|l| unsafe { *values.get_unchecked(j[l] as usize) });
-        Quad2 {
-            lo: Vec4::new(v[0], v[1], v[2], v[3]),
-            hi: Vec4::new(v[4], v[5], v[6], v[7]),
-        }
+    unsafe fn positions(self, pos: &[Vec2], j: &[u32]) -> [Quad; 2] {
+        // SAFETY: the caller guarantees four indices, each in bounds.
+        let p: [Vec2; 4] =
+            std::array::from_fn(|l| unsafe { *pos.get_unchecked(*j.get_unchecked(l) as usize) });
+        [
+            Quad(Vec4::new(p[0].x, p[1].x, p[2].x, p[3].x)),
+            Quad(Vec4::new(p[0].y, p[1].y, p[2].y, p[3].y)),
+        ]
+    }
+    #[inline(always)]
+    unsafe fn gather(self, values: &[f32], j: &[u32]) -> Quad {
+        // SAFETY: the caller guarantees four indices, each in bounds.
+        let v: [f32; 4] =
+            std::array::from_fn(|l| unsafe { *values.get_unchecked(*j.get_unchecked(l) as usize) });
+        Quad(Vec4::from_array(v))
     }
 }
 
@@ -286,7 +314,7 @@ mod avx2 {
 
     use glam::{Vec2, Vec4};
 
-    use super::{Lanes, F8};
+    use super::{Floats, Lanes};
 
     /// The AVX2 build. A value of this type exists only where the CPU has AVX2 (its only
     /// constructor is `unsafe` and says so), and so does every [`Avx8`], which only it
@@ -337,7 +365,7 @@ mod avx2 {
     avx_op!(Mul, mul, _mm256_mul_ps);
     avx_op!(Div, div, _mm256_div_ps);
 
-    impl F8 for Avx8 {
+    impl Floats for Avx8 {
         type M = AvxMask;
         #[inline(always)]
         fn sqrt(self) -> Self {
@@ -372,13 +400,22 @@ mod avx2 {
             unsafe { _mm256_movemask_ps(m.0) != 0 }
         }
         #[inline(always)]
-        fn halves(self) -> (Vec4, Vec4) {
-            unsafe {
+        fn sum(self) -> f32 {
+            // SAFETY: as above.
+            let (lo, hi) = unsafe {
                 (
                     Vec4::from(_mm256_castps256_ps128(self.0)),
                     Vec4::from(_mm256_extractf128_ps::<1>(self.0)),
                 )
-            }
+            };
+            (lo + hi).element_sum()
+        }
+        #[cfg(test)]
+        fn to_vec(self) -> Vec<f32> {
+            let mut out = [0.0f32; 8];
+            // SAFETY: as above; `out` is 32 writable bytes.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+            out.to_vec()
         }
     }
 
@@ -390,6 +427,7 @@ mod avx2 {
     }
 
     impl Lanes for Avx2 {
+        const WIDTH: usize = 8;
         type F = Avx8;
 
         #[inline(always)]
@@ -416,15 +454,11 @@ mod avx2 {
             unsafe { AvxMask(_mm256_loadu_ps(FIRST[n.min(8)].as_ptr().cast())) }
         }
         #[inline(always)]
-        fn tail(self, c: &[u32], pad: u32) -> [u32; 8] {
-            super::Portable.tail(c, pad)
-        }
-        #[inline(always)]
-        unsafe fn packed(self, packed: &[[f32; 4]], j: &[u32; 8]) -> [Avx8; 4] {
+        unsafe fn packed(self, packed: &[[f32; 4]], j: &[u32]) -> [Avx8; 4] {
             let row = |l: usize| {
                 // SAFETY: the caller guarantees the index is in bounds, so the 16 bytes are
                 // readable; AVX2 present.
-                unsafe { _mm_loadu_ps(packed.get_unchecked(j[l] as usize).as_ptr()) }
+                unsafe { _mm_loadu_ps(packed.get_unchecked(*j.get_unchecked(l) as usize).as_ptr()) }
             };
             unsafe {
                 // Rows (l, l + 4) side by side, then a 4×4 transpose within each half.
@@ -456,12 +490,12 @@ mod avx2 {
             }
         }
         #[inline(always)]
-        unsafe fn positions(self, pos: &[Vec2], j: &[u32; 8]) -> [Avx8; 2] {
+        unsafe fn positions(self, pos: &[Vec2], j: &[u32]) -> [Avx8; 2] {
             let p = |l: usize| {
                 // SAFETY: the caller guarantees the index is in bounds; AVX2 present.
                 // (x, y, 0, 0) as one 8-byte load.
                 unsafe {
-                    let q: *const Vec2 = pos.get_unchecked(j[l] as usize);
+                    let q: *const Vec2 = pos.get_unchecked(*j.get_unchecked(l) as usize);
                     // An unaligned 8-byte load (`Vec2` is only 4-byte aligned).
                     _mm_castsi128_ps(_mm_loadl_epi64(q.cast()))
                 }
@@ -476,11 +510,12 @@ mod avx2 {
             }
         }
         #[inline(always)]
-        unsafe fn gather(self, values: &[f32], j: &[u32; 8]) -> Avx8 {
+        unsafe fn gather(self, values: &[f32], j: &[u32]) -> Avx8 {
             // Scalar loads: faster here than `vgatherdps` (measured 30% slower on the step).
             // SAFETY: the caller guarantees every index is in bounds.
-            let v: [f32; 8] =
-                std::array::from_fn(|l| unsafe { *values.get_unchecked(j[l] as usize) });
+            let v: [f32; 8] = std::array::from_fn(|l| unsafe {
+                *values.get_unchecked(*j.get_unchecked(l) as usize)
+            });
             // SAFETY: AVX2 present; `v` is 32 readable bytes.
             Avx8(unsafe { _mm256_loadu_ps(v.as_ptr()) })
         }
@@ -491,17 +526,9 @@ mod avx2 {
 mod tests {
     use super::*;
 
-    fn lanes<L: Lanes>(x: L::F) -> [f32; 8] {
-        let (lo, hi) = x.halves();
-        let mut out = [0.0; 8];
-        out[..4].copy_from_slice(&lo.to_array());
-        out[4..].copy_from_slice(&hi.to_array());
-        out
-    }
-
     /// Every op on a set of awkward values (zeros of both signs, NaN, ∞, denormals), and the
-    /// gathers; returns the bits of every lane.
-    fn exercise<L: Lanes>(l: L) -> Vec<u32> {
+    /// gathers, for the `L::WIDTH` lanes of `j`; returns the bits of every lane.
+    fn exercise<L: Lanes>(l: L, j: &[u32]) -> Vec<Vec<u32>> {
         let vals = [
             0.0f32,
             -0.0,
@@ -516,16 +543,12 @@ mod tests {
             .map(|k| std::array::from_fn(|f| vals[(k + f) % 8] * (f as f32 + 0.5)))
             .collect();
         let pos: Vec<Vec2> = (0..8).map(|k| Vec2::new(vals[k], vals[7 - k])).collect();
-        let j = [3u32, 0, 7, 7, 1, 6, 2, 5];
         let mut out = Vec::new();
-        // SAFETY: every index is below 8, the length of each array.
-        let [a, b, c, d] = unsafe { l.packed(&packed, &j) };
-        let [px, py] = unsafe { l.positions(&pos, &j) };
-        let g = unsafe { l.gather(&vals, &j) };
-        for n in 1..8 {
-            out.extend(l.tail(&j[..n], 99));
-        }
-        let mut push = |x: L::F| out.extend(lanes::<L>(x).map(f32::to_bits));
+        // SAFETY: every index is below 8, the length of each array, and `j` has WIDTH.
+        let [a, b, c, d] = unsafe { l.packed(&packed, j) };
+        let [px, py] = unsafe { l.positions(&pos, j) };
+        let g = unsafe { l.gather(&vals, j) };
+        let mut push = |x: L::F| out.push(x.to_vec().into_iter().map(f32::to_bits).collect());
         for x in [a, b, c, d, px, py, g] {
             push(x);
         }
@@ -541,8 +564,6 @@ mod tests {
             let zero = l.splat(0.0);
             push(L::F::select(x.lt(y), one, zero));
             push(L::F::select(x.le(y) & y.gt(x), x, y));
-            push(L::F::select(l.first(5), x, y));
-            push(l.splat(x.sum()));
             push(l.splat(f32::from(L::F::any(x.gt(y)) as u8)));
         }
         out
@@ -550,35 +571,49 @@ mod tests {
 
     #[test]
     fn builds_agree_bit_for_bit() {
-        let portable = exercise(Portable);
+        let j = [3u32, 0, 7, 7, 1, 6, 2, 5];
+        // The portable build on each half, lane by lane beside the eight-lane build.
+        let lo = exercise(Portable, &j[..4]);
+        let hi = exercise(Portable, &j[4..]);
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 checked just above.
-            let avx = unsafe { exercise(Avx2::new_unchecked()) };
-            assert_eq!(portable, avx);
+            let avx = unsafe { exercise(Avx2::new_unchecked(), &j) };
+            assert_eq!(avx.len(), lo.len());
+            for (k, v) in avx.iter().enumerate() {
+                // The `any` row is one flag per register: the halves' flags or-ed.
+                if v.iter().all(|&b| b == v[0])
+                    && lo[k].iter().chain(&hi[k]).any(|&b| b != lo[k][0])
+                {
+                    let either = lo[k][0] == 1.0f32.to_bits() || hi[k][0] == 1.0f32.to_bits();
+                    assert_eq!(v[0] == 1.0f32.to_bits(), either, "op {k}");
+                    continue;
+                }
+                let halves: Vec<u32> = lo[k].iter().chain(&hi[k]).copied().collect();
+                assert_eq!(*v, halves, "op {k}");
+            }
         }
         // The portable build against scalar arithmetic, lane by lane, for the plain ops.
-        let vals = [0.5f32, -2.0, 3.0, 1e-3, -0.0, 7.0, 9.5, -4.25];
-        let x = Quad2 {
-            lo: Vec4::from_slice(&vals[..4]),
-            hi: Vec4::from_slice(&vals[4..]),
-        };
+        let vals = [0.5f32, -2.0, 3.0, 1e-3];
+        let x = Quad(Vec4::from_array(vals));
         let y = Portable.splat(0.75);
-        let got = lanes::<Portable>(x / y - x * y);
+        let got = (x / y - x * y).to_vec();
         for (l, v) in vals.iter().enumerate() {
             assert_eq!(got[l].to_bits(), (v / 0.75 - v * 0.75).to_bits());
         }
     }
 
-    fn first_lanes<L: Lanes>(l: L, n: usize) -> [f32; 8] {
-        lanes::<L>(L::F::select(l.first(n), l.splat(1.0), l.splat(0.0)))
+    fn first_lanes<L: Lanes>(l: L, n: usize) -> Vec<f32> {
+        L::F::select(l.first(n), l.splat(1.0), l.splat(0.0)).to_vec()
     }
 
     #[test]
     fn first_sets_the_lanes_below_n() {
         for n in 0..=8 {
-            let want: [f32; 8] = std::array::from_fn(|l| if l < n { 1.0 } else { 0.0 });
-            assert_eq!(first_lanes(Portable, n), want, "n = {n}");
+            let want: Vec<f32> = (0..8).map(|l| if l < n { 1.0 } else { 0.0 }).collect();
+            if n <= 4 {
+                assert_eq!(first_lanes(Portable, n), want[..4], "n = {n}");
+            }
             #[cfg(target_arch = "x86_64")]
             if std::arch::is_x86_feature_detected!("avx2") {
                 // SAFETY: AVX2 checked just above.
@@ -591,11 +626,100 @@ mod tests {
     #[test]
     fn octets_pad_the_last_with_the_particle() {
         let row: Vec<u32> = (10..29).collect();
-        let o: Vec<Octet> = octets(Portable, &row, 3).collect();
+        let o: Vec<Octet> = octets(&row, 3).collect();
         assert_eq!(o.len(), 3);
         assert_eq!(o[2].len, 3);
         assert_eq!(o[2].j, [26, 27, 28, 3, 3, 3, 3, 3]);
         assert_eq!(o[0].j, [10, 11, 12, 13, 14, 15, 16, 17]);
-        assert_eq!(octets(Portable, &[], 0).count(), 0);
+        assert_eq!(octets(&[], 0).count(), 0);
+    }
+
+    /// A pair loop shaped like the real ones: a kernel weight that is zero outside a radius
+    /// and on the padding, accumulated with a signed direction, and the scalar path for
+    /// lanes where a value is below a threshold.
+    struct Test<'a, F> {
+        values: &'a [f32],
+        me: F,
+    }
+
+    impl<L: Lanes> PairBody<L, 2> for Test<'_, L::F> {
+        unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 2]) -> Option<[L::F; 2]> {
+            // SAFETY: the caller's guarantee.
+            let v = unsafe { l.gather(self.values, j) };
+            let d = v - self.me;
+            let inside = d.lt(l.splat(1.0)) & d.gt(l.splat(-1.0)) & l.first(len);
+            if L::F::any(v.lt(l.splat(-5.0)) & l.first(len)) {
+                return None;
+            }
+            let w = L::F::select(inside, l.splat(1.0) - d * d, l.splat(0.0));
+            Some([acc[0] - w * d, acc[1] + w])
+        }
+    }
+
+    fn sums<L: Lanes>(l: L, values: &[f32], row: &[u32], i: usize) -> ([u32; 2], Vec<u32>) {
+        let body = Test {
+            values,
+            me: l.splat(values[i]),
+        };
+        let mut scalar = Vec::new();
+        // SAFETY: every index in `row`, and `i`, is below `values.len()`.
+        let s = unsafe { row_sums(l, row, i, &body, |j| scalar.push(j)) };
+        (s.map(f32::to_bits), scalar)
+    }
+
+    #[test]
+    fn row_sums_agree_on_both_builds_at_every_length() {
+        let values: Vec<f32> = (0..64)
+            .map(|k| match k % 13 {
+                0 => -0.0,
+                5 => -9.0,
+                _ => ((k * 37 % 29) as f32 - 14.0) * 0.07,
+            })
+            .collect();
+        let i = 1;
+        for len in 0..=26 {
+            // Rows with and without a value that takes the scalar path.
+            for start in [2, 6] {
+                let row: Vec<u32> = (start..start + len as u32).collect();
+                let portable = sums(Portable, &values, &row, i);
+                // The padding lanes are exact no-ops: the eight-lane sums without skipping
+                // a quad, written out.
+                let mut want = [Vec4::ZERO; 4];
+                let mut scalar = Vec::new();
+                for o in octets(&row, i) {
+                    let mut acc = want;
+                    let mut ok = true;
+                    for h in 0..2 {
+                        let body = Test {
+                            values: &values,
+                            me: Portable.splat(values[i]),
+                        };
+                        let n = o.len.saturating_sub(4 * h).min(4);
+                        let a = [Quad(acc[2 * h]), Quad(acc[2 * h + 1])];
+                        // SAFETY: the row's indices and `i` are below 64.
+                        match unsafe { body.lanes(Portable, &o.j[4 * h..], n, a) } {
+                            Some([x, y]) => (acc[2 * h], acc[2 * h + 1]) = (x.0, y.0),
+                            None => ok = false,
+                        }
+                    }
+                    if ok {
+                        want = acc;
+                    } else {
+                        scalar.extend_from_slice(&o.j[..o.len]);
+                    }
+                }
+                let want = [
+                    (want[0] + want[2]).element_sum().to_bits(),
+                    (want[1] + want[3]).element_sum().to_bits(),
+                ];
+                assert_eq!(portable, (want, scalar.clone()), "len {len}, start {start}");
+                #[cfg(target_arch = "x86_64")]
+                if std::arch::is_x86_feature_detected!("avx2") {
+                    // SAFETY: AVX2 checked just above.
+                    let avx = sums(unsafe { Avx2::new_unchecked() }, &values, &row, i);
+                    assert_eq!(avx, portable, "len {len}, start {start}");
+                }
+            }
+        }
     }
 }

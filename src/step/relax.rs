@@ -2,7 +2,7 @@ use glam::Vec2;
 
 use super::{pair_terms, COINCIDENT_EPS2};
 use crate::exec;
-use crate::lanes::{octets, Lanes, Portable, F8};
+use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
 use crate::particles::Particles;
@@ -181,9 +181,9 @@ struct KernelSums {
     count: f32,
 }
 
-/// Kernel sums of particle `i`: eight neighbours at a time in SIMD lanes (the last octet
-/// padded, see [`octets`]). The lane order is fixed by the row, so results stay identical on
-/// any thread count.
+/// Kernel sums of particle `i`: eight (or four) neighbours at a time in SIMD lanes (the
+/// last octet padded, see [`octets`](crate::lanes::octets)). The lane order is fixed by the
+/// row, so results stay identical on any thread count.
 #[inline(always)]
 fn kernel_sums<L: Lanes>(
     l: L,
@@ -193,33 +193,66 @@ fn kernel_sums<L: Lanes>(
     h2: f32,
     inv_h: f32,
 ) -> KernelSums {
-    let xi = pos[i];
-    let (zero, one) = (l.splat(0.0), l.splat(1.0));
-    let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
-    let (h2v, inv_hv) = (l.splat(h2), l.splat(inv_h));
-    let (mut rho, mut near, mut sum_a, mut sum_a4, mut count) = (zero, zero, zero, zero, zero);
     debug_assert_eq!(neighbors.len(), pos.len());
-    for o in octets(l, neighbors.of(i), i) {
-        // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
-        // both callers check that `pos` is at least that long.
-        let [xj, yj] = unsafe { l.positions(pos, &o.j) };
+    let xi = pos[i];
+    let body = DensityLanes {
+        pos,
+        zero: l.splat(0.0),
+        one: l.splat(1.0),
+        h2: l.splat(h2),
+        inv_h: l.splat(inv_h),
+        xi: [l.splat(xi.x), l.splat(xi.y)],
+    };
+    // SAFETY: row indices are below `neighbors.len()`, as is `i`; both callers check that
+    // `pos` is at least that long. The body never declines an octet.
+    let [rho, near, sum_a, sum_a4, count] =
+        unsafe { row_sums(l, neighbors.of(i), i, &body, |_| {}) };
+    KernelSums {
+        rho,
+        near,
+        sum_a,
+        sum_a4,
+        count,
+    }
+}
+
+/// The terms of [`KernelSums`] in SIMD lanes, as `[ρ, ρⁿ, Σa, Σa⁴, count]`.
+struct DensityLanes<'a, F> {
+    pos: &'a [Vec2],
+    zero: F,
+    one: F,
+    h2: F,
+    inv_h: F,
+    /// Particle `i`'s position.
+    xi: [F; 2],
+}
+
+impl<L: Lanes> PairBody<L, 5> for DensityLanes<'_, L::F> {
+    #[inline(always)]
+    unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 5]) -> Option<[L::F; 5]> {
+        let Self {
+            pos,
+            zero,
+            one,
+            h2,
+            inv_h,
+            xi: [xs, ys],
+        } = *self;
+        // SAFETY: the caller's guarantee.
+        let [xj, yj] = unsafe { l.positions(pos, j) };
         let (dx, dy) = (xj - xs, yj - ys);
         let r2 = dx * dx + dy * dy;
-        let inside = r2.lt(h2v) & l.first(o.len);
-        let a = L::F::select(inside, one - r2.sqrt() * inv_hv, zero);
+        let inside = r2.lt(h2) & l.first(len);
+        let a = L::F::select(inside, one - r2.sqrt() * inv_h, zero);
         let a2 = a * a;
-        rho = rho + a2;
-        near = near + a2 * a;
-        sum_a = sum_a + a;
-        sum_a4 = sum_a4 + a2 * a2;
-        count = count + L::F::select(inside, one, zero);
-    }
-    KernelSums {
-        rho: rho.sum(),
-        near: near.sum(),
-        sum_a: sum_a.sum(),
-        sum_a4: sum_a4.sum(),
-        count: count.sum(),
+        let [rho, near, sum_a, sum_a4, count] = acc;
+        Some([
+            rho + a2,
+            near + a2 * a,
+            sum_a + a,
+            sum_a4 + a2 * a2,
+            count + L::F::select(inside, one, zero),
+        ])
     }
 }
 
@@ -550,42 +583,26 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
                 Vec2::ZERO
             }
         };
-        // Eight neighbours at a time in SIMD lanes (same per-pair arithmetic as `pair`):
-        // each neighbour's position and pressures are one 16-byte load, transposed into
-        // lanes. Lanes outside `h` (and the padding of the last octet) get `r = h`, so
-        // nothing divides by zero, and add exact zeros. An octet with a coincident pair
-        // takes the scalar path for its safe direction.
-        let l = lanes;
-        let (zero, one) = (l.splat(0.0), l.splat(1.0));
-        let (h2v, inv_hv, coincident) =
-            (l.splat(h2), l.splat(inv_h), l.splat(h2 * COINCIDENT_EPS2));
-        let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
-        let (pis, pnis, limis) = (l.splat(p_i), l.splat(pn_i), l.splat(lim_i));
-        let (mut sx, mut sy) = (zero, zero);
+        // Eight (or four) neighbours at a time in SIMD lanes, see `DisplaceLanes`.
         let mut dx = Vec2::ZERO;
-        for o in octets(l, neighbors.of(i), i) {
-            // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
-            // `Jacobi::run` checked that `packed` and `limit` are at least that long.
-            let [xj, yj, p_j, pn_j] = unsafe { l.packed(packed, &o.j) };
-            let (ddx, ddy) = (xj - xs, yj - ys);
-            let r2 = ddx * ddx + ddy * ddy;
-            let inside = r2.lt(h2v) & l.first(o.len);
-            if L::F::any(r2.le(coincident) & inside) {
-                for &j in &o.j[..o.len] {
-                    dx += pair(j as usize);
-                }
-                continue;
-            }
-            // SAFETY: as for `packed`.
-            let limj = unsafe { l.gather(limit, &o.j) };
-            let r = L::F::select(inside, r2, h2v).sqrt();
-            let a = L::F::select(inside, one - r * inv_hv, zero);
-            let m = a * ((pis + p_j) + (pnis + pn_j) * a) * limis.min(limj);
-            let inv_r = one / r;
-            sx = sx - m * (ddx * inv_r);
-            sy = sy - m * (ddy * inv_r);
-        }
-        dx += Vec2::new(sx.sum(), sy.sum());
+        let l = lanes;
+        let body = DisplaceLanes {
+            packed,
+            limit,
+            zero: l.splat(0.0),
+            one: l.splat(1.0),
+            h2: l.splat(h2),
+            inv_h: l.splat(inv_h),
+            coincident: l.splat(h2 * COINCIDENT_EPS2),
+            xi: [l.splat(xi.x), l.splat(xi.y)],
+            pressures: [l.splat(p_i), l.splat(pn_i)],
+            limit_i: l.splat(lim_i),
+        };
+        // SAFETY: row indices are below `neighbors.len()`, as is `i`; `Jacobi::run` checked
+        // that `packed` and `limit` are at least that long.
+        let [sx, sy] =
+            unsafe { row_sums(l, neighbors.of(i), i, &body, |j| dx += pair(j as usize)) };
+        dx += Vec2::new(sx, sy);
         if let Some(b) = sample_of(i) {
             // The virtual particles of the solid, with the mirrored pressure.
             // The mirrored pair term, tension included: the bulk of a Clavet liquid at
@@ -603,6 +620,60 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
         } else {
             (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
         }
+    }
+}
+
+/// The pair terms of [`DisplacePass`] in SIMD lanes (the same per-pair arithmetic as its
+/// scalar `pair`), as `[Σ −m·r̂ₓ, Σ −m·r̂ᵧ]`: each neighbour's position and pressures are
+/// one 16-byte load, transposed into lanes. Lanes outside `h` (and the padding) get
+/// `r = h`, so nothing divides by zero, and add exact zeros. An octet with a coincident
+/// pair takes the scalar path, for its safe direction.
+struct DisplaceLanes<'a, F> {
+    packed: &'a [[f32; 4]],
+    limit: &'a [f32],
+    zero: F,
+    one: F,
+    h2: F,
+    inv_h: F,
+    /// `h²·COINCIDENT_EPS2`.
+    coincident: F,
+    /// Particle `i`'s position, its pressure and near-pressure, and its limiter.
+    xi: [F; 2],
+    pressures: [F; 2],
+    limit_i: F,
+}
+
+impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
+    #[inline(always)]
+    unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 2]) -> Option<[L::F; 2]> {
+        let Self {
+            packed,
+            limit,
+            zero,
+            one,
+            h2,
+            inv_h,
+            coincident,
+            xi: [xs, ys],
+            pressures: [pis, pnis],
+            limit_i,
+        } = *self;
+        // SAFETY: the caller's guarantee.
+        let [xj, yj, p_j, pn_j] = unsafe { l.packed(packed, j) };
+        let (ddx, ddy) = (xj - xs, yj - ys);
+        let r2 = ddx * ddx + ddy * ddy;
+        let inside = r2.lt(h2) & l.first(len);
+        if L::F::any(r2.le(coincident) & inside) {
+            return None;
+        }
+        // SAFETY: as for `packed`.
+        let limj = unsafe { l.gather(limit, j) };
+        let r = L::F::select(inside, r2, h2).sqrt();
+        let a = L::F::select(inside, one - r * inv_h, zero);
+        let m = a * ((pis + p_j) + (pnis + pn_j) * a) * limit_i.min(limj);
+        let inv_r = one / r;
+        let [sx, sy] = acc;
+        Some([sx - m * (ddx * inv_r), sy - m * (ddy * inv_r)])
     }
 }
 

@@ -2,7 +2,7 @@ use glam::Vec2;
 
 use super::{pair_terms, RelaxCoeffs, COINCIDENT_EPS2};
 use crate::exec;
-use crate::lanes::{octets, Lanes, F8};
+use crate::lanes::{row_sums, Floats, Lanes, PairBody};
 use crate::neighbors::Neighbors;
 
 /// Viscosity impulses (Clavet et al. 2005, §5.3, Algorithm 5), in gather form.
@@ -100,49 +100,32 @@ impl exec::Kernel for Viscosity<'_> {
                 (Vec2::ZERO, 0.0)
             }
         };
-        // Eight neighbours at a time in SIMD lanes (the same per-pair arithmetic as
-        // `pair`). Lanes outside `h` (and the padding of the last octet) get `r = h` and
-        // `u = 0`, so nothing divides by zero or overflows (a stale entry far away with a
-        // large relative velocity would square to ∞), and add exact zeros. An octet with a
-        // coincident pair takes the scalar path for its safe direction.
-        let l = lanes;
-        let (zero, one) = (l.splat(0.0), l.splat(1.0));
-        let (h2v, inv_hv) = (l.splat(h2), l.splat(inv_h));
-        let coincident = l.splat(h2 * COINCIDENT_EPS2);
-        let (sigmav, betav) = (l.splat(sigma), l.splat(beta));
-        let (xs, ys) = (l.splat(xi.x), l.splat(xi.y));
-        let (vxs, vys) = (l.splat(vi.x), l.splat(vi.y));
-        let (mut sx, mut sy, mut sg) = (zero, zero, zero);
+        // Eight (or four) neighbours at a time in SIMD lanes, see `ViscosityLanes`.
         let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
-        for o in octets(l, neighbors.of(i), i) {
-            // SAFETY: row indices are below `neighbors.len()`, and the padding is `i`, a row;
-            // `apply_viscosity` checked that `packed` (as long as `pos`) is at least as long.
-            let [xj, yj, vxj, vyj] = unsafe { l.packed(packed, &o.j) };
-            let (dx, dy) = (xj - xs, yj - ys);
-            let r2 = dx * dx + dy * dy;
-            let inside = r2.lt(h2v) & l.first(o.len);
-            if L::F::any(r2.le(coincident) & inside) {
-                for &j in &o.j[..o.len] {
-                    let (d, g) = pair(j as usize);
-                    dv += d;
-                    gain += g;
-                }
-                continue;
-            }
-            let r = L::F::select(inside, r2, h2v).sqrt();
-            let inv_r = one / r;
-            let (rx, ry) = (dx * inv_r, dy * inv_r);
-            let (wx, wy) = (vxs - vxj, vys - vyj);
-            let u_raw = wx * rx + wy * ry;
-            let u = L::F::select(inside, u_raw.max(zero), zero);
-            let a = L::F::select(inside, one - r * inv_hv, zero);
-            let m = a * (sigmav * u + betav * u * u);
-            sx = sx - m * rx;
-            sy = sy - m * ry;
-            sg = sg + L::F::select(u_raw.gt(zero), a * (sigmav + betav * u), zero);
-        }
-        dv += Vec2::new(sx.sum(), sy.sum());
-        gain += sg.sum();
+        let l = lanes;
+        let body = ViscosityLanes {
+            packed,
+            zero: l.splat(0.0),
+            one: l.splat(1.0),
+            h2: l.splat(h2),
+            inv_h: l.splat(inv_h),
+            coincident: l.splat(h2 * COINCIDENT_EPS2),
+            sigma: l.splat(sigma),
+            beta: l.splat(beta),
+            xi: [l.splat(xi.x), l.splat(xi.y)],
+            vi: [l.splat(vi.x), l.splat(vi.y)],
+        };
+        // SAFETY: row indices are below `neighbors.len()`, as is `i`; `apply_viscosity`
+        // checked that `packed` (as long as `pos`) is at least as long.
+        let [sx, sy, sg] = unsafe {
+            row_sums(l, neighbors.of(i), i, &body, |j| {
+                let (d, g) = pair(j as usize);
+                dv += d;
+                gain += g;
+            })
+        };
+        dv += Vec2::new(sx, sy);
+        gain += sg;
         // Stability limiter (ours): `Δt·Σ(1−q)(σ + βu)` is the fraction of the approach
         // speeds the impulses remove; above 1 the explicit impulses would overshoot and
         // reverse them, so the change is scaled back to at most that.
@@ -150,5 +133,65 @@ impl exec::Kernel for Viscosity<'_> {
         // the common path (the result is the same either way).
         let g = dt * gain;
         vi + (if g > 1.0 { half_dt / g } else { half_dt }) * dv
+    }
+}
+
+/// The pair terms of [`Viscosity`] in SIMD lanes (the same per-pair arithmetic as its scalar
+/// `pair`), summed as `[Σ −m·r̂ₓ, Σ −m·r̂ᵧ, Σ gain]`. Lanes outside `h` (and the padding)
+/// get `r = h` and `u = 0`, so nothing divides by zero or overflows (a stale entry far away
+/// with a large relative velocity would square to ∞), and add exact zeros. An octet with a
+/// coincident pair takes the scalar path, for its safe direction.
+struct ViscosityLanes<'a, F> {
+    packed: &'a [[f32; 4]],
+    zero: F,
+    one: F,
+    h2: F,
+    inv_h: F,
+    /// `h²·COINCIDENT_EPS2`.
+    coincident: F,
+    sigma: F,
+    beta: F,
+    /// Particle `i`'s position and velocity.
+    xi: [F; 2],
+    vi: [F; 2],
+}
+
+impl<L: Lanes> PairBody<L, 3> for ViscosityLanes<'_, L::F> {
+    #[inline(always)]
+    unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 3]) -> Option<[L::F; 3]> {
+        let Self {
+            packed,
+            zero,
+            one,
+            h2,
+            inv_h,
+            coincident,
+            sigma,
+            beta,
+            xi: [xs, ys],
+            vi: [vxs, vys],
+        } = *self;
+        // SAFETY: the caller's guarantee.
+        let [xj, yj, vxj, vyj] = unsafe { l.packed(packed, j) };
+        let (dx, dy) = (xj - xs, yj - ys);
+        let r2 = dx * dx + dy * dy;
+        let inside = r2.lt(h2) & l.first(len);
+        if L::F::any(r2.le(coincident) & inside) {
+            return None;
+        }
+        let r = L::F::select(inside, r2, h2).sqrt();
+        let inv_r = one / r;
+        let (rx, ry) = (dx * inv_r, dy * inv_r);
+        let (wx, wy) = (vxs - vxj, vys - vyj);
+        let u_raw = wx * rx + wy * ry;
+        let u = L::F::select(inside, u_raw.max(zero), zero);
+        let a = L::F::select(inside, one - r * inv_h, zero);
+        let m = a * (sigma * u + beta * u * u);
+        let [sx, sy, sg] = acc;
+        Some([
+            sx - m * rx,
+            sy - m * ry,
+            sg + L::F::select(u_raw.gt(zero), a * (sigma + beta * u), zero),
+        ])
     }
 }
