@@ -166,7 +166,7 @@ where
 /// registers and its three-operand and blend instructions.
 pub(crate) trait Kernel: Sync {
     type Out: Send;
-    /// The output of particle `i`, with eight-lane arithmetic from `lanes`.
+    /// The output of particle `i`, with SIMD arithmetic from `lanes` (eight or four lanes).
     /// Implementations mark this `#[inline(always)]`, so that it is compiled into each
     /// chunk loop.
     fn run<L: Lanes>(&self, lanes: L, i: usize) -> Self::Out;

@@ -16,9 +16,11 @@
 //!
 //! The four-lane build takes each octet as two quads, summed into two sets of accumulators
 //! (the low and high halves of the eight-lane ones), and skips a quad that is all padding.
-//! That changes no bit: a padded lane adds or subtracts a zero (of either sign), and an
-//! accumulator that starts at `+0` and is only added to or subtracted from is never `−0`
-//! (exact cancellation rounds to `+0`), so a zero leaves it as it is. The rows' sums are
+//! That changes no bit: a padded lane adds or subtracts a zero (of either sign; a finite
+//! zero, since a particle's pair terms with itself are finite within the validated
+//! parameters and [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE)), and an accumulator
+//! that starts at `+0` and is only added to or subtracted from is never `−0` (exact
+//! cancellation rounds to `+0`), so a zero leaves it as it is. The rows' sums are
 //! those of the eight-lane build (`row_sums_agree_on_both_builds_at_every_length`).
 
 use std::ops::{Add, BitAnd, Div, Mul, Sub};
@@ -115,14 +117,18 @@ pub(crate) fn octets(row: &[u32], i: usize) -> impl Iterator<Item = Octet> + '_ 
 /// The arithmetic of a pair loop on one register of neighbours, summed into `K` lane
 /// accumulators; [`row_sums`] runs it over a row. A body holds its particle's values
 /// already splatted into lanes of `L` (made once per row, not once per octet).
+///
+/// For the two builds to agree bit for bit (see the module docs), a body must only add to
+/// or subtract from its accumulators, give each lane at or beyond `len` an exact (finite)
+/// zero, and decide to decline from the first `len` lanes only.
 pub(crate) trait PairBody<L: Lanes, const K: usize> {
     /// Adds the pair terms of the neighbours `j[..L::WIDTH]`, of which the first `len` are
     /// real (the rest are the particle itself), to `acc`; `None` where these lanes need the
     /// scalar path instead (a coincident pair).
     ///
     /// # Safety
-    /// Every index in `j[..L::WIDTH]` must be below the length of the arrays the body
-    /// gathers from.
+    /// `j` must hold at least `L::WIDTH` indices, and each of the first `L::WIDTH` must be
+    /// below the length of the arrays the body gathers from.
     unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; K]) -> Option<[L::F; K]>;
 }
 
@@ -158,6 +164,7 @@ pub(crate) unsafe fn row_sums<L: Lanes, B: PairBody<L, K>, const K: usize>(
         return out;
     }
     // Four lanes: each octet as two quads, into the low and high accumulators.
+    assert_eq!(L::WIDTH, 4, "lanes are eight or four wide");
     let (mut lo, mut hi) = ([zero; K], [zero; K]);
     for o in octets(row, i) {
         // SAFETY: as above; each quad is four indices of the octet.
@@ -527,8 +534,9 @@ mod tests {
     use super::*;
 
     /// Every op on a set of awkward values (zeros of both signs, NaN, ∞, denormals), and the
-    /// gathers, for the `L::WIDTH` lanes of `j`; returns the bits of every lane.
-    fn exercise<L: Lanes>(l: L, j: &[u32]) -> Vec<Vec<u32>> {
+    /// gathers, for the `L::WIDTH` lanes of `j`: the bits of every lane of every result, and
+    /// the `any` flags (one per register).
+    fn exercise<L: Lanes>(l: L, j: &[u32]) -> (Vec<Vec<u32>>, Vec<bool>) {
         let vals = [
             0.0f32,
             -0.0,
@@ -543,7 +551,7 @@ mod tests {
             .map(|k| std::array::from_fn(|f| vals[(k + f) % 8] * (f as f32 + 0.5)))
             .collect();
         let pos: Vec<Vec2> = (0..8).map(|k| Vec2::new(vals[k], vals[7 - k])).collect();
-        let mut out = Vec::new();
+        let (mut out, mut flags) = (Vec::new(), Vec::new());
         // SAFETY: every index is below 8, the length of each array, and `j` has WIDTH.
         let [a, b, c, d] = unsafe { l.packed(&packed, j) };
         let [px, py] = unsafe { l.positions(&pos, j) };
@@ -564,34 +572,31 @@ mod tests {
             let zero = l.splat(0.0);
             push(L::F::select(x.lt(y), one, zero));
             push(L::F::select(x.le(y) & y.gt(x), x, y));
-            push(l.splat(f32::from(L::F::any(x.gt(y)) as u8)));
+            flags.push(L::F::any(x.gt(y)));
+            flags.push(L::F::any(x.lt(y) & y.lt(x)));
         }
-        out
+        (out, flags)
     }
 
     #[test]
     fn builds_agree_bit_for_bit() {
         let j = [3u32, 0, 7, 7, 1, 6, 2, 5];
         // The portable build on each half, lane by lane beside the eight-lane build.
-        let lo = exercise(Portable, &j[..4]);
-        let hi = exercise(Portable, &j[4..]);
+        let (lo, lo_any) = exercise(Portable, &j[..4]);
+        let (hi, hi_any) = exercise(Portable, &j[4..]);
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 checked just above.
-            let avx = unsafe { exercise(Avx2::new_unchecked(), &j) };
+            let (avx, avx_any) = unsafe { exercise(Avx2::new_unchecked(), &j) };
             assert_eq!(avx.len(), lo.len());
             for (k, v) in avx.iter().enumerate() {
-                // The `any` row is one flag per register: the halves' flags or-ed.
-                if v.iter().all(|&b| b == v[0])
-                    && lo[k].iter().chain(&hi[k]).any(|&b| b != lo[k][0])
-                {
-                    let either = lo[k][0] == 1.0f32.to_bits() || hi[k][0] == 1.0f32.to_bits();
-                    assert_eq!(v[0] == 1.0f32.to_bits(), either, "op {k}");
-                    continue;
-                }
                 let halves: Vec<u32> = lo[k].iter().chain(&hi[k]).copied().collect();
                 assert_eq!(*v, halves, "op {k}");
             }
+            // One flag per register: the eight-lane one is the halves' flags or-ed.
+            let either: Vec<bool> = lo_any.iter().zip(&hi_any).map(|(a, b)| a | b).collect();
+            assert_eq!(avx_any, either);
+            assert!(either.contains(&true) && either.contains(&false));
         }
         // The portable build against scalar arithmetic, lane by lane, for the plain ops.
         let vals = [0.5f32, -2.0, 3.0, 1e-3];
@@ -600,6 +605,45 @@ mod tests {
         let got = (x / y - x * y).to_vec();
         for (l, v) in vals.iter().enumerate() {
             assert_eq!(got[l].to_bits(), (v / 0.75 - v * 0.75).to_bits());
+        }
+    }
+
+    #[test]
+    fn sums_agree_on_awkward_values() {
+        let awkward = [0.0f32, -0.0, 1e-40, -1e-40, 3.0e38, -3.0e38, 1.0, f32::NAN];
+        let idx: Vec<u32> = (0..8).collect();
+        let mut rng = 0x2545_f491u32;
+        for _ in 0..500 {
+            let v: Vec<f32> = (0..8)
+                .map(|_| {
+                    rng ^= rng << 13;
+                    rng ^= rng >> 17;
+                    rng ^= rng << 5;
+                    // Mostly the awkward set (NaN rarely), ∞ now and then, sometimes an
+                    // ordinary number.
+                    match rng % 11 {
+                        9 => f32::INFINITY,
+                        10 => (rng >> 8) as f32 * 1e-3,
+                        k => awkward[k as usize % 7 + usize::from(rng.is_multiple_of(97))],
+                    }
+                })
+                .collect();
+            // SAFETY: the indices are below 8.
+            let (lo, hi) = unsafe {
+                (
+                    Portable.gather(&v, &idx[..4]),
+                    Portable.gather(&v, &idx[4..]),
+                )
+            };
+            // What `row_sums` gives on the portable build.
+            let portable = (lo + hi).sum();
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 checked just above; the indices are below 8.
+                let avx = unsafe { Avx2::new_unchecked().gather(&v, &idx).sum() };
+                assert_eq!(avx.to_bits(), portable.to_bits(), "{v:?}");
+            }
+            let _ = portable;
         }
     }
 

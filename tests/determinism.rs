@@ -2,7 +2,8 @@
 //! hash on 1, 2 and 8 threads, with or without the `parallel` feature, on x86_64 (AVX2 or
 //! baseline) and aarch64, and match a committed constant. The dam break rebuilds the
 //! neighbour lists in every substep; the pool reuses them (the skin), so both paths are
-//! covered.
+//! covered. On x86_64, a rough scene (clumps, coincident particles) must also give the same
+//! state on the baseline and AVX2 builds.
 
 mod common;
 
@@ -91,4 +92,62 @@ fn every_instruction_set_gives_the_committed_hash() {
         "portable build"
     };
     check(run(), &format!("{build} on {}", std::env::consts::ARCH));
+}
+
+/// A rough scene: a random scatter with exact duplicates (coincident pairs, which take the
+/// scalar path), a dense clump (long rows, up to the neighbour cap) and sparse spray (short
+/// rows), so rows end on every length modulo eight, including tails that the portable build
+/// skips half of.
+#[cfg(target_arch = "x86_64")]
+fn rough_run() -> (u64, usize, usize) {
+    use sph2d::glam::Vec2;
+    use sph2d::{Container, FluidWorld};
+    let tank = Container::aabb(Vec2::ZERO, Vec2::new(3.0, 2.0)).unwrap();
+    let mut world = FluidWorld::new(FluidParams::default(), tank).unwrap();
+    let mut rng = common::Rng::new(7);
+    let p = world.particles_mut();
+    for k in 0..3000 {
+        let at = match k % 3 {
+            // The clump: 1000 particles in a 0.25 m square (about 8× the rest density).
+            0 => Vec2::new(rng.range(1.0, 1.25), rng.range(0.5, 0.75)),
+            _ => Vec2::new(rng.range(0.05, 2.95), rng.range(0.05, 1.95)),
+        };
+        let v = Vec2::new(rng.range(-2.0, 2.0), rng.range(-2.0, 2.0));
+        p.spawn(at, v).unwrap();
+        if k % 50 == 0 {
+            p.spawn(at, -v).unwrap();
+        }
+    }
+    world.step(1.0 / 240.0).unwrap();
+    let nb = world.neighbors();
+    let rows = (0..nb.len()).map(|i| nb.of(i).len());
+    let (longest, tails) = rows.fold((0, 0u8), |(m, t), n| (m.max(n), t | 1 << (n % 8)));
+    for _ in 0..40 {
+        world.step(1.0 / 60.0).unwrap();
+    }
+    (
+        world.particles().state_hash(),
+        longest,
+        tails.count_ones() as usize,
+    )
+}
+
+/// The baseline and AVX2 builds agree bit for bit on the rough scene (on a CPU without
+/// AVX2 both runs take the baseline).
+#[cfg(target_arch = "x86_64")]
+#[test]
+fn baseline_and_avx2_agree_on_clumps_and_coincident_particles() {
+    sph2d::force_baseline_kernels(true);
+    let (baseline, longest, tails) = rough_run();
+    sph2d::force_baseline_kernels(false);
+    let (dispatched, ..) = rough_run();
+    assert!(
+        longest > 64,
+        "the clump should give long rows (longest {longest})"
+    );
+    assert_eq!(tails, 8, "rows should end on every length modulo 8");
+    assert_eq!(
+        baseline, dispatched,
+        "the baseline and AVX2 builds of the pair loops disagree on the rough scene"
+    );
 }

@@ -204,9 +204,12 @@ fn kernel_sums<L: Lanes>(
         xi: [l.splat(xi.x), l.splat(xi.y)],
     };
     // SAFETY: row indices are below `neighbors.len()`, as is `i`; both callers check that
-    // `pos` is at least that long. The body never declines an octet.
-    let [rho, near, sum_a, sum_a4, count] =
-        unsafe { row_sums(l, neighbors.of(i), i, &body, |_| {}) };
+    // `pos` is at least that long.
+    let [rho, near, sum_a, sum_a4, count] = unsafe {
+        row_sums(l, neighbors.of(i), i, &body, |_| {
+            unreachable!("the density body never declines an octet")
+        })
+    };
     KernelSums {
         rho,
         near,
