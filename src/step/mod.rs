@@ -25,6 +25,8 @@ pub use viscosity::apply_viscosity;
 
 use glam::Vec2;
 
+use crate::lanes::Lanes;
+
 /// Squared distance, relative to `h²`, below which two particles count as coincident
 /// (`r < 1e-6·h`): `r̂ = d/r` would lose all precision or divide by zero, so the pair gets a
 /// deterministic direction from [`coincident_direction`] instead.
@@ -69,5 +71,30 @@ pub(crate) fn pair_terms(d: Vec2, r2: f32, h2: f32, inv_h: f32, i: usize, j: usi
         (1.0 - r * inv_h, d * (1.0 / r))
     } else {
         (1.0, coincident_direction(i, j))
+    }
+}
+
+/// The constants every SIMD pair body needs, splatted into lanes of `L` once per row:
+/// `0`, `1`, `h²`, `1/h` and the coincidence threshold `h²·COINCIDENT_EPS2`.
+#[derive(Clone, Copy)]
+pub(crate) struct PairLanes<F> {
+    pub zero: F,
+    pub one: F,
+    pub h2: F,
+    pub inv_h: F,
+    pub coincident: F,
+}
+
+impl<F> PairLanes<F> {
+    /// The constants for `h²` and `1/h`.
+    #[inline(always)]
+    pub fn new<L: Lanes<F = F>>(l: L, h2: f32, inv_h: f32) -> Self {
+        PairLanes {
+            zero: l.splat(0.0),
+            one: l.splat(1.0),
+            h2: l.splat(h2),
+            inv_h: l.splat(inv_h),
+            coincident: l.splat(h2 * COINCIDENT_EPS2),
+        }
     }
 }

@@ -1,6 +1,6 @@
 use glam::Vec2;
 
-use super::{pair_terms, COINCIDENT_EPS2};
+use super::{pair_terms, PairLanes};
 use crate::exec;
 use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
 use crate::neighbors::Neighbors;
@@ -197,10 +197,7 @@ fn kernel_sums<L: Lanes>(
     let xi = pos[i];
     let body = DensityLanes {
         pos,
-        zero: l.splat(0.0),
-        one: l.splat(1.0),
-        h2: l.splat(h2),
-        inv_h: l.splat(inv_h),
+        k: PairLanes::new(l, h2, inv_h),
         xi: [l.splat(xi.x), l.splat(xi.y)],
     };
     // SAFETY: row indices are below `neighbors.len()`, as is `i`; both callers check that
@@ -222,10 +219,7 @@ fn kernel_sums<L: Lanes>(
 /// The terms of [`KernelSums`] in SIMD lanes, as `[ρ, ρⁿ, Σa, Σa⁴, count]`.
 struct DensityLanes<'a, F> {
     pos: &'a [Vec2],
-    zero: F,
-    one: F,
-    h2: F,
-    inv_h: F,
+    k: PairLanes<F>,
     /// Particle `i`'s position.
     xi: [F; 2],
 }
@@ -235,12 +229,16 @@ impl<L: Lanes> PairBody<L, 5> for DensityLanes<'_, L::F> {
     unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 5]) -> Option<[L::F; 5]> {
         let Self {
             pos,
+            k,
+            xi: [xs, ys],
+        } = *self;
+        let PairLanes {
             zero,
             one,
             h2,
             inv_h,
-            xi: [xs, ys],
-        } = *self;
+            ..
+        } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj] = unsafe { l.positions(pos, j) };
         let (dx, dy) = (xj - xs, yj - ys);
@@ -592,11 +590,7 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
         let body = DisplaceLanes {
             packed,
             limit,
-            zero: l.splat(0.0),
-            one: l.splat(1.0),
-            h2: l.splat(h2),
-            inv_h: l.splat(inv_h),
-            coincident: l.splat(h2 * COINCIDENT_EPS2),
+            k: PairLanes::new(l, h2, inv_h),
             xi: [l.splat(xi.x), l.splat(xi.y)],
             pressures: [l.splat(p_i), l.splat(pn_i)],
             limit_i: l.splat(lim_i),
@@ -634,12 +628,7 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
 struct DisplaceLanes<'a, F> {
     packed: &'a [[f32; 4]],
     limit: &'a [f32],
-    zero: F,
-    one: F,
-    h2: F,
-    inv_h: F,
-    /// `h²·COINCIDENT_EPS2`.
-    coincident: F,
+    k: PairLanes<F>,
     /// Particle `i`'s position, its pressure and near-pressure, and its limiter.
     xi: [F; 2],
     pressures: [F; 2],
@@ -652,15 +641,18 @@ impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
         let Self {
             packed,
             limit,
+            k,
+            xi: [xs, ys],
+            pressures: [pis, pnis],
+            limit_i,
+        } = *self;
+        let PairLanes {
             zero,
             one,
             h2,
             inv_h,
             coincident,
-            xi: [xs, ys],
-            pressures: [pis, pnis],
-            limit_i,
-        } = *self;
+        } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj, p_j, pn_j] = unsafe { l.packed(packed, j) };
         let (ddx, ddy) = (xj - xs, yj - ys);

@@ -1,6 +1,6 @@
 use glam::Vec2;
 
-use super::{pair_terms, RelaxCoeffs, COINCIDENT_EPS2};
+use super::{pair_terms, PairLanes, RelaxCoeffs};
 use crate::exec;
 use crate::lanes::{row_sums, Floats, Lanes, PairBody};
 use crate::neighbors::Neighbors;
@@ -105,11 +105,7 @@ impl exec::Kernel for Viscosity<'_> {
         let l = lanes;
         let body = ViscosityLanes {
             packed,
-            zero: l.splat(0.0),
-            one: l.splat(1.0),
-            h2: l.splat(h2),
-            inv_h: l.splat(inv_h),
-            coincident: l.splat(h2 * COINCIDENT_EPS2),
+            k: PairLanes::new(l, h2, inv_h),
             sigma: l.splat(sigma),
             beta: l.splat(beta),
             xi: [l.splat(xi.x), l.splat(xi.y)],
@@ -143,12 +139,7 @@ impl exec::Kernel for Viscosity<'_> {
 /// coincident pair takes the scalar path, for its safe direction.
 struct ViscosityLanes<'a, F> {
     packed: &'a [[f32; 4]],
-    zero: F,
-    one: F,
-    h2: F,
-    inv_h: F,
-    /// `h²·COINCIDENT_EPS2`.
-    coincident: F,
+    k: PairLanes<F>,
     sigma: F,
     beta: F,
     /// Particle `i`'s position and velocity.
@@ -161,16 +152,19 @@ impl<L: Lanes> PairBody<L, 3> for ViscosityLanes<'_, L::F> {
     unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 3]) -> Option<[L::F; 3]> {
         let Self {
             packed,
-            zero,
-            one,
-            h2,
-            inv_h,
-            coincident,
+            k,
             sigma,
             beta,
             xi: [xs, ys],
             vi: [vxs, vys],
         } = *self;
+        let PairLanes {
+            zero,
+            one,
+            h2,
+            inv_h,
+            coincident,
+        } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj, vxj, vyj] = unsafe { l.packed(packed, j) };
         let (dx, dy) = (xj - xs, yj - ys);
