@@ -48,10 +48,10 @@ fn coupling(c: &mut Criterion) {
     group.sample_size(10).warm_up_time(Duration::from_secs(1));
     for (n, label) in [(16_000, "16k"), (64_000, "64k")] {
         let mut world = pool.install(|| settled_pool(n));
-        // Frames of 4 substeps, as in a game.
+        // Frames of the default substeps, as in a game.
         world
             .set_params(FluidParams {
-                substeps: 4,
+                substeps: FluidParams::default().substeps,
                 ..world.params().clone()
             })
             .unwrap();

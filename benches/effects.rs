@@ -9,7 +9,7 @@ use sph2d::effects::{Effects, Liquid, Springs, Stickiness, Temperature};
 use sph2d::FluidParams;
 
 mod common;
-use common::settled_pool;
+use common::{settled_pool, substep_dt};
 
 /// The scenes: a label and how to turn the effect on.
 fn variants(base: &FluidParams) -> Vec<(&'static str, Effects)> {
@@ -84,9 +84,9 @@ fn effects(c: &mut Criterion) {
                 }
             }
             // Let springs form and temperatures exist before measuring.
-            pool.install(|| w.step(1.0 / 240.0).unwrap());
+            pool.install(|| w.step(substep_dt()).unwrap());
             group.bench_function(BenchmarkId::new(label, name), |b| {
-                pool.install(|| b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+                pool.install(|| b.iter(|| w.step(substep_dt()).map(|_| ()).unwrap()))
             });
         }
     }

@@ -11,7 +11,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use sph2d::{step, FluidParams, FluidWorld, Neighbors, SpatialHash, Stage};
 
 mod common;
-use common::{flowing_dam_break, settled_pool};
+use common::{flowing_dam_break, settled_pool, substep_dt};
 
 const COUNTS: [(usize, &str); 5] = [
     (1_000, "1k"),
@@ -58,14 +58,14 @@ fn full_step(c: &mut Criterion) {
             // The whole loop inside the pool: what is timed is the step, not the hand-over
             // from the bench thread to the pool (about 25 µs per call on this VM).
             group.bench_function(BenchmarkId::new(label, format!("{threads}t")), |b| {
-                pool.install(|| b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+                pool.install(|| b.iter(|| w.step(substep_dt()).map(|_| ()).unwrap()))
             });
         }
         // As a game calls it: from its main thread, on rayon's global pool (one thread per
         // core), hand-over included.
         let mut w = world.clone();
         group.bench_function(BenchmarkId::new(label, "main-thread"), |b| {
-            b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap())
+            b.iter(|| w.step(substep_dt()).map(|_| ()).unwrap())
         });
     }
     group.finish();
@@ -82,7 +82,7 @@ fn stages(c: &mut Criterion) {
     group.throughput(Throughput::Elements(n as u64));
     let params = world.params().clone();
     let h = params.interaction_radius;
-    let dt = 1.0 / 240.0;
+    let dt = substep_dt();
     let pos = world.particles().positions().to_vec();
     let vel = world.particles().velocities().to_vec();
     // Hash and lists as the step builds them: cells and list radius h·(1 + skin).
@@ -145,7 +145,7 @@ fn in_step_split(pool: &rayon::ThreadPool, world: &FluidWorld) {
     let (mut substeps, mut rebuilds) = (0, 0);
     pool.install(|| {
         for _ in 0..480 {
-            let stats = w.step(1.0 / 240.0).unwrap();
+            let stats = w.step(substep_dt()).unwrap();
             substeps += stats.substeps;
             rebuilds += stats.neighbor_rebuilds;
             for (t, s) in total.iter_mut().zip(stats.stage_time) {
@@ -186,13 +186,13 @@ fn skin(c: &mut Criterion) {
         .unwrap();
         group.throughput(Throughput::Elements(w.particles().len() as u64));
         group.bench_function(BenchmarkId::new("settled", skin), |b| {
-            pool1.install(|| b.iter(|| w.step(1.0 / 240.0).map(|_| ()).unwrap()))
+            pool1.install(|| b.iter(|| w.step(substep_dt()).map(|_| ()).unwrap()))
         });
         let flowing = pool(2).install(|| flowing_dam_break(16_000, skin));
         let rebuilds: u32 = {
             let mut w = flowing.clone();
             (0..8)
-                .map(|_| w.step(1.0 / 240.0).unwrap().neighbor_rebuilds)
+                .map(|_| w.step(substep_dt()).unwrap().neighbor_rebuilds)
                 .sum()
         };
         eprintln!(
@@ -205,7 +205,7 @@ fn skin(c: &mut Criterion) {
                 |mut w| {
                     pool1.install(|| {
                         for _ in 0..8 {
-                            w.step(1.0 / 240.0).unwrap();
+                            w.step(substep_dt()).unwrap();
                         }
                     })
                 },

@@ -44,16 +44,49 @@ impl HalfPlane {
 ///
 /// Half-planes are intersected: a particle must be on the liquid side of all of them. An
 /// axis-aligned box is four half-planes.
-#[derive(Debug, Clone, PartialEq, Default)]
+///
+/// The walls count in the density of the particles next to them (boundary density, see
+/// [`WallSamples`](crate::step::WallSamples)), so a liquid at rest touches them and its
+/// pressure grows with depth right up to the wall;
+/// [`with_boundary_density(false)`](Self::with_boundary_density) turns that off.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Container {
     planes: Vec<HalfPlane>,
     friction: f32,
+    boundary_density: bool,
+}
+
+impl Default for Container {
+    fn default() -> Self {
+        Self {
+            planes: Vec::new(),
+            friction: 0.0,
+            boundary_density: true,
+        }
+    }
 }
 
 impl Container {
     /// No walls: the liquid falls forever.
     pub fn unbounded() -> Self {
         Self::default()
+    }
+
+    /// Whether the walls count in the density of the particles next to them. Default
+    /// `true`. Without it a particle at a wall sees half a neighbourhood: its density and
+    /// pressure are too low, the liquid's tension pulls it off the wall (a gap of one to
+    /// several spacings) and the pressure at the wall is wrong. Off is the behaviour of
+    /// Clavet et al. 2005, whose walls only collide.
+    #[must_use]
+    pub fn with_boundary_density(mut self, on: bool) -> Self {
+        self.boundary_density = on;
+        self
+    }
+
+    /// Whether the walls count in the density (see
+    /// [`with_boundary_density`](Self::with_boundary_density)).
+    pub fn boundary_density(&self) -> bool {
+        self.boundary_density
     }
 
     /// An axis-aligned box from `min` to `max` with friction 0 (free slip).

@@ -60,6 +60,14 @@ pub enum Error {
     },
     /// The GPU reported a failure (device lost, buffer map failed); the message is wgpu's.
     Gpu(String),
+    /// Loaded data (for example a reference series of [`accuracy`](crate::accuracy)) is
+    /// malformed.
+    InvalidData {
+        /// The 1-based line of the offending record.
+        line: usize,
+        /// What was expected there, in words.
+        expected: &'static str,
+    },
     /// Two slices that must have one entry per particle differ in length.
     LengthMismatch {
         /// Name of the argument, as spelled in the API (`"colors"`).
@@ -108,6 +116,9 @@ impl fmt::Display for Error {
                 )
             }
             Error::Gpu(message) => write!(f, "GPU error: {message}"),
+            Error::InvalidData { line, expected } => {
+                write!(f, "malformed data on line {line}: expected {expected}")
+            }
             Error::LengthMismatch {
                 name,
                 expected,

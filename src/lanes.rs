@@ -36,7 +36,10 @@ pub(crate) trait Floats:
     /// Correctly rounded square root per lane.
     fn sqrt(self) -> Self;
     /// `min` per lane, with the same rule for NaN as glam's [`Vec4::min`] on this target
-    /// (on x86_64 SSE's: the second operand where either is NaN).
+    /// (on x86_64 SSE's: the second operand where either is NaN). No pair body uses it
+    /// since the relaxation's limiter became per particle; kept, and tested op by op, for
+    /// bodies that clamp per lane.
+    #[allow(dead_code)]
     fn min(self, other: Self) -> Self;
     /// `max` per lane, with the same NaN rule as [`Vec4::max`] on this target.
     fn max(self, other: Self) -> Self;
@@ -82,7 +85,10 @@ pub(crate) trait Lanes: Copy + 'static {
     /// `values[j[l]]` per lane.
     ///
     /// # Safety
-    /// As for [`packed`](Self::packed), with `values`.
+    /// As for [`packed`](Self::packed), with `values`. No pair body gathers a lone scalar
+    /// since the relaxation's limiter became per particle; kept, and tested op by op, for
+    /// bodies that read per-particle scalars.
+    #[allow(dead_code)]
     unsafe fn gather(self, values: &[f32], j: &[u32]) -> Self::F;
 }
 

@@ -21,7 +21,7 @@
 //! println!("{} particles", column.len());
 //!
 //! for _frame in 0..30 {
-//!     world.step(1.0 / 60.0)?; // four substeps of 1/240 s by default
+//!     world.step(1.0 / 60.0)?; // six substeps of 1/360 s by default
 //! }
 //! let p = world.particles();
 //! assert!(p.positions().iter().all(|x| x.x >= 0.0 && x.x <= 2.0 && x.y >= 0.0));
@@ -108,8 +108,8 @@ pub use grid::SpatialHash;
 pub use neighbors::{Neighbors, MAX_NEIGHBORS};
 pub use obstacles::{BoundaryView, Obstacles, SubstepView};
 pub use params::{
-    lattice_density, FluidParams, Quality, Relaxation, DEFAULT_REST_DENSITY,
-    MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS,
+    lattice_density, lattice_sums, pressure_law, FluidParams, LatticeSums, Quality, Relaxation,
+    DEFAULT_REST_DENSITY, MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS, REFERENCE_RADIUS_M,
 };
 pub use particles::{Particles, Template, DEFAULT_TEMPERATURE, MAX_PARTICLES, MAX_STATE_MAGNITUDE};
 pub use world::{FluidWorld, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};

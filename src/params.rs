@@ -39,22 +39,41 @@ pub struct FluidParams {
     /// cell size. Unit: m. Default `0.1`. Must be finite and > 0.
     pub interaction_radius: f32,
     /// Rest density `ρ₀` in the paper's kernel units (`Σ (1−q)²` over neighbours,
-    /// dimensionless). Default [`DEFAULT_REST_DENSITY`]: the density of a square lattice at
-    /// spacing `0.39·h` (20 neighbours each). The near-pressure is always repulsive, so a
-    /// liquid at rest settles below `ρ₀`: with the defaults at about `0.8·ρ₀`, 15–17
-    /// neighbours per particle (measured by the `settled_density` test). Must be finite and
+    /// dimensionless): the density a liquid at rest has. Default [`DEFAULT_REST_DENSITY`]:
+    /// the density of a square lattice at spacing `0.43·h` (16 neighbours each), which is
+    /// [`rest_spacing`](Self::rest_spacing). Clavet's near-pressure is always repulsive, and
+    /// with `P = k(ρ − ρ₀)` alone a liquid would settle about 20% below `ρ₀`; the rest
+    /// tension of [`pressure_law`] cancels the near-pressure's stress at `ρ₀`, so a block
+    /// spawned at `rest_spacing` stays at rest (the `validation` tests). Must be finite and
     /// > 0.
     pub rest_density: f32,
-    /// Pressure stiffness `k` in `P = k(ρ − ρ₀)` (Algorithm 2). Unit: m/s² (the displacement
-    /// is `Δt²·P`). Default `800`. Range `[0, 1e12]`. The relaxation's stability limiter
-    /// caps the effective stiffness at what the substep length allows; at the default step
-    /// the default is already at that cap, so raise `substeps` or
-    /// `relaxation_iterations` (not `k`) for a stiffer liquid.
+    /// Pressure stiffness `k` in Clavet's `P = k(ρ − ρ₀)` (Algorithm 2; here minus the rest
+    /// tension of [`pressure_law`]). Unit: m/s² (the displacement is `Δt²·P`). Default
+    /// `150`. Range `[0, 1e12]`.
+    ///
+    /// With [`incompressibility`](Self::incompressibility) on, `k` and `near_stiffness` no
+    /// longer decide how much a deep pool compresses: they set the liquid's cohesion, its
+    /// surface and its droplets. The defaults stay below the relaxation's stability bound
+    /// at every preset (about 0.65 of it at `Fast`'s 4 substeps), so these forces are the
+    /// same at any substep count: a stiffness above the bound is cut to it, and then a
+    /// preset with more substeps gets a stronger surface tension (measured before this
+    /// split: a dam-break front that fell 15% behind experiment at 12 substeps).
+    /// [`with_resolution`](Self::with_resolution) divides it by the factor.
     pub stiffness: f32,
+    /// How incompressible the liquid is, from `0` (Clavet's pressures alone, whose
+    /// compression grows with depth as `g/(k·h)`) to `1` (the default: wherever the density
+    /// exceeds `ρ₀`, an extra pressure as stiff as the relaxation's stability allows; see
+    /// the incompressibility pressure of [`relax_jacobi`](crate::step::relax_jacobi)).
+    /// Dimensionless. Range `[0, 1]`. With `1`, a pool at rest compresses by about
+    /// `g·Δt²/h²` times its depth, so more substeps (or iterations) make it stiffer, while
+    /// `stiffness` and `near_stiffness` set the tension and droplets at any substep.
+    pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
-    /// particles from clustering. Unit: m/s². Default `1400`. Range `[0, 1e12]`. Keep it above
-    /// `k·(ρ₀ − 1)`: below that an isolated pair of particles attracts even when the two
-    /// coincide, and droplets buzz instead of coming to rest.
+    /// particles from clustering. Unit: m/s². Default `270`. Range `[0, 1e12]`. Keep
+    /// `k_near·(1 − c·ρ₀)` above `k·(ρ₀ − 1)`, with `c` the
+    /// [`rest_tension_ratio`](Self::rest_tension_ratio): below that an isolated pair of
+    /// particles attracts even when the two coincide, and droplets buzz instead of coming to
+    /// rest.
     pub near_stiffness: f32,
     /// Linear viscosity `σ` (Algorithm 5). Unit: 1/s. Default `1.0`. Raise for honey-like
     /// liquids. Range `[0, 1e9]`.
@@ -65,11 +84,13 @@ pub struct FluidParams {
     /// Gravity acceleration. Unit: m/s². Default `(0, -9.81)`. Components within `±1e12`.
     pub gravity: Vec2,
     /// Substeps per [`step`](crate::FluidWorld::step): each frame is split into this many
-    /// steps of `frame_dt / substeps`. Default `4` (240 Hz at 60 fps). Range `1..=64`.
+    /// steps of `frame_dt / substeps`. Default `6` (360 Hz at 60 fps; the Balanced preset at
+    /// the default radius: see [`with_quality`](Self::with_quality)). Range `1..=64`.
     pub substeps: u32,
     /// How the density relaxation is solved. Default [`Relaxation::Jacobi`].
     pub relaxation: Relaxation,
-    /// Relaxation iterations per substep. The paper uses one. Default `1`. Range `1..=32`.
+    /// Relaxation iterations per substep. The paper uses one. Default `2` (the Balanced
+    /// preset). Range `1..=32`.
     pub relaxation_iterations: u32,
     /// Cap on particle speed after each substep, or `f32::INFINITY` for none (the paper
     /// has none). Unit: m/s. Default `f32::INFINITY`. Must be > 0 (∞ allowed).
@@ -113,24 +134,48 @@ pub struct FluidParams {
 }
 
 /// Speed/accuracy presets, chosen from the measured Pareto front of `examples/accuracy.rs`
-/// (figures in `docs/accuracy.md`). Each changes only the substep and iteration counts of
-/// the parameters it is applied to.
+/// (figures in `docs/accuracy.md`). Each sets only the substep and iteration counts, for the
+/// interaction radius of the parameters it is applied to: the counts below are those at the
+/// reference radius (0.1 m, see [`FluidParams::reference_radius`]), and the substep count
+/// grows as the radius shrinks, so that a preset gives the same liquid at any resolution
+/// (see [`FluidParams::with_resolution`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
-    /// 2 substeps, 1 iteration: about half the cost of `Balanced`; 26% bulk-density error
-    /// against the converged reference and a resting pool that never quite settles
-    /// (0.2 m/s residual speed). For crowds of small splashes.
+    /// 4 substeps, 1 iteration at the reference radius: about 0.4 of the cost of
+    /// `Balanced` (the cost the defaults had before the solver became resolution- and
+    /// rest-consistent). A resting pool 0.5 m deep settles 3.5% below its spawned height,
+    /// 1 m deep 5%; the dam-break front is as close to experiment as the others'.
     Fast,
-    /// 4 substeps, 1 iteration: the defaults. 7% bulk-density error, comes to rest.
+    /// 6 substeps, 2 iterations at the reference radius: the defaults. A resting pool
+    /// 0.5 m deep keeps its height within 1%, 1 m deep within 1.5%.
     Balanced,
-    /// 8 substeps, 2 iterations: about 2.7× the cost of `Balanced`; 1.5% bulk-density
-    /// error and the closest surge front to the reference.
+    /// 8 substeps, 3 iterations at the reference radius: about 1.8× the cost of
+    /// `Balanced`; a 1 m pool within 0.6% of its height.
     Accurate,
 }
 
+impl Quality {
+    /// `(substeps, relaxation iterations)` at the reference radius.
+    pub fn counts(self) -> (u32, u32) {
+        match self {
+            Quality::Fast => (4, 1),
+            Quality::Balanced => (6, 2),
+            Quality::Accurate => (8, 3),
+        }
+    }
+}
+
 /// Default rest density: the kernel density `Σ(1−q)²` of a square lattice at spacing
-/// `0.39·h`, 20 neighbours per particle (see [`lattice_density`]).
-pub const DEFAULT_REST_DENSITY: f32 = 2.6;
+/// `0.43·h`, 16 neighbours per particle (see [`lattice_density`]).
+pub const DEFAULT_REST_DENSITY: f32 = 2.0;
+
+/// The interaction radius at which the [`Quality`] presets' substep counts apply, in metres
+/// (see [`FluidParams::reference_radius`]).
+pub const REFERENCE_RADIUS_M: f32 = 0.1;
+
+/// Standard gravity, by which [`FluidParams::reference_radius`] infers the length unit.
+/// Unit: m/s².
+const STANDARD_GRAVITY: f32 = 9.81;
 
 /// Largest accepted substep count; beyond it a frame costs more than any game can afford.
 pub const MAX_SUBSTEPS: u32 = 64;
@@ -142,14 +187,15 @@ impl Default for FluidParams {
         Self {
             interaction_radius: 0.1,
             rest_density: DEFAULT_REST_DENSITY,
-            stiffness: 800.0,
-            near_stiffness: 1400.0,
+            stiffness: 150.0,
+            incompressibility: 1.0,
+            near_stiffness: 270.0,
             viscosity_linear: 1.0,
             viscosity_quadratic: 5.0,
             gravity: Vec2::new(0.0, -9.81),
-            substeps: 4,
+            substeps: 6,
             relaxation: Relaxation::Jacobi,
-            relaxation_iterations: 1,
+            relaxation_iterations: 2,
             max_speed: f32::INFINITY,
             reorder_interval: 8,
             neighbor_skin: 0.1,
@@ -197,6 +243,14 @@ impl FluidParams {
             true,
             1e12,
             "a stiffness in [0, 1e12]",
+        )?;
+        check_range(
+            "incompressibility",
+            self.incompressibility,
+            0.0,
+            true,
+            1.0,
+            "a fraction in [0, 1] (1: as incompressible as stability allows)",
         )?;
         check_range(
             "near_stiffness",
@@ -272,18 +326,35 @@ impl FluidParams {
         self.effects.validate()
     }
 
-    /// These parameters with the substep and iteration counts of a [`Quality`] preset.
+    /// These parameters with the substep and iteration counts of a [`Quality`] preset, for
+    /// their interaction radius: the preset's [`counts`](Quality::counts) hold at the
+    /// [`reference_radius`](Self::reference_radius); at a radius `f` times that, the
+    /// substep count is divided by `f` (rounded up, within `1..=64`), which keeps the substep
+    /// length proportional to `h` (see [`with_resolution`](Self::with_resolution)). So
+    /// `with_quality` and `with_resolution` can be applied in either order.
     #[must_use]
     pub fn with_quality(&self, quality: Quality) -> Self {
-        let (substeps, relaxation_iterations) = match quality {
-            Quality::Fast => (2, 1),
-            Quality::Balanced => (4, 1),
-            Quality::Accurate => (8, 2),
-        };
+        let (substeps, relaxation_iterations) = quality.counts();
+        let factor = self.interaction_radius / self.reference_radius();
         Self {
-            substeps,
+            substeps: scaled_substeps(substeps, factor),
             relaxation_iterations,
             ..self.clone()
+        }
+    }
+
+    /// The interaction radius at which the [`Quality`] presets' counts apply: 0.1 m, in the
+    /// length unit of these parameters. The unit is inferred from gravity (9.81 units/s² is
+    /// one metre per unit, 981 is a centimetre or a pixel at 100 px/m), so
+    /// [`scaled`](Self::scaled) parameters keep their presets. Without gravity the unit is
+    /// unknown, and the reference is the interaction radius itself.
+    pub fn reference_radius(&self) -> f32 {
+        let g = self.gravity.length();
+        let r = REFERENCE_RADIUS_M * g / STANDARD_GRAVITY;
+        if r.is_finite() && r > 0.0 {
+            r
+        } else {
+            self.interaction_radius
         }
     }
 
@@ -325,20 +396,48 @@ impl FluidParams {
     }
 
     /// Returns these parameters at `factor` times the interaction radius, in the same length
-    /// unit: a finer (`factor < 1`) or coarser liquid in the same scene. Lengths and
-    /// stiffnesses (whose displacements scale with `h`) are multiplied by `factor`, the
-    /// quadratic viscosity divided by it; gravity and the unit stay. Particle count for a
-    /// given volume goes as `1/factor²`, and so does the cost. A factor that is not finite
-    /// and positive gives parameters that [`validate`](Self::validate) rejects.
+    /// unit: a finer (`factor < 1`) or coarser liquid **that behaves the same** in the same
+    /// scene. Particle count for a given volume goes as `1/factor²`.
+    ///
+    /// What keeps the liquid the same:
+    /// - the substep length is kept proportional to `h` (substeps divided by `factor`,
+    ///   rounded up, within `1..=64`), so the cost goes as `1/factor³`. The relaxation's
+    ///   stiffness is capped by stability at about `h/Δt²`, and a resting column compresses
+    ///   by about `g·Δt²/h²` times its depth: at a fixed substep a finer liquid is softer, and
+    ///   at 16k particles in a 1 m pool it collapsed;
+    /// - the stiffnesses are divided by `factor` (the compression of the uncapped pressure
+    ///   goes as `g/(k·h)`);
+    /// - the viscosities are divided by `factor²` (the viscous diffusion of the pair impulses
+    ///   goes as `σ·h²`);
+    /// - lengths of the effects scale with `h`; gravity and the unit stay.
+    ///
+    /// A factor that is not finite and positive gives parameters that
+    /// [`validate`](Self::validate) rejects.
     #[must_use]
     pub fn with_resolution(&self, factor: f32) -> Self {
         Self {
             interaction_radius: self.interaction_radius * factor,
-            stiffness: self.stiffness * factor,
-            near_stiffness: self.near_stiffness * factor,
-            viscosity_quadratic: self.viscosity_quadratic / factor,
+            stiffness: self.stiffness / factor,
+            near_stiffness: self.near_stiffness / factor,
+            viscosity_linear: self.viscosity_linear / (factor * factor),
+            viscosity_quadratic: self.viscosity_quadratic / (factor * factor),
+            substeps: scaled_substeps(self.substeps, factor),
             effects: self.effects.scaled(factor),
             ..self.clone()
+        }
+    }
+
+    /// The near-pressure's share `c` of the stress of the rest lattice (the square lattice at
+    /// [`rest_spacing`](Self::rest_spacing)):
+    /// `c = ρⁿ·Σq(1−q)² / (ρ₀·Σq(1−q))` over its [`lattice_sums`]. About `0.186` with the
+    /// default rest density; it depends on the rest density only. See [`pressure_law`].
+    pub fn rest_tension_ratio(&self) -> f32 {
+        let l = lattice_sums(self.rest_spacing() / self.interaction_radius);
+        let c = l.near_density * l.near_stress / (l.stress * l.density);
+        if c.is_finite() {
+            c
+        } else {
+            0.0
         }
     }
 
@@ -360,11 +459,116 @@ impl FluidParams {
     }
 }
 
+/// `substeps / factor`, rounded up, within `1..=MAX_SUBSTEPS` (a factor that is not finite
+/// and positive leaves the count as it is; validation rejects such parameters anyway).
+fn scaled_substeps(substeps: u32, factor: f32) -> u32 {
+    let n = (substeps as f32 / factor).ceil();
+    if n.is_finite() && n >= 1.0 {
+        (n as u32).min(MAX_SUBSTEPS)
+    } else if n.is_finite() {
+        1
+    } else {
+        substeps
+    }
+}
+
+/// The pressure law of the relaxation for rest density `rest_density`, stiffness `k` and
+/// near stiffness `k_near`, as `[k·ρ₀ + Pₜ, k, k_near, ρ₀]`: the relaxation takes
+/// `P = k·ρ − (k·ρ₀ + Pₜ) = k(ρ − ρ₀) − Pₜ` and `Pⁿ = k_near·ρⁿ`.
+///
+/// `Pₜ = k_near·c·ρ₀` is the rest tension, with `c` the near-pressure's share of the rest
+/// lattice's stress ([`FluidParams::rest_tension_ratio`]). Clavet et al.'s near-pressure is
+/// always repulsive, so with `P = k(ρ − ρ₀)` alone the lattice at `ρ₀` is not at rest:
+/// its stress `Σⱼ rⱼ·(P(1−qⱼ) + Pⁿ(1−qⱼ)²)` (the virial of the pair displacements, which
+/// is what a free surface must bring to zero) is positive, and a spawned block expands by
+/// about 25% in area until its density has fallen to about `0.8·ρ₀`. The tension `Pₜ`
+/// cancels the near-pressure's stress exactly at `ρ = ρ₀`, so a liquid spawned at
+/// [`FluidParams::rest_spacing`] is at rest, and `ρ₀` is the density a resting liquid
+/// really has. Over- and under-pressure still act through `k(ρ − ρ₀)` and the
+/// near-pressure's growth with density.
+#[inline]
+pub fn pressure_law(rest_density: f32, k: f32, k_near: f32, tension_ratio: f32) -> [f32; 4] {
+    [
+        k * rest_density + k_near * tension_ratio * rest_density,
+        k,
+        k_near,
+        rest_density,
+    ]
+}
+
+/// Kernel sums of a particle inside an infinite square lattice (itself excluded), with
+/// `q = r/h`: density `Σ(1−q)²`, near-density `Σ(1−q)³`, and the stress moments
+/// `Σ q(1−q)` and `Σ q(1−q)²` of the pressure and near-pressure pair terms.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatticeSums {
+    /// `Σ(1−q)²`.
+    pub density: f32,
+    /// `Σ(1−q)³`.
+    pub near_density: f32,
+    /// `Σ q(1−q)`.
+    pub stress: f32,
+    /// `Σ q(1−q)²`.
+    pub near_stress: f32,
+    /// `Σ(1−q)`.
+    pub sum_a: f32,
+    /// `Σ(1−q)⁴`.
+    pub sum_a4: f32,
+    /// Neighbours within `h`.
+    pub count: f32,
+}
+
+/// The [`LatticeSums`] of a square lattice of spacing `spacing_over_h · h` (all zero for a
+/// spacing of `h` or more; a spacing that is not finite and > 0 gives infinities).
+pub fn lattice_sums(spacing_over_h: f32) -> LatticeSums {
+    let s = spacing_over_h as f64;
+    if s.is_nan() || s <= 1e-3 {
+        return LatticeSums {
+            density: f32::INFINITY,
+            near_density: f32::INFINITY,
+            stress: f32::INFINITY,
+            near_stress: f32::INFINITY,
+            sum_a: f32::INFINITY,
+            sum_a4: f32::INFINITY,
+            count: f32::INFINITY,
+        };
+    }
+    let n = (1.0 / s).ceil() as i64;
+    let (mut d, mut nd, mut m1, mut m2) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    let (mut sa, mut sa4, mut count) = (0.0f64, 0.0f64, 0.0f64);
+    for y in -n..=n {
+        for x in -n..=n {
+            if x == 0 && y == 0 {
+                continue;
+            }
+            let q = s * ((x * x + y * y) as f64).sqrt();
+            if q < 1.0 {
+                let a = 1.0 - q;
+                d += a * a;
+                nd += a * a * a;
+                m1 += q * a;
+                m2 += q * a * a;
+                sa += a;
+                sa4 += a * a * a * a;
+                count += 1.0;
+            }
+        }
+    }
+    LatticeSums {
+        density: d as f32,
+        near_density: nd as f32,
+        stress: m1 as f32,
+        near_stress: m2 as f32,
+        sum_a: sa as f32,
+        sum_a4: sa4 as f32,
+        count: count as f32,
+    }
+}
+
 /// The kernel density `Σⱼ (1 − rⱼ/h)²` (Clavet et al. 2005, Algorithm 2) that a particle
 /// sees inside an infinite square lattice of spacing `spacing_over_h · h` (itself excluded).
 pub fn lattice_density(spacing_over_h: f32) -> f32 {
     let s = spacing_over_h as f64;
-    if s.is_nan() || s <= 0.0 {
+    if s.is_nan() || s <= 1e-3 {
         return f32::INFINITY;
     }
     let n = (1.0 / s).ceil() as i64;
@@ -392,7 +596,7 @@ mod tests {
         let p = FluidParams::default();
         let s = p.rest_spacing() / p.interaction_radius;
         assert!((lattice_density(s) - p.rest_density).abs() < 1e-3);
-        assert!((0.38..0.40).contains(&s), "default rest spacing {s}·h");
+        assert!((0.42..0.44).contains(&s), "default rest spacing {s}·h");
         let scaled = p.scaled(50.0);
         assert!((scaled.rest_spacing() - 50.0 * p.rest_spacing()).abs() < 1e-3);
     }
@@ -416,7 +620,69 @@ mod tests {
     fn defaults_validate_and_keep_isolated_pairs_apart() {
         let p = FluidParams::default();
         p.validate().unwrap();
-        // See `near_stiffness`: a coincident pair must repel.
-        assert!(p.near_stiffness > p.stiffness * (p.rest_density - 1.0));
+        // See `near_stiffness`: a coincident pair must repel, rest tension included.
+        let c = p.rest_tension_ratio();
+        assert!(
+            p.near_stiffness * (1.0 - c * p.rest_density) > p.stiffness * (p.rest_density - 1.0)
+        );
+        let law = pressure_law(p.rest_density, p.stiffness, p.near_stiffness, c);
+        // Two coincident particles each see the other at q = 0: ρ = ρⁿ = 1.
+        let pair = p.stiffness * 1.0 - law[0] + p.near_stiffness * 1.0;
+        assert!(pair > 0.0, "coincident pair pressure {pair}");
+    }
+
+    #[test]
+    fn rest_lattice_is_stress_free_under_the_pressure_law() {
+        for rho0 in [1.5f32, 2.0, 2.6] {
+            let p = FluidParams {
+                rest_density: rho0,
+                ..FluidParams::default()
+            };
+            let l = lattice_sums(p.rest_spacing() / p.interaction_radius);
+            assert!((l.density - rho0).abs() < 1e-3);
+            let [base, k, k_near, _] =
+                pressure_law(rho0, p.stiffness, p.near_stiffness, p.rest_tension_ratio());
+            let pressure = k * l.density - base;
+            let stress = pressure * l.stress + k_near * l.near_density * l.near_stress;
+            let scale = k_near * l.near_density * l.near_stress;
+            assert!(stress.abs() < 1e-4 * scale, "ρ₀ {rho0}: stress {stress}");
+            // Without the rest tension the lattice pushes outwards (it would expand).
+            assert!(k * (l.density - rho0) * l.stress + scale > 0.1 * scale);
+        }
+    }
+
+    #[test]
+    fn resolution_and_quality_commute_and_keep_the_substep_per_radius() {
+        let d = FluidParams::default();
+        for f in [2.0f32, 1.0, 0.5, 0.25, 0.125] {
+            for q in [Quality::Fast, Quality::Balanced, Quality::Accurate] {
+                let a = d.with_resolution(f).with_quality(q);
+                let b = d.with_quality(q).with_resolution(f);
+                assert_eq!(a, b, "h×{f} {q:?}");
+                let (base, iterations) = q.counts();
+                assert_eq!(
+                    a.substeps,
+                    ((base as f32 / f).ceil() as u32).min(MAX_SUBSTEPS)
+                );
+                assert_eq!(a.relaxation_iterations, iterations);
+                a.validate().unwrap();
+            }
+            let r = d.with_resolution(f);
+            assert!((r.stiffness * f - d.stiffness).abs() < 1e-3 * d.stiffness);
+            assert!((r.viscosity_linear * f * f - d.viscosity_linear).abs() < 1e-5);
+        }
+        // The reference radius follows the length unit given by gravity.
+        let px = d.scaled(100.0);
+        assert!((px.reference_radius() - 10.0).abs() < 1e-4);
+        assert_eq!(px.with_quality(Quality::Balanced).substeps, d.substeps);
+        let weightless = FluidParams {
+            gravity: Vec2::ZERO,
+            ..d.clone()
+        };
+        assert_eq!(weightless.reference_radius(), weightless.interaction_radius);
+        // A bad factor leaves parameters that fail validation, never a panic.
+        for bad in [0.0f32, -1.0, f32::NAN, f32::INFINITY] {
+            assert!(d.with_resolution(bad).validate().is_err());
+        }
     }
 }

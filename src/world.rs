@@ -12,10 +12,10 @@ use crate::exec;
 use crate::grid::SpatialHash;
 use crate::neighbors::Neighbors;
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
-use crate::params::{FluidParams, Relaxation};
+use crate::params::{pressure_law, FluidParams, Relaxation};
 use crate::particles::Particles;
 use crate::step;
-use crate::step::Boundary;
+use crate::step::{Boundary, WallSamples};
 
 /// Smallest accepted frame time. Below it `Δx/Δt` loses the velocity to f32 round-off.
 /// Unit: s.
@@ -165,12 +165,20 @@ pub struct FluidWorld {
     relax_coeffs: step::RelaxCoeffs,
     /// Boundary samples; allocated only when an obstacle hook uses them.
     boundary: Boundary,
+    /// The container walls' boundary samples of the substep.
+    walls: WallSamples,
+    /// [`FluidParams::rest_tension_ratio`] and [`FluidParams::rest_spacing`] of `params`,
+    /// kept with them (each takes a few microseconds to compute).
+    tension_ratio: f32,
+    rest_spacing: f32,
+    /// What the incompressibility stiffness depends on, for `params`.
+    rest_stiffness: step::RestStiffness,
     emitters: Vec<Emitter>,
     drains: Vec<Drain>,
     /// Scratch of the temperature stage (empty unless it runs) and of the emitters.
     heat_scratch: (Vec<f32>, Vec<f32>),
     /// Per-particle `[ρ₀, k, k_near]` and `[σ, β]` (several liquids, temperature).
-    material_cache: (Vec<[f32; 3]>, Vec<[f32; 2]>),
+    material_cache: (Vec<[f32; 4]>, Vec<[f32; 2]>),
     spots: Vec<Vec2>,
     stats: StepStats,
     /// Positions at the last neighbour-list rebuild, and the `(h, skin)` of that build
@@ -188,7 +196,11 @@ impl FluidWorld {
     /// [`Error::InvalidParameter`] from [`FluidParams::validate`].
     pub fn new(params: FluidParams, container: Container) -> Result<Self, Error> {
         params.validate()?;
-        Ok(Self {
+        let mut world = Self {
+            tension_ratio: 0.0,
+            rest_spacing: 0.0,
+            rest_stiffness: Default::default(),
+            walls: WallSamples::new(),
             params,
             container,
             particles: Particles::new(),
@@ -206,7 +218,9 @@ impl FluidWorld {
             list_pos: Vec::new(),
             list_shape: (0.0, 0.0),
             since_reorder: 0,
-        })
+        };
+        world.derive_rest();
+        Ok(world)
     }
 
     /// The parameters.
@@ -221,7 +235,22 @@ impl FluidWorld {
     pub fn set_params(&mut self, params: FluidParams) -> Result<(), Error> {
         params.validate()?;
         self.params = params;
+        self.derive_rest();
         Ok(())
+    }
+
+    /// Recomputes what is derived from the parameters' rest state (a few microseconds).
+    fn derive_rest(&mut self) {
+        let p = &self.params;
+        self.tension_ratio = p.rest_tension_ratio();
+        self.rest_spacing = p.rest_spacing();
+        let law = pressure_law(
+            p.rest_density,
+            p.stiffness,
+            p.near_stiffness,
+            self.tension_ratio,
+        );
+        self.rest_stiffness = step::RestStiffness::new(p, law, self.rest_spacing);
     }
 
     /// The walls.
@@ -259,6 +288,20 @@ impl FluidWorld {
         &self.neighbors
     }
 
+    /// Each particle's pressure in the last Jacobi relaxation iteration of the last step
+    /// (see [`RelaxCoeffs::pressures`](step::RelaxCoeffs::pressures)): in a liquid at rest it
+    /// grows linearly with depth. Indexed like [`particles`](Self::particles) after the
+    /// step; empty before the first Jacobi relaxation.
+    pub fn pressures(&self) -> &[[f32; 2]] {
+        let n = self.particles.len();
+        let p = self.relax_coeffs.pressures();
+        if p.len() == n {
+            p
+        } else {
+            &[]
+        }
+    }
+
     /// Statistics of the last step.
     pub fn stats(&self) -> &StepStats {
         &self.stats
@@ -277,9 +320,10 @@ impl FluidWorld {
             + (p.density.capacity() + p.near_density.capacity()) * 4
             + self.relax_coeffs.heap_bytes()
             + self.boundary.heap_bytes()
+            + self.walls.heap_bytes()
             + p.attribute_bytes()
             + (self.heat_scratch.0.capacity() + self.heat_scratch.1.capacity()) * 4
-            + self.material_cache.0.capacity() * 12
+            + self.material_cache.0.capacity() * 16
             + self.material_cache.1.capacity() * 8
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
@@ -434,7 +478,7 @@ impl FluidWorld {
             return;
         }
         let h = self.params.interaction_radius;
-        let spacing = self.params.rest_spacing();
+        let spacing = self.rest_spacing;
         let rho0 = self.params.rest_density;
         let template_ok = self.particles.template.validate().is_ok();
         // The hash of the current positions, to refuse spots that are already dense.
@@ -617,31 +661,79 @@ impl FluidWorld {
                     count: *count,
                     boundary,
                 });
+                boundary.follow(&particles.pos, h, self.rest_spacing);
             });
             use_boundary = true;
         }
-        timed(stats, Stage::Relax, || match params.relaxation {
-            Relaxation::Jacobi => {
-                let pressure = if effects.per_particle_pressure() {
-                    let kinds = particles.kind.as_deref();
-                    Materials::new(params, kinds, particles.temperature.as_deref())
-                        .pressures(particles.len(), pressure_cache);
-                    Some(&pressure_cache[..])
-                } else {
-                    None
-                };
-                step::relax_jacobi_general(
+        let (walls, container) = (&mut self.walls, &self.container);
+        let (ratio, spacing) = (self.tension_ratio, self.rest_spacing);
+        let k_c = self.rest_stiffness.at(dt);
+        timed(stats, Stage::Relax, || {
+            // A substep's relaxation moves a particle by at most MAX_DISPLACEMENT·h.
+            let reach = step::MAX_DISPLACEMENT * h;
+            walls.build(&particles.pos, container, h, spacing, reach, params.gravity);
+            let walls = (!walls.is_empty()).then_some(&*walls);
+            let uniform = pressure_law(
+                params.rest_density,
+                params.stiffness,
+                params.near_stiffness,
+                ratio,
+            );
+            let per_particle = if effects.per_particle_pressure() {
+                let kinds = particles.kind.as_deref();
+                Materials::new(params, kinds, particles.temperature.as_deref()).pressures(
+                    particles.len(),
+                    ratio,
+                    pressure_cache,
+                );
+                Some(&pressure_cache[..])
+            } else {
+                None
+            };
+            match (params.relaxation, per_particle) {
+                (Relaxation::Jacobi, None) => step::relax_jacobi_general(
                     particles,
                     neighbors,
                     params,
                     dt,
+                    k_c,
                     scratch,
                     relax_coeffs,
                     use_boundary.then_some(&mut *boundary),
-                    pressure,
-                );
+                    walls,
+                    |_| uniform,
+                ),
+                (Relaxation::Jacobi, Some(laws)) => step::relax_jacobi_general(
+                    particles,
+                    neighbors,
+                    params,
+                    dt,
+                    k_c,
+                    scratch,
+                    relax_coeffs,
+                    use_boundary.then_some(&mut *boundary),
+                    walls,
+                    |i| laws[i],
+                ),
+                (Relaxation::GaussSeidel, None) => step::relax_gauss_seidel_general(
+                    particles,
+                    neighbors,
+                    params,
+                    dt,
+                    k_c,
+                    walls,
+                    |_| uniform,
+                ),
+                (Relaxation::GaussSeidel, Some(laws)) => step::relax_gauss_seidel_general(
+                    particles,
+                    neighbors,
+                    params,
+                    dt,
+                    k_c,
+                    walls,
+                    |i| laws[i],
+                ),
             }
-            Relaxation::GaussSeidel => step::relax_gauss_seidel(particles, neighbors, params, dt),
         });
         if let Some((obstacles, index, count)) = obstacles {
             timed(stats, Stage::Obstacles, || {

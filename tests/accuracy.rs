@@ -7,10 +7,10 @@ use sph2d::{Container, FluidParams, FluidWorld, Quality};
 
 #[test]
 fn hydrostatic_pool_is_at_rest_with_pressure_growing_with_depth() {
-    let r = hydrostatic(&FluidParams::default(), 1.0, 0.6, 4.0, 1.0).unwrap();
-    assert!((0.75..0.85).contains(&r.bulk_density), "{r:?}");
+    let r = hydrostatic(&FluidParams::default(), 1.0, 0.6, 8.0, 1.0).unwrap();
+    assert!((0.99..1.02).contains(&r.bulk_density), "{r:?}");
     assert!(
-        r.pressure_linearity > 0.5,
+        r.pressure_linearity > 0.95,
         "pressure does not follow depth: {r:?}"
     );
     assert!(
@@ -60,7 +60,7 @@ fn adaptive_substeps_add_substeps_for_fast_particles() {
     let walls = Container::aabb(Vec2::splat(-5.0), Vec2::splat(5.0)).unwrap();
     let mut world = FluidWorld::new(params, walls).unwrap();
     world.particles_mut().spawn(Vec2::ZERO, Vec2::ZERO).unwrap();
-    assert_eq!(world.step(1.0 / 60.0).unwrap().substeps, 4);
+    assert_eq!(world.step(1.0 / 60.0).unwrap().substeps, 6);
     // 12 m/s over 1/60 s is 0.2 m = 2·h: 20 substeps of 0.1·h.
     world.particles_mut().velocities_mut()[0] = Vec2::new(12.0, 0.0);
     assert_eq!(world.step(1.0 / 60.0).unwrap().substeps, 20);

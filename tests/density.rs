@@ -8,10 +8,11 @@ use sph2d::{Container, FluidParams, FluidWorld};
 
 /// A pool 1.2 m wide and 0.6 m deep (about 15 particle layers), settled for 20 s.
 ///
-/// The near-pressure is always repulsive, so the liquid settles below `ρ₀`: the bulk
-/// (particles more than `h` from the walls and the free surface) sits at 0.80 ± 0.05 ρ₀ with
-/// the defaults, as stated in `FluidParams::rest_density`. It must also be at rest and stay
-/// at the same density (no slow collapse or drift).
+/// The pressure law's rest tension puts the lattice at `ρ₀` at rest and the
+/// incompressibility pressure holds the pool up, so the bulk (particles more than `h` from
+/// the walls and the free surface) sits within 1% of `ρ₀` with the defaults, as stated in
+/// `FluidParams::rest_density` (before both it settled at 0.80 ρ₀). It must also be at rest
+/// and stay at the same density (no slow collapse or drift).
 #[test]
 fn settled_density() {
     let params = FluidParams::default();
@@ -51,7 +52,7 @@ fn settled_density() {
     let at_30s = bulk_density(&world);
     println!("bulk density: {at_20s:.4} rho0 at 20 s, {at_30s:.4} rho0 at 30 s");
     assert!(
-        (at_20s - 0.80).abs() < 0.05,
+        (at_20s - 1.0).abs() < 0.01,
         "settled bulk density {at_20s} rho0"
     );
     assert!(

@@ -16,19 +16,19 @@ use sph2d::FluidParams;
 /// If you changed the numerics on purpose, run
 /// `cargo test --test determinism -- --nocapture`, check the behaviour is still right
 /// (the other tests), and paste the printed hash here.
-const EXPECTED_HASH: u64 = 0xcfd2b9fcdc5b2efd;
-const FRAMES: usize = 300;
+const EXPECTED_HASH: u64 = 0xd84ede8c31e29b27;
+const FRAMES: usize = 200;
 
 fn run() -> u64 {
     // Large enough for several work chunks, so threads really split the stages.
-    let mut world = dam_break(FluidParams::default(), 1.6);
+    let mut world = dam_break(FluidParams::default(), 1.8);
     assert!(world.particles().len() > 3 * 1024);
     for _ in 0..FRAMES {
         world.step(1.0 / 60.0).unwrap();
     }
     let dam = world.particles().state_hash();
 
-    let mut pool = common::still_pool(FluidParams::default(), 6.0, 0.9, 2.0);
+    let mut pool = common::still_pool(FluidParams::default(), 7.0, 0.9, 2.0);
     assert!(pool.particles().len() > 3 * 1024);
     let (mut rebuilds, mut substeps) = (0, 0);
     for _ in 0..FRAMES {

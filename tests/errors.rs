@@ -210,8 +210,11 @@ fn with_resolution_scales_lengths_keeps_gravity_and_bad_factors_fail_validation(
     let d = FluidParams::default();
     let fine = d.with_resolution(0.5);
     assert_eq!(fine.interaction_radius, 0.5 * d.interaction_radius);
-    assert_eq!(fine.stiffness, 0.5 * d.stiffness);
-    assert_eq!(fine.viscosity_quadratic, 2.0 * d.viscosity_quadratic);
+    // Stiffnesses go as 1/h and viscosities as 1/h² (the same liquid at any resolution),
+    // and the substep with h.
+    assert_eq!(fine.stiffness, 2.0 * d.stiffness);
+    assert_eq!(fine.viscosity_quadratic, 4.0 * d.viscosity_quadratic);
+    assert_eq!(fine.substeps, 2 * d.substeps);
     assert_eq!(fine.gravity, d.gravity);
     assert!(fine.validate().is_ok());
     assert!((fine.rest_spacing() / d.rest_spacing() - 0.5).abs() < 1e-5);

@@ -68,10 +68,11 @@ fn all_particles_spawned_at_one_point() {
             .unwrap();
     }
     // The clump holds enormous pressure: it opens over a few substeps (relaxation moves a
-    // particle at most MAX_DISPLACEMENT·h = 0.02 m per substep) into a burst of spray that
-    // measures about 14 m/s rms (100 J/kg); bounded by 20 m/s here, then it must come to
-    // rest as a puddle.
-    let peak = run(&mut w, 2000, DT, 200.0);
+    // particle at most MAX_DISPLACEMENT·h = 0.02 m per substep, 7.2 m/s at the default 6
+    // substeps) into a burst of spray that measures about 23 m/s rms (260 J/kg; 14 m/s
+    // with the 4 substeps of before); bounded by 28 m/s here, then it must come to rest as
+    // a puddle.
+    let peak = run(&mut w, 2000, DT, 400.0);
     assert!(peak > 1.0, "the clump never opened");
     // The clump spread out into a puddle: no two particles share a position any more.
     let mut p: Vec<(u32, u32)> = w
@@ -195,9 +196,12 @@ fn one_particle() {
         .spawn(Vec2::new(0.3, 0.8), Vec2::new(0.5, 0.0))
         .unwrap();
     run(&mut w, 2000, DT, fall_energy(0.8));
+    // It rests on the floor, held a twentieth of a spacing off it by the floor's boundary
+    // density (its near-pressure; see `step::WallSamples`).
     let p = w.particles().positions()[0];
+    let s = w.params().rest_spacing();
     assert!(
-        p.y.abs() < 1e-4,
+        p.y >= 0.0 && p.y < 0.1 * s,
         "a lone particle should rest on the floor, is at {p}"
     );
 }
@@ -304,8 +308,12 @@ fn spawning_into_an_already_compressed_region() {
         let p = Vec2::new(rng.range(0.3, 0.7), rng.range(0.1, 0.3));
         w.particles_mut().spawn(p, Vec2::ZERO).unwrap();
     }
-    // The overlap pushes the liquid up by about its extra volume: bounded, no explosion.
-    run(&mut w, 1700, DT, fall_energy(1.5));
+    // The overlap pushes the liquid up by about its extra volume, and the relaxation
+    // expels the overlapping particles at up to its speed cap (MAX_DISPLACEMENT·h per
+    // substep, 7.2 m/s at 6 substeps: up to about 49 J/kg over the pool in the first
+    // frames):
+    // bounded, no explosion.
+    run(&mut w, 1700, DT, fall_energy(1.5) + 0.5 * 8.0 * 8.0);
     assert!(
         kinetic_energy(&w) < 0.05,
         "still churning: {}",

@@ -196,9 +196,13 @@ fn friction_one_stops_sliding_friction_zero_slides() {
         (slide - 1.5).abs() < 0.01,
         "free slip should travel 3 m/s × 0.5 s, got {slide}"
     );
+    // The floor's boundary density holds the particle just off it, so friction acts as
+    // Coulomb's law on the floor's push, which carries its weight: it decelerates at
+    // least at μ·g and stops within v²/(2μg) = 0.46 m.
+    let coulomb = 3.0 * 3.0 / (2.0 * 1.0 * 9.81);
     assert!(
-        stick < 0.05,
-        "full friction should stop the particle at once, got {stick}"
+        stick < coulomb + 0.05,
+        "full friction should stop the particle within {coulomb} m, got {stick}"
     );
 }
 

@@ -263,10 +263,11 @@ fn skin_sets_how_often_lists_are_rebuilt() {
         }
         count
     };
-    assert_eq!(rebuilds(0.0), 240);
+    let substeps = 60 * sph2d::FluidParams::default().substeps;
+    assert_eq!(rebuilds(0.0), substeps);
     let calm = rebuilds(0.1);
-    eprintln!("resting pool, skin 0.1: {calm} rebuilds in 240 substeps");
-    assert!(calm < 120, "{calm}");
+    eprintln!("resting pool, skin 0.1: {calm} rebuilds in {substeps} substeps");
+    assert!(calm < substeps / 2, "{calm}");
 }
 
 /// An obstacle hook finds every particle through the hash in every substep, also when the
@@ -302,7 +303,12 @@ fn obstacles_see_a_current_hash_when_lists_are_reused() {
         };
         rebuilds += stats.neighbor_rebuilds;
     }
-    assert_eq!(probe.substeps, 240);
-    assert!(rebuilds < 240, "the lists were never reused: {rebuilds}");
+    // Half of 120 frames with the hook.
+    let substeps = 60 * sph2d::FluidParams::default().substeps;
+    assert_eq!(probe.substeps as u32, substeps);
+    assert!(
+        rebuilds < 2 * substeps,
+        "the lists were never reused: {rebuilds}"
+    );
     assert_eq!(probe.missed, 0, "particles the hash did not find");
 }

@@ -24,6 +24,8 @@ fn valid_params() -> impl Strategy<Value = FluidParams> {
                     interaction_radius: h,
                     rest_density: rho0,
                     stiffness: k,
+                    // 0, 0.5 and 1: without, half and full incompressibility pressure.
+                    incompressibility: (reorder % 3) as f32 * 0.5,
                     near_stiffness: kn,
                     viscosity_linear: sigma,
                     viscosity_quadratic: beta,

@@ -12,7 +12,7 @@ use rapier2d::prelude::{
 use sph2d::coupling::{CouplingParams, RapierCoupling};
 use sph2d::effects::{Liquid, Springs, Stickiness, Temperature};
 use sph2d::glam::Vec2;
-use sph2d::{Container, Error, FluidParams, FluidWorld, Relaxation};
+use sph2d::{Container, Error, FluidParams, FluidWorld, Quality, Relaxation};
 
 /// The scenes the demo cycles through, each enabling only the effects it shows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -549,7 +549,13 @@ impl Scene {
             }
             Action::Toggle(3) => {
                 let mut p = self.world.params().clone();
-                p.substeps = if p.substeps == 4 { 2 } else { 4 };
+                // Fast and Balanced, each at the demo's resolution.
+                let fast = p.with_quality(Quality::Fast);
+                p = if p.substeps == fast.substeps {
+                    p.with_quality(Quality::Balanced)
+                } else {
+                    fast
+                };
                 self.world.set_params(p)?;
             }
             Action::Toggle(_) => {}

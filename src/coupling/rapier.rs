@@ -15,7 +15,7 @@ use rapier2d::pipeline::QueryFilter;
 use crate::effects::{EmitterShape, Stickiness};
 use crate::error::{check_range, Error};
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
-use crate::step::{BoundarySample, MAX_DISPLACEMENT};
+use crate::step::{BoundaryTable, MAX_DISPLACEMENT};
 use crate::world::FluidWorld;
 
 /// Passes over the shapes a particle touches. Extraction from one shape can push a particle
@@ -47,7 +47,7 @@ pub struct CouplingParams {
     /// the liquid but feel nothing). Default: `true`.
     pub two_way: bool,
     /// Whether solids count in the density of the particles near them (boundary density,
-    /// see [`BoundarySample`]). Without it a particle at a surface sees half a
+    /// see [`BoundarySample`](crate::step::BoundarySample)). Without it a particle at a surface sees half a
     /// neighbourhood and presses on the body with too little pressure, so buoyancy is off
     /// by up to a third and depends on the time step; it costs one point projection per
     /// particle within `h` of a body per substep. Needs
@@ -520,14 +520,11 @@ fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<Aabb> {
         }
     }
     // How far a particle can get this frame: its speed, gravity, and the relaxation's
-    // largest displacement in every iteration of every substep.
+    // largest displacement in every substep.
     let params = fluid.params();
     let t = frame_dt.abs().min(1.0);
     let substeps = fluid.substeps_for(frame_dt) as f32;
-    let relax = MAX_DISPLACEMENT
-        * params.interaction_radius
-        * params.relaxation_iterations as f32
-        * substeps;
+    let relax = MAX_DISPLACEMENT * params.interaction_radius * substeps;
     let margin =
         v2.sqrt() * t + 0.5 * params.gravity.length() * t * t + relax + params.interaction_radius;
     let b = Aabb::new(lo, hi).loosened(margin);
@@ -670,7 +667,7 @@ impl Obstacles for Hook<'_> {
         let state = &mut *self.state;
         let h = view.params.interaction_radius;
         let spacing = view.params.rest_spacing();
-        if state.table.h != h || state.table.spacing != spacing {
+        if !state.table.is_for(h, spacing) {
             state.table = BoundaryTable::new(h, spacing);
         }
         state.substep_poses(view.index, view.count);
@@ -736,8 +733,7 @@ impl Obstacles for Hook<'_> {
                     e.torque += (contact - e.com).perp_dot(j);
                 }
                 // The relaxation moves a particle by at most this much more.
-                let iterations = view.params.relaxation_iterations as f32;
-                before + MAX_DISPLACEMENT * h * iterations
+                before + MAX_DISPLACEMENT * h
             }
             _ => {
                 state.substep_poses(view.index, view.count);
@@ -1005,91 +1001,4 @@ fn segment_crossing(seg: &Segment, l0: Vec2, l1: Vec2, skin: f32) -> Option<(f32
         return None;
     }
     Some((t, if s0 > 0.0 { n } else { -n }))
-}
-
-/// Rows of virtual particles per side of the tabulated range.
-const TABLE_SIZE: usize = 64;
-/// Horizontal offsets of the virtual lattice averaged over.
-const TABLE_OFFSETS: usize = 8;
-
-/// The kernel sums of a solid's virtual particles as a function of the distance `d` from
-/// the surface, tabulated over `[0, h]` for [`BoundarySample`].
-///
-/// The solid is filled with a square lattice at the rest spacing `s`, its first row `s/2`
-/// beyond the surface: a particle `s/2` off the surface then sees the neighbourhood it
-/// would have inside the liquid, so it rests there, and a body displaces exactly its own
-/// area. Sums are averaged over the lattice's offset along the surface.
-#[derive(Debug, Clone, Default)]
-struct BoundaryTable {
-    h: f32,
-    spacing: f32,
-    rows: Vec<BoundarySample>,
-}
-
-impl BoundaryTable {
-    fn new(h: f32, spacing: f32) -> Self {
-        let mut rows = Vec::with_capacity(TABLE_SIZE + 1);
-        let reach = (h / spacing).ceil() as i32 + 1;
-        for t in 0..=TABLE_SIZE {
-            let d = h * t as f32 / TABLE_SIZE as f32;
-            let mut s = BoundarySample::default();
-            for o in 0..TABLE_OFFSETS {
-                let u = o as f32 / TABLE_OFFSETS as f32;
-                for row in 0..reach {
-                    let y = d + spacing * (0.5 + row as f32);
-                    for col in -reach..=reach {
-                        let x = spacing * (col as f32 + u);
-                        let r = (x * x + y * y).sqrt();
-                        if r >= h {
-                            continue;
-                        }
-                        let a = 1.0 - r / h;
-                        let cos = y / r;
-                        s.rho += a * a;
-                        s.near += a * a * a;
-                        s.sum_a += a;
-                        s.sum_a4 += a * a * a * a;
-                        s.count += 1.0;
-                        s.push += a * cos;
-                        s.near_push += a * a * cos;
-                    }
-                }
-            }
-            let w = 1.0 / TABLE_OFFSETS as f32;
-            for v in [
-                &mut s.rho,
-                &mut s.near,
-                &mut s.sum_a,
-                &mut s.sum_a4,
-                &mut s.count,
-                &mut s.push,
-                &mut s.near_push,
-            ] {
-                *v *= w;
-            }
-            rows.push(s);
-        }
-        Self { h, spacing, rows }
-    }
-
-    /// The sums at distance `d` (linear interpolation; zero at and beyond `h`).
-    fn sample(&self, d: f32) -> BoundarySample {
-        let t = (d / self.h).clamp(0.0, 1.0) * TABLE_SIZE as f32;
-        let k = (t as usize).min(TABLE_SIZE - 1);
-        let f = t - k as f32;
-        let (a, b) = (&self.rows[k], &self.rows[k + 1]);
-        let mix = |x: f32, y: f32| x + (y - x) * f;
-        BoundarySample {
-            distance: d,
-            tag: 0,
-            rho: mix(a.rho, b.rho),
-            near: mix(a.near, b.near),
-            sum_a: mix(a.sum_a, b.sum_a),
-            sum_a4: mix(a.sum_a4, b.sum_a4),
-            count: mix(a.count, b.count),
-            push: mix(a.push, b.push),
-            near_push: mix(a.near_push, b.near_push),
-            normal: Vec2::ZERO,
-        }
-    }
 }

@@ -117,10 +117,16 @@ impl<'a> Materials<'a> {
         }
     }
 
-    /// Fills `out` with every particle's `[ρ₀, k, k_near]`.
-    pub fn pressures(&self, n: usize, out: &mut Vec<[f32; 3]>) {
+    /// Fills `out` with every particle's pressure law `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` (see
+    /// [`pressure_law`](crate::pressure_law)), for the near-pressure's share
+    /// `tension_ratio` of the rest lattice's stress
+    /// ([`FluidParams::rest_tension_ratio`]).
+    pub fn pressures(&self, n: usize, tension_ratio: f32, out: &mut Vec<[f32; 4]>) {
         out.clear();
-        out.extend((0..n).map(|i| self.pressure(i)));
+        out.extend((0..n).map(|i| {
+            let [rho0, k, k_near] = self.pressure(i);
+            crate::pressure_law(rho0, k, k_near, tension_ratio)
+        }));
     }
 
     /// Fills `out` with every particle's `[σ, β]`.

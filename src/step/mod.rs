@@ -5,6 +5,7 @@
 //! Every stage that reads neighbours is a gather (see [`Relaxation`](crate::Relaxation)),
 //! except the paper's sequential Gauss–Seidel relaxation, which is named as such.
 
+mod boundary;
 mod collide;
 mod gravity;
 mod predict;
@@ -12,14 +13,15 @@ mod relax;
 mod velocity;
 mod viscosity;
 
+pub use boundary::{Boundary, BoundarySample, BoundaryTable, WallSample, WallSamples};
 pub use collide::collide_container;
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;
-pub(crate) use relax::relax_jacobi_general;
 pub use relax::{
-    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, Boundary, BoundarySample,
-    RelaxCoeffs, MAX_DISPLACEMENT,
+    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, RelaxCoeffs,
+    BODY_INCOMPRESSIBILITY, BOUNDARY_STIFF_MIRROR, MAX_DISPLACEMENT, WALL_TENSION_FLOOR,
 };
+pub(crate) use relax::{relax_gauss_seidel_general, relax_jacobi_general, RestStiffness};
 pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;
 

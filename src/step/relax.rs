@@ -1,138 +1,29 @@
 use glam::Vec2;
 
+use super::boundary::{Boundary, BoundarySample, WallSample, WallSamples};
 use super::{pair_terms, PairLanes};
 use crate::exec;
 use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
 use crate::neighbors::Neighbors;
-use crate::params::FluidParams;
+use crate::params::{pressure_law, FluidParams};
 use crate::particles::Particles;
 
-/// Largest displacement, as a fraction of `h`, that one relaxation iteration may give a
-/// particle (Jacobi) or a pair (Gauss–Seidel). The pressure displacement grows with `Δt²·k`;
-/// at time steps far above the stable range it would throw particles many radii per step
-/// and the liquid would explode. A fifth of a radius per iteration still resolves any
-/// overlap within a few substeps, and caps the speed a relaxation can give a particle at
-/// `0.2·h/Δt` per substep (5 m/s at the defaults), which keeps even a clump of hundreds of
-/// particles spawned at one point from bursting into fast spray.
+/// Largest displacement, as a fraction of `h`, that one substep's relaxation may give a
+/// particle (Jacobi) or a pair (Gauss–Seidel), shared evenly by its iterations (each
+/// clamps at `MAX_DISPLACEMENT·h/n`). The pressure displacement grows with `Δt²·k`; at
+/// time steps far above the stable range it would throw particles many radii per step and
+/// the liquid would explode. A fifth of a radius per substep still resolves any overlap
+/// within a few substeps, and caps the speed a relaxation can give a particle at
+/// `0.2·h/Δt` (7 m/s at the defaults, whatever the resolution: the substep scales with
+/// `h`), which keeps even a clump of hundreds of particles spawned at one point from
+/// bursting into fast spray. (Per iteration, more iterations would raise that speed: with 2
+/// iterations a clump burst at 20 m/s rms.)
 pub const MAX_DISPLACEMENT: f32 = 0.2;
 
 /// Largest eigenvalue the limiter lets a Jacobi iteration have. The iteration is stable
 /// below 2 (at 2 the stiffest mode flips sign every iteration without decaying); at 1.5 it
 /// still decays by half per iteration.
 const LIMITER_TARGET: f32 = 1.5;
-
-/// What a solid surface near a particle adds to its relaxation (boundary density): the
-/// kernel sums over virtual particles filling the solid beyond the surface, given by an
-/// [`Obstacles`](crate::Obstacles) hook for [`relax_jacobi_with_boundary`].
-///
-/// Without it, a particle at a solid surface sees only half a neighbourhood, so its density
-/// and pressure are too low and it transmits less than the liquid's pressure to the solid
-/// (bodies float too low or too high, depending on the time step). Filling the solid with
-/// virtual particles whose pressure mirrors the particle's own (Akinci et al. 2012, for
-/// SPH; here for Clavet's relaxation) restores the full neighbourhood. The virtual
-/// particles push the particle along `normal`.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct BoundarySample {
-    /// `Σ(1−q)²` over the virtual particles (density).
-    pub rho: f32,
-    /// `Σ(1−q)³` (near-density).
-    pub near: f32,
-    /// `Σ(1−q)`, for the stability limiter.
-    pub sum_a: f32,
-    /// `Σ(1−q)⁴`, for the stability limiter.
-    pub sum_a4: f32,
-    /// Number of virtual particles within `h`.
-    pub count: f32,
-    /// `Σ(1−q)·cos θ`, with `θ` the angle between `−normal` and the direction to the
-    /// virtual particle: the pressure push's magnitude per unit pressure.
-    pub push: f32,
-    /// `Σ(1−q)²·cos θ`: the near-pressure push per unit near-pressure.
-    pub near_push: f32,
-    /// Unit normal of the surface, pointing from the solid to the particle.
-    pub normal: Vec2,
-    /// Distance from the surface. Unit: m.
-    pub distance: f32,
-    /// The hook's own label for the solid (for example which body it belongs to).
-    pub tag: u32,
-}
-
-/// The boundary samples of one substep, for the particles near a solid: stored sparsely
-/// (a list plus a per-particle slot index), so a liquid with few particles at solids pays
-/// for those only.
-#[derive(Debug, Clone, Default)]
-pub struct Boundary {
-    samples: Vec<(u32, BoundarySample)>,
-    /// Per particle: its slot in `samples`, or `u32::MAX`.
-    slot: Vec<u32>,
-    /// Per particle: how far the solids pushed it this substep (zero without a sample).
-    push: Vec<Vec2>,
-}
-
-impl Boundary {
-    /// An empty set.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Forgets the previous substep's samples and sizes for `n` particles.
-    pub fn begin(&mut self, n: usize) {
-        for &(i, _) in &self.samples {
-            let i = i as usize;
-            if i < self.slot.len() {
-                self.slot[i] = u32::MAX;
-                self.push[i] = Vec2::ZERO;
-            }
-        }
-        self.samples.clear();
-        self.slot.resize(n, u32::MAX);
-        self.push.resize(n, Vec2::ZERO);
-    }
-
-    /// Sets particle `i`'s sample (replacing an earlier one this substep).
-    ///
-    /// # Panics
-    /// If `i` is not a particle index.
-    pub fn set(&mut self, i: usize, sample: BoundarySample) {
-        match self.slot[i] {
-            u32::MAX => {
-                self.slot[i] = self.samples.len() as u32;
-                self.samples.push((i as u32, sample));
-            }
-            k => self.samples[k as usize].1 = sample,
-        }
-    }
-
-    /// Particle `i`'s sample, if it has one.
-    #[inline]
-    pub fn get(&self, i: usize) -> Option<&BoundarySample> {
-        match self.slot.get(i) {
-            Some(&k) if k != u32::MAX => Some(&self.samples[k as usize].1),
-            _ => None,
-        }
-    }
-
-    /// Every `(particle, sample)` of this substep.
-    pub fn samples(&self) -> &[(u32, BoundarySample)] {
-        &self.samples
-    }
-
-    /// How far the solids pushed particle `i` in this substep's relaxation. Unit: m.
-    pub fn push(&self, i: usize) -> Vec2 {
-        self.push.get(i).copied().unwrap_or(Vec2::ZERO)
-    }
-
-    /// Whether no particle has a sample.
-    pub fn is_empty(&self) -> bool {
-        self.samples.is_empty()
-    }
-
-    /// Heap bytes held (capacities).
-    pub fn heap_bytes(&self) -> usize {
-        self.samples.capacity() * std::mem::size_of::<(u32, BoundarySample)>()
-            + self.slot.capacity() * 4
-            + self.push.capacity() * std::mem::size_of::<Vec2>()
-    }
-}
 
 /// Per-particle scratch of the pair passes, reused between calls (it allocates only when the
 /// particle count grows): the Jacobi relaxation's coefficients, and the packed positions and
@@ -144,8 +35,9 @@ pub struct RelaxCoeffs {
     /// `[x, y, P, Pⁿ]` of each particle in the relaxation, `[x, y, vx, vy]` in the
     /// viscosity pass: what a neighbour reads of it, in one 16-byte load.
     packed: Vec<[f32; 4]>,
-    /// The stability limiter's `1/max(1, λ/1.5)` of each particle.
-    limit: Vec<f32>,
+    /// Each particle's pressure in the last relaxation iteration, as the displacement used
+    /// it (see [`RelaxCoeffs::pressures`]).
+    pressure: Vec<[f32; 2]>,
 }
 
 impl RelaxCoeffs {
@@ -156,7 +48,19 @@ impl RelaxCoeffs {
 
     /// Heap bytes held (capacities).
     pub fn heap_bytes(&self) -> usize {
-        self.packed.capacity() * 16 + self.limit.capacity() * 4
+        self.packed.capacity() * 16 + self.pressure.capacity() * 8
+    }
+
+    /// Each particle's `[P, P_c]` in the last Jacobi relaxation iteration: its pressure
+    /// `P` as the displacement used it (already scaled for stability, and including the
+    /// incompressibility pressure `P_c`, see [`FluidParams::incompressibility`]), and
+    /// `P_c` alone. In a liquid at rest `P` grows linearly with depth, by
+    /// `4g/(h·Σq(1−q)·n)` per unit depth for `n` relaxation iterations (the hydrostatic
+    /// balance of the pair displacements with gravity; `Σq(1−q)` is
+    /// [`LatticeSums::stress`](crate::LatticeSums::stress) of the rest lattice). Unit:
+    /// m/s². Empty before the first Jacobi relaxation; not updated by Gauss–Seidel.
+    pub fn pressures(&self) -> &[[f32; 2]] {
+        &self.pressure
     }
 
     /// The packed buffer, `n` long (contents unspecified).
@@ -175,10 +79,44 @@ struct KernelSums {
     near: f32,
     /// `Σa`, for the limiter.
     sum_a: f32,
-    /// `Σa⁴`, for the limiter.
-    sum_a4: f32,
     /// Neighbours within `h`.
     count: f32,
+    /// The pressure's sensitivity terms of the limiter: `Σa²` over the neighbours, plus
+    /// `push²` for a solid (see [`KernelSums::add_solid`]).
+    bound_rho: f32,
+    /// The near-pressure's: `Σa⁴`, plus `near_push²` for a solid.
+    bound_a4: f32,
+}
+
+impl KernelSums {
+    /// Adds the virtual particles of a solid (a [`BoundarySample`] or [`WallSample`]) with
+    /// density `rho`, near-density `near`, `Σa`, count, and pushes `push = Σa·cos θ`,
+    /// `near_push = Σa²·cos θ` (as magnitudes).
+    ///
+    /// For the limiter, a solid is not like as many independent neighbours: its virtual
+    /// particles mirror the particle's own pressure, so when the particle moves towards the
+    /// solid, all of them push harder at once. The derivative of the solid's push
+    /// `Δt²·(P·push + Pⁿ·near_push)` with respect to the distance is
+    /// `Δt²/h·(2k·push² + 3k_near·near_push²)`, in place of the `Δt²/h·(2k·Σa² +
+    /// 3k_near·Σa⁴)` of independent pairs (which underestimates it several times over and
+    /// lets the liquid at a wall jitter).
+    #[inline(always)]
+    fn add_solid(
+        &mut self,
+        rho: f32,
+        near: f32,
+        sum_a: f32,
+        count: f32,
+        push: f32,
+        near_push: f32,
+    ) {
+        self.rho += rho;
+        self.near += near;
+        self.sum_a += sum_a;
+        self.count += count;
+        self.bound_rho += push * push;
+        self.bound_a4 += near_push * near_push;
+    }
 }
 
 /// Kernel sums of particle `i`: eight (or four) neighbours at a time in SIMD lanes (the
@@ -211,8 +149,9 @@ fn kernel_sums<L: Lanes>(
         rho,
         near,
         sum_a,
-        sum_a4,
         count,
+        bound_rho: rho,
+        bound_a4: sum_a4,
     }
 }
 
@@ -271,9 +210,143 @@ fn limiter(lambda: f32) -> f32 {
 fn stiffness_bound(p: f32, k: f32, k_near: f32, s: &KernelSums) -> f32 {
     let gain = 2.0 * s.count * p.max(0.0)
         + 4.0 * k_near * s.near * s.sum_a
-        + 4.0 * k * s.rho
-        + 6.0 * k_near * s.sum_a4;
+        + 4.0 * k * s.bound_rho
+        + 6.0 * k_near * s.bound_a4;
     gain * (1.0 + 1.0 / s.count.max(1.0))
+}
+
+/// How much tension a wall mirrors, in rest tensions `Pₜ` (ours): the Clavet pressure its
+/// virtual particles mirror is never below `−WALL_TENSION_FLOOR·Pₜ`.
+/// At 1 (only the rest tension) a resting pool 1 m × 0.6 m kept a circulation of
+/// 0.1 m/s along its walls for 15 s; at 2 it comes to rest (0.001 m/s), and the tension
+/// of a lone droplet (about 4 `Pₜ`) is still halved.
+pub const WALL_TENSION_FLOOR: f32 = 2.0;
+
+/// The Clavet pressure `p` that a wall's virtual particles mirror for a particle whose
+/// pressure law is `law`: no more tension than [`WALL_TENSION_FLOOR`] rest tensions `Pₜ`
+/// (ours). In the rest lattice the mirrored tension is what keeps the particle half a
+/// spacing off the wall; the much larger tension of a particle with few neighbours (a
+/// droplet, a thin film) is not mirrored whole, or splashed drops stick to the walls.
+#[inline(always)]
+fn wall_mirror(p: f32, law: [f32; 4]) -> f32 {
+    let [base, k, _, rho0] = law;
+    p.max(WALL_TENSION_FLOOR * (k * rho0 - base))
+}
+
+/// How much of the incompressibility pressure a solid's virtual particles mirror (ours).
+///
+/// Clavet's pressures are mirrored whole (`Pⱼ = Pᵢ` for every virtual particle, as in
+/// Akinci et al. 2012), which puts a particle half a spacing from the wall at rest. That
+/// push is not the gradient of any energy, and mirroring the stiff incompressibility
+/// pressure `P_c` the same way pumps energy into the liquid next to a wall (measured: a
+/// resting 1 m pool kept a jitter of 0.1 m/s for as long as it ran). The energy-consistent
+/// push of a fixed solid is half the mirror (the solid's virtual particles have no energy
+/// of their own), which lets the first layer crowd a tenth of a spacing closer to the wall;
+/// at 0.3 of the way from that to the mirror the pool comes to rest (0.005 m/s after 8 s)
+/// with its first layer 0.46–0.47 spacings from the wall.
+pub const BOUNDARY_STIFF_MIRROR: f32 = 0.3;
+
+/// The share of the incompressibility pressure a particle next to an [`Obstacles`] body
+/// gets (ours). The coupling hands the liquid's impulses to the body once per frame, so a
+/// body floats on the liquid like a mass on a spring that is updated at the frame rate;
+/// with the full incompressibility pressure that spring is stiff enough for a light
+/// floating box to keep bobbing (0.4 m/s after 8 s, `tests/coupling.rs`). Half of it
+/// keeps every floating-body test within its bounds; 0.35 and 0.65 each fail one of them,
+/// so the heave of light bodies is only lightly damped either way.
+///
+/// [`Obstacles`]: crate::Obstacles
+pub const BODY_INCOMPRESSIBILITY: f32 = 0.5;
+
+/// Particle `i`'s pressures for one relaxation iteration, each already multiplied by the
+/// factor that keeps the iteration stable, from its pressure law `[k·ρ₀ + Pₜ, k, k_near,
+/// ρ₀]` (see [`pressure_law`]), its kernel sums, `Δt²/(2h)` and the incompressibility
+/// stiffness `k_c` ([`incompressible_stiffness`]); as `[P, Pⁿ, P_c]`, where `P` includes
+/// `P_c`:
+///
+/// - Clavet's pressures `P = k(ρ − ρ₀) − Pₜ`, `Pⁿ = k_near·ρⁿ`, shrunk by
+///   `1/max(1, λ/1.5)` where their stiffness bound `λ` (see [`relax_jacobi`]) exceeds 1.5;
+/// - plus the incompressibility pressure `P_c = k_c·(ρ − ρ₀)⁺` (ours): a pressure on the
+///   density constraint `ρ ≤ ρ₀` as stiff as the stability budget that Clavet's pressures
+///   leave in the rest lattice allows (in the manner of position-based fluids, Macklin &
+///   Müller 2013, whose constraint it is). Its stiffness is the same for every particle, so
+///   it is the gradient of an energy `Σ k_c/2·((ρ − ρ₀)⁺)²` and does not pump energy into
+///   the liquid (a per-particle normalised step did: measured, a resting pool kept a
+///   jitter); only where that stiffness would be unstable (deep in a column, at a solid)
+///   is it shrunk to `(1.5 − λ')/G_c`, with `λ' = min(λ, 1.5)` and `G_c` its own bound.
+///   It only pushes (a liquid below `ρ₀` is left to Clavet's tension), it is zero in the
+///   rest lattice, and it makes the compression of a deep pool fall with the substep
+///   (`∝ g·Δt²/h²`), while Clavet's pressures, below their bound, give the same tension and
+///   droplets at any substep.
+#[inline(always)]
+fn scaled_pressures(law: [f32; 4], s: &KernelSums, gain_scale: f32, k_c: f32) -> [f32; 3] {
+    let [base, k, k_near, rho0] = law;
+    let p = k * s.rho - base;
+    let pn = k_near * s.near;
+    let lambda = stiffness_bound(p, k, k_near, s) * gain_scale;
+    let clavet = limiter(lambda);
+    let stiff = k_c * (s.rho - rho0).max(0.0);
+    // The incompressibility pressure's own bound (geometric and density terms, as in
+    // `stiffness_bound`), against what Clavet's pressures left of the budget.
+    let unit = (2.0 * s.count * stiff + 4.0 * k_c * s.bound_rho)
+        * (1.0 + 1.0 / s.count.max(1.0))
+        * gain_scale;
+    let budget = (LIMITER_TARGET - lambda * clavet).max(0.0);
+    let stiff = if unit > budget {
+        stiff * (budget / unit)
+    } else {
+        stiff
+    };
+    [p * clavet + stiff, pn * clavet, stiff]
+}
+
+/// What the incompressibility pressure's stiffness depends on, from the rest lattice
+/// (computed once per parameter set: it costs a few microseconds).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub(crate) struct RestStiffness {
+    /// Clavet's stiffness bound `λ` of the rest lattice, per `Δt²`.
+    clavet: f32,
+    /// The bound of a unit incompressibility stiffness, per `Δt²`.
+    unit: f32,
+    incompressibility: f32,
+}
+
+impl RestStiffness {
+    /// For `params`, whose uniform pressure law is `law` and rest spacing `spacing`.
+    pub(crate) fn new(params: &FluidParams, law: [f32; 4], spacing: f32) -> Self {
+        let h = params.interaction_radius;
+        let l = crate::params::lattice_sums(spacing / h);
+        let [base, k, k_near, _] = law;
+        let sums = KernelSums {
+            rho: l.density,
+            near: l.near_density,
+            sum_a: l.sum_a,
+            count: l.count,
+            bound_rho: l.density,
+            bound_a4: l.sum_a4,
+        };
+        let per_dt2 = 0.5 / h;
+        let p = k * sums.rho - base;
+        Self {
+            clavet: stiffness_bound(p, k, k_near, &sums) * per_dt2,
+            unit: 4.0 * sums.rho * (1.0 + 1.0 / sums.count.max(1.0)) * per_dt2,
+            incompressibility: params.incompressibility,
+        }
+    }
+
+    /// The stiffness `k_c` of the incompressibility pressure for substeps of `dt`: the
+    /// [`incompressibility`](FluidParams::incompressibility) times the largest the rest
+    /// lattice's stability budget allows after Clavet's pressures (see
+    /// [`scaled_pressures`]). Unit: m/s² per unit density.
+    pub(crate) fn at(&self, dt: f32) -> f32 {
+        let dt2 = dt * dt;
+        let used = (self.clavet * dt2).min(LIMITER_TARGET);
+        let k_c = self.incompressibility * (LIMITER_TARGET - used) / (self.unit * dt2);
+        if k_c.is_finite() {
+            k_c.max(0.0)
+        } else {
+            0.0
+        }
+    }
 }
 
 /// Double density relaxation (Clavet et al. 2005, §4, Algorithm 2), parallel gather
@@ -281,8 +354,9 @@ fn stiffness_bound(p: f32, k: f32, k_near: f32, s: &KernelSums) -> f32 {
 ///
 /// Each iteration: (1) every particle's density `ρ = Σ(1−q)²` and near-density
 /// `ρⁿ = Σ(1−q)³` at the current positions; (2) every particle's displacement
-/// `Δxᵢ = −Δt²/2 · Σⱼ ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²)·r̂ᵢⱼ / Lᵢⱼ` with `P = k(ρ−ρ₀)`,
-/// `Pⁿ = kₙ·ρⁿ` (eqs. 2–5), clamped to [`MAX_DISPLACEMENT`]`·h`, written to `scratch` and
+/// `Δxᵢ = −Δt²/2 · Σⱼ ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²)·r̂ᵢⱼ / Lᵢⱼ` with `P = k(ρ−ρ₀) − Pₜ`
+/// (the rest tension `Pₜ` of [`pressure_law`], ours: it puts the lattice at `ρ₀` at rest),
+/// `Pⁿ = kₙ·ρⁿ` (eqs. 2–5), clamped to [`MAX_DISPLACEMENT`]`·h/n` (`n` iterations), written to `scratch` and
 /// swapped in.
 ///
 /// `Lᵢⱼ = max(1, λᵢ/1.5, λⱼ/1.5)` is a stability limiter (ours, not the paper's), with
@@ -309,19 +383,29 @@ pub fn relax_jacobi(
     scratch: &mut Vec<Vec2>,
     coeffs: &mut RelaxCoeffs,
 ) {
-    relax_jacobi_general(
-        particles, neighbors, params, dt, scratch, coeffs, None, None,
-    );
+    let (law, k_c) = params_law(params, dt);
+    let job = Jacobi {
+        particles,
+        neighbors,
+        params,
+        dt,
+        k_c,
+        scratch,
+        coeffs,
+    };
+    job.run::<false, false, _>(None, None, |_| law);
 }
 
 /// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
 /// particles of the solid near it to its kernel sums, and they push it along the surface
-/// normal with the mirrored pressure, `Δxᵢ += Δt²/Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the
-/// pair term of eq. 6 with `Pⱼ = Pᵢ`, summed over the virtual particles). Like the liquid's
-/// own pairs this includes tension, so a thin film clings a little to a solid (wetting). The push of
-/// every iteration is summed in [`Boundary::push`], so the caller can give the solid the
-/// opposite momentum. The samples are taken once per substep: with several iterations they
-/// lag behind the particles' motion.
+/// normal with its own pressures, `Δxᵢ += Δt²/2·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the pair
+/// term of eq. 6 with the virtual particles' pressures left out: see
+/// [`BODY_INCOMPRESSIBILITY`] and the comment in the displacement pass on why not the
+/// mirror). Like the liquid's own pairs this includes tension, so a thin film clings a
+/// little to a solid (wetting). The push of every iteration is summed in
+/// [`Boundary::push`], so the caller can give the solid the opposite momentum. In each
+/// iteration a sample follows its particle along `normal` (see [`Boundary::follow`]) once
+/// the caller has called `follow`.
 ///
 /// # Panics
 /// If `boundary` was not [`begun`](Boundary::begin) for this many particles, or `neighbors`
@@ -340,54 +424,68 @@ pub fn relax_jacobi_with_boundary(
         particles.len(),
         "Boundary::begin was not called for this many particles"
     );
-    relax_jacobi_general(
+    let (law, k_c) = params_law(params, dt);
+    let job = Jacobi {
         particles,
         neighbors,
         params,
         dt,
+        k_c,
         scratch,
         coeffs,
-        Some(boundary),
-        None,
-    );
+    };
+    job.run::<true, false, _>(Some(boundary), None, |_| law);
 }
 
-/// A [`Boundary`] split into its slots, samples and pushes.
-type BoundaryParts<'a> = (
-    &'a [u32],
-    &'a [(u32, BoundarySample)],
-    Option<&'a mut Vec<Vec2>>,
-);
+/// The uniform pressure law of `params` (see [`pressure_law`]) and the incompressibility
+/// stiffness for substeps of `dt`, computed from scratch (a few microseconds; the world
+/// keeps them with its parameters).
+fn params_law(params: &FluidParams, dt: f32) -> ([f32; 4], f32) {
+    let law = pressure_law(
+        params.rest_density,
+        params.stiffness,
+        params.near_stiffness,
+        params.rest_tension_ratio(),
+    );
+    let k_c = RestStiffness::new(params, law, params.rest_spacing()).at(dt);
+    (law, k_c)
+}
 
-/// [`relax_jacobi`] with optional boundary samples (see [`relax_jacobi_with_boundary`])
-/// and optional per-particle `[ρ₀, k, k_near]` in `pressure` (several liquids,
-/// temperature: only the per-particle pressure pass changes). Every combination compiles
-/// to its own loop, so what is absent costs nothing.
+/// [`relax_jacobi`] with optional boundary samples (see [`relax_jacobi_with_boundary`]),
+/// optional container wall samples (see [`WallSamples`]), and the per-particle
+/// `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` from `material` (see
+/// [`pressure_law`]; several liquids and temperature give each
+/// particle its own). Every combination of boundaries compiles to its own loop, so what is
+/// absent costs nothing. `k_c` is the incompressibility stiffness
+/// ([`RestStiffness::at`]).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn relax_jacobi_general(
+pub(crate) fn relax_jacobi_general<M: Fn(usize) -> [f32; 4] + Sync>(
     particles: &mut Particles,
     neighbors: &Neighbors,
     params: &FluidParams,
     dt: f32,
+    k_c: f32,
     scratch: &mut Vec<Vec2>,
     coeffs: &mut RelaxCoeffs,
     boundary: Option<&mut Boundary>,
-    pressure: Option<&[[f32; 3]]>,
+    walls: Option<&WallSamples>,
+    material: M,
 ) {
     let job = Jacobi {
         particles,
         neighbors,
         params,
         dt,
+        k_c,
         scratch,
         coeffs,
     };
-    let uniform = [params.rest_density, params.stiffness, params.near_stiffness];
-    match (boundary, pressure) {
-        (None, None) => job.run::<false, _>(None, |_| uniform),
-        (None, Some(p)) => job.run::<false, _>(None, |i| p[i]),
-        (Some(b), None) => job.run::<true, _>(Some(b), |_| uniform),
-        (Some(b), Some(p)) => job.run::<true, _>(Some(b), |i| p[i]),
+    let walls = walls.filter(|w| !w.is_empty());
+    match (boundary, walls) {
+        (None, None) => job.run::<false, false, _>(None, None, material),
+        (None, Some(w)) => job.run::<false, true, _>(None, Some(w), material),
+        (Some(b), None) => job.run::<true, false, _>(Some(b), None, material),
+        (Some(b), Some(w)) => job.run::<true, true, _>(Some(b), Some(w), material),
     }
 }
 
@@ -397,17 +495,21 @@ struct Jacobi<'a> {
     neighbors: &'a Neighbors,
     params: &'a FluidParams,
     dt: f32,
+    /// The incompressibility stiffness ([`RestStiffness::at`]).
+    k_c: f32,
     scratch: &'a mut Vec<Vec2>,
     coeffs: &'a mut RelaxCoeffs,
 }
 
 impl Jacobi<'_> {
-    /// The iterations, with (`B = true`) or without boundary terms and with the pressure
-    /// parameters of particle `i` from `material(i)`.
+    /// The iterations, with (`B = true`) or without boundary terms, with (`W = true`) or
+    /// without container wall terms, and with the pressure parameters of particle `i` from
+    /// `material(i)`.
     #[inline(always)]
-    fn run<const B: bool, M: Fn(usize) -> [f32; 3] + Sync>(
+    fn run<const B: bool, const W: bool, M: Fn(usize) -> [f32; 4] + Sync>(
         self,
         boundary: Option<&mut Boundary>,
+        walls: Option<&WallSamples>,
         material: M,
     ) {
         let Jacobi {
@@ -415,22 +517,28 @@ impl Jacobi<'_> {
             neighbors,
             params,
             dt,
+            k_c,
             scratch,
             coeffs,
         } = self;
-        // Split borrows: the samples are read by both passes, the pushes written by the second.
-        let (slots, list, mut pushed): BoundaryParts<'_> = match boundary {
-            Some(Boundary {
-                samples,
-                slot,
-                push,
-            }) if B => (&slot[..], &samples[..], Some(push)),
-            _ => (&[], &[], None),
+        // The samples are read by both passes and the pushes written by the second: the
+        // pushes are taken out of the boundary for the iterations and put back after.
+        let boundary = boundary.filter(|_| B);
+        let (solids, mut pushed) = match boundary {
+            Some(b) => {
+                let push = std::mem::take(&mut b.push);
+                (Some(b), Some(push))
+            }
+            None => (None, None),
         };
-        let samples = Samples::<B> { slots, list };
+        let samples = Samples::<B, W> {
+            solids: solids.as_deref(),
+            walls: walls.filter(|_| W),
+        };
         let h = params.interaction_radius;
         let (h2, inv_h) = (h * h, 1.0 / h);
         let scale = 0.5 * dt * dt;
+        let stiff_k = k_c;
         let n = particles.len();
         // The passes gather without bounds checks (see `Neighbors`).
         assert_eq!(
@@ -440,7 +548,7 @@ impl Jacobi<'_> {
         );
         scratch.resize(n, Vec2::ZERO);
         coeffs.packed.resize(n, [0.0; 4]);
-        coeffs.limit.resize(n, 0.0);
+        coeffs.pressure.resize(n, [0.0; 2]);
         for _ in 0..params.relaxation_iterations {
             let density = DensityPass {
                 pos: &particles.pos,
@@ -450,23 +558,26 @@ impl Jacobi<'_> {
                 h2,
                 inv_h,
                 gain_scale: scale * inv_h,
+                stiff_k,
             };
             exec::map_kernel4(
                 &mut particles.density,
                 &mut particles.near_density,
                 &mut coeffs.packed,
-                &mut coeffs.limit,
+                &mut coeffs.pressure,
                 &density,
             );
             let displace = DisplacePass {
                 packed: &coeffs.packed,
-                limit: &coeffs.limit,
+                material: &material,
+                prev: &particles.prev,
+                pressure: &coeffs.pressure,
                 neighbors,
                 samples,
                 h2,
                 inv_h,
                 scale,
-                max_dx: MAX_DISPLACEMENT * h,
+                max_dx: MAX_DISPLACEMENT * h / params.relaxation_iterations.max(1) as f32,
             };
             if let Some(push) = pushed.as_deref_mut() {
                 exec::map_kernel_add(scratch, push, &displace);
@@ -475,21 +586,36 @@ impl Jacobi<'_> {
             }
             std::mem::swap(&mut particles.pos, scratch);
         }
+        if let (Some(b), Some(push)) = (solids, pushed) {
+            b.push = push;
+        }
     }
 }
 
-/// The boundary samples of one substep as the passes read them (none unless `B`).
+/// The boundary samples of one substep as the passes read them (none unless `B`), and the
+/// container wall samples (none unless `W`).
 #[derive(Clone, Copy)]
-struct Samples<'a, const B: bool> {
-    slots: &'a [u32],
-    list: &'a [(u32, BoundarySample)],
+struct Samples<'a, const B: bool, const W: bool> {
+    solids: Option<&'a Boundary>,
+    walls: Option<&'a WallSamples>,
 }
 
-impl<const B: bool> Samples<'_, B> {
+impl<const B: bool, const W: bool> Samples<'_, B, W> {
     #[inline(always)]
-    fn of(&self, i: usize) -> Option<&BoundarySample> {
-        match self.slots.get(i) {
-            Some(&k) if B && k != u32::MAX => Some(&self.list[k as usize].1),
+    /// The solids' sample of particle `i` at position `x` (see [`Boundary::follow`]).
+    fn of(&self, i: usize, x: Vec2) -> Option<BoundarySample> {
+        let b = self.solids.filter(|_| B)?;
+        match b.slot.get(i) {
+            Some(&k) if k != u32::MAX => Some(b.at(k as usize, x)),
+            _ => None,
+        }
+    }
+
+    /// The container walls' sample of particle `i` at position `x`.
+    #[inline(always)]
+    fn wall(&self, i: usize, x: Vec2) -> Option<WallSample> {
+        match self.walls {
+            Some(w) if W && w.is_near(i) => w.sample(x),
             _ => None,
         }
     }
@@ -497,18 +623,22 @@ impl<const B: bool> Samples<'_, B> {
 
 /// First pass of a Jacobi iteration: each particle's density, near-density, pressures and
 /// limiter, as `(ρ, ρⁿ, [x, y, P, Pⁿ], limiter)`.
-struct DensityPass<'a, M, const B: bool> {
+struct DensityPass<'a, M, const B: bool, const W: bool> {
     pos: &'a [Vec2],
     neighbors: &'a Neighbors,
-    samples: Samples<'a, B>,
+    samples: Samples<'a, B, W>,
     material: &'a M,
     h2: f32,
     inv_h: f32,
     gain_scale: f32,
+    /// The incompressibility pressure's stiffness ([`incompressible_stiffness`]).
+    stiff_k: f32,
 }
 
-impl<M: Fn(usize) -> [f32; 3] + Sync, const B: bool> exec::Kernel for DensityPass<'_, M, B> {
-    type Out = (f32, f32, [f32; 4], f32);
+impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
+    for DensityPass<'_, M, B, W>
+{
+    type Out = (f32, f32, [f32; 4], [f32; 2]);
 
     #[inline(always)]
     fn run<L: Lanes>(&self, lanes: L, i: usize) -> Self::Out {
@@ -520,48 +650,57 @@ impl<M: Fn(usize) -> [f32; 3] + Sync, const B: bool> exec::Kernel for DensityPas
             h2,
             inv_h,
             gain_scale,
+            stiff_k,
         } = *self;
-        let sample_of = |i: usize| samples.of(i);
         #[allow(unused_mut)]
         let mut sums = kernel_sums(lanes, pos, neighbors, i, h2, inv_h);
-        if let Some(b) = sample_of(i) {
-            sums.rho += b.rho;
-            sums.near += b.near;
-            sums.sum_a += b.sum_a;
-            sums.sum_a4 += b.sum_a4;
-            sums.count += b.count;
+        #[allow(unused_mut)]
+        let mut stiff_k = stiff_k;
+        if let Some(b) = samples.of(i, pos[i]) {
+            sums.add_solid(b.rho, b.near, b.sum_a, b.count, b.push, b.near_push);
+            stiff_k *= BODY_INCOMPRESSIBILITY;
+        }
+        if let Some(w) = samples.wall(i, pos[i]) {
+            let (push, near_push) = (w.push.length(), w.near_push.length());
+            sums.add_solid(w.rho, w.near, w.sum_a, w.count, push, near_push);
         }
         let (rho, near) = (sums.rho, sums.near);
-        let [rho0, k, k_near] = material(i);
-        let p = k * (rho - rho0);
-        let pn = k_near * near;
-        let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
+        let [p, pn, ph] = scaled_pressures(material(i), &sums, gain_scale, stiff_k);
         let xi = pos[i];
-        (rho, near, [xi.x, xi.y, p, pn], limiter(lambda))
+        (rho, near, [xi.x, xi.y, p, pn], [p, ph])
     }
 }
 
 /// Second pass of a Jacobi iteration: each particle's new position, and the part of its
 /// displacement due to the solid (for the boundary's push).
-struct DisplacePass<'a, const B: bool> {
+struct DisplacePass<'a, M, const B: bool, const W: bool> {
     packed: &'a [[f32; 4]],
-    limit: &'a [f32],
+    /// The pressure laws, for the walls' mirrored tension.
+    material: &'a M,
+    /// Positions at the start of the substep, for the walls' friction.
+    prev: &'a [Vec2],
+    /// `[P, P_c]` of each particle (see [`scaled_pressures`]).
+    pressure: &'a [[f32; 2]],
     neighbors: &'a Neighbors,
-    samples: Samples<'a, B>,
+    samples: Samples<'a, B, W>,
     h2: f32,
     inv_h: f32,
     scale: f32,
     max_dx: f32,
 }
 
-impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
+impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
+    for DisplacePass<'_, M, B, W>
+{
     type Out = (Vec2, Vec2);
 
     #[inline(always)]
     fn run<L: Lanes>(&self, lanes: L, i: usize) -> (Vec2, Vec2) {
         let Self {
             packed,
-            limit,
+            material,
+            prev,
+            pressure,
             neighbors,
             samples,
             h2,
@@ -569,16 +708,15 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
             scale,
             max_dx,
         } = *self;
-        let sample_of = |i: usize| samples.of(i);
         let [xix, xiy, p_i, pn_i] = packed[i];
-        let (xi, lim_i) = (Vec2::new(xix, xiy), limit[i]);
+        let xi = Vec2::new(xix, xiy);
         let pair = |j: usize| -> Vec2 {
             let [xjx, xjy, p_j, pn_j] = packed[j];
             let d = Vec2::new(xjx, xjy) - xi;
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                let m = a * ((p_i + p_j) + (pn_i + pn_j) * a) * lim_i.min(limit[j]);
+                let m = a * ((p_i + p_j) + (pn_i + pn_j) * a);
                 -m * rhat
             } else {
                 Vec2::ZERO
@@ -589,23 +727,35 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
         let l = lanes;
         let body = DisplaceLanes {
             packed,
-            limit,
             k: PairLanes::new(l, h2, inv_h),
             xi: [l.splat(xi.x), l.splat(xi.y)],
             pressures: [l.splat(p_i), l.splat(pn_i)],
-            limit_i: l.splat(lim_i),
         };
         // SAFETY: row indices are below `neighbors.len()`, as is `i`; `Jacobi::run` checked
-        // that `packed` and `limit` are at least that long.
+        // that `packed` is at least that long.
         let [sx, sy] =
             unsafe { row_sums(l, neighbors.of(i), i, &body, |j| dx += pair(j as usize)) };
         dx += Vec2::new(sx, sy);
-        if let Some(b) = sample_of(i) {
-            // The virtual particles of the solid, with the mirrored pressure.
-            // The mirrored pair term, tension included: the bulk of a Clavet liquid at
-            // rest is below ρ₀ (negative P) and held apart by the near-pressure, and
-            // the solid's virtual particles must see the same balance.
-            let wall = (2.0 * lim_i * (p_i * b.push + pn_i * b.near_push)) * b.normal;
+        if let Some(w) = samples.wall(i, xi) {
+            // The walls' virtual particles, with the mirrored pressure (`Pⱼ = Pᵢ`) but only
+            // part of the incompressibility pressure (see `BOUNDARY_STIFF_MIRROR`).
+            let [p, p_c] = pressure[i];
+            let p_w = 2.0 * wall_mirror(p - p_c, material(i)) + (1.0 + BOUNDARY_STIFF_MIRROR) * p_c;
+            let wall = p_w * w.push + 2.0 * pn_i * w.near_push;
+            dx += wall;
+            if let Some(walls) = samples.walls {
+                let along = w.push + w.near_push;
+                dx += walls.friction(scale * wall, along, xi - prev[i]) / scale;
+            }
+        }
+        if let Some(b) = samples.of(i, xi) {
+            // The virtual particles of a body push with the particle's own pressures
+            // once, not mirrored: the energy-consistent push of a solid whose virtual
+            // particles have no energy of their own. The mirror (as for the container's
+            // walls) is not the gradient of an energy, and a moving body turns that into
+            // motion: a floating box at rest buzzed at 0.8 m/s with it, 0.1 m/s without.
+            // The particle then rests about a third of a spacing off the body, not half.
+            let wall = (p_i * b.push + pn_i * b.near_push) * b.normal;
             let total = scale * (dx + wall);
             let clamped = total.clamp_length_max(max_dx);
             let share = if total == clamped {
@@ -627,12 +777,10 @@ impl<const B: bool> exec::Kernel for DisplacePass<'_, B> {
 /// pair takes the scalar path, for its safe direction.
 struct DisplaceLanes<'a, F> {
     packed: &'a [[f32; 4]],
-    limit: &'a [f32],
     k: PairLanes<F>,
-    /// Particle `i`'s position, its pressure and near-pressure, and its limiter.
+    /// Particle `i`'s position, and its (scaled) pressure and near-pressure.
     xi: [F; 2],
     pressures: [F; 2],
-    limit_i: F,
 }
 
 impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
@@ -640,11 +788,9 @@ impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
     unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 2]) -> Option<[L::F; 2]> {
         let Self {
             packed,
-            limit,
             k,
             xi: [xs, ys],
             pressures: [pis, pnis],
-            limit_i,
         } = *self;
         let PairLanes {
             zero,
@@ -661,11 +807,9 @@ impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
         if L::F::any(r2.le(coincident) & inside) {
             return None;
         }
-        // SAFETY: as for `packed`.
-        let limj = unsafe { l.gather(limit, j) };
         let r = L::F::select(inside, r2, h2).sqrt();
         let a = L::F::select(inside, one - r * inv_h, zero);
-        let m = a * ((pis + p_j) + (pnis + pn_j) * a) * limit_i.min(limj);
+        let m = a * ((pis + p_j) + (pnis + pn_j) * a);
         let inv_r = one / r;
         let [sx, sy] = acc;
         Some([sx - m * (ddx * inv_r), sy - m * (ddy * inv_r)])
@@ -687,7 +831,7 @@ impl<A: Send, P, K: exec::Kernel<Out = (A, P)>> exec::Kernel for FirstOf<'_, K> 
 /// Double density relaxation exactly as the paper's Algorithm 2: a sequential, in-place
 /// sweep (Gauss–Seidel) over the particles in index order, each pushing its neighbours by
 /// `D/2` and itself by `−D/2` with `D = Δt²(P(1−q) + Pⁿ(1−q)²)·r̂ᵢⱼ` (eq. 6), `|D|` clamped
-/// to [`MAX_DISPLACEMENT`]`·h`, and scaled by the same stability limiter as
+/// to [`MAX_DISPLACEMENT`]`·h/n` (`n` iterations), and scaled by the same stability limiter as
 /// [`relax_jacobi`] (from particle `i`'s own kernel sums). Single-threaded by nature; see
 /// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel).
 ///
@@ -699,12 +843,29 @@ pub fn relax_gauss_seidel(
     params: &FluidParams,
     dt: f32,
 ) {
+    let (law, k_c) = params_law(params, dt);
+    relax_gauss_seidel_general(particles, neighbors, params, dt, k_c, None, |_| law);
+}
+
+/// [`relax_gauss_seidel`] with optional container wall samples (see [`WallSamples`]:
+/// the virtual particles push particle `i` by `Δt²/Lᵢ·(Pᵢ·push + Pⁿᵢ·near_push)`, both
+/// halves of the mirrored pair term, since the wall does not take its turn in the sweep) and
+/// per-particle `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` from `material`.
+pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
+    particles: &mut Particles,
+    neighbors: &Neighbors,
+    params: &FluidParams,
+    dt: f32,
+    k_c: f32,
+    walls: Option<&WallSamples>,
+    material: M,
+) {
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
-    let (k, k_near, rho0) = (params.stiffness, params.near_stiffness, params.rest_density);
     let dt2 = dt * dt;
     let gain_scale = 0.5 * dt2 * inv_h;
-    let max_d = MAX_DISPLACEMENT * h;
+    let max_d = MAX_DISPLACEMENT * h / params.relaxation_iterations.max(1) as f32;
+    let stiff_k = k_c;
     let pos = &mut particles.pos;
     // `kernel_sums` gathers without bounds checks (see `Neighbors`).
     assert_eq!(
@@ -714,14 +875,18 @@ pub fn relax_gauss_seidel(
     );
     for _ in 0..params.relaxation_iterations {
         for i in 0..pos.len() {
-            let sums = kernel_sums(Portable, pos, neighbors, i, h2, inv_h);
+            let mut sums = kernel_sums(Portable, pos, neighbors, i, h2, inv_h);
+            let wall = walls
+                .filter(|w| w.is_near(i))
+                .and_then(|w| w.sample(pos[i]));
+            if let Some(w) = &wall {
+                let (push, near_push) = (w.push.length(), w.near_push.length());
+                sums.add_solid(w.rho, w.near, w.sum_a, w.count, push, near_push);
+            }
             let (rho, near) = (sums.rho, sums.near);
             particles.density[i] = rho;
             particles.near_density[i] = near;
-            let p = k * (rho - rho0);
-            let pn = k_near * near;
-            let lambda = stiffness_bound(p, k, k_near, &sums) * gain_scale;
-            let inv_limit = limiter(lambda);
+            let [p, pn, pc] = scaled_pressures(material(i), &sums, gain_scale, stiff_k);
             let xi = pos[i];
             let mut dx = Vec2::ZERO;
             for &j in neighbors.of(i) {
@@ -730,10 +895,19 @@ pub fn relax_gauss_seidel(
                 let r2 = d.dot(d);
                 if r2 < h2 {
                     let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                    let disp = (dt2 * inv_limit * a * (p + pn * a) * rhat).clamp_length_max(max_d);
+                    let disp = (dt2 * a * (p + pn * a) * rhat).clamp_length_max(max_d);
                     pos[j] += 0.5 * disp;
                     dx -= 0.5 * disp;
                 }
+            }
+            if let Some(w) = &wall {
+                let p_w =
+                    wall_mirror(p - pc, material(i)) + 0.5 * (1.0 + BOUNDARY_STIFF_MIRROR) * pc;
+                let push = dt2 * (p_w * w.push + pn * w.near_push);
+                let along = w.push + w.near_push;
+                let slide = xi + dx - particles.prev[i];
+                let friction = walls.map_or(Vec2::ZERO, |s| s.friction(push, along, slide));
+                dx += (push + friction).clamp_length_max(max_d);
             }
             pos[i] += dx;
         }
