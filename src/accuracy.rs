@@ -109,6 +109,13 @@ pub fn hydrostatic(
 ) -> Result<HydrostaticReport, Error> {
     let h = params.interaction_radius;
     let spacing = params.rest_spacing();
+    if params.gravity == Vec2::ZERO {
+        return Err(Error::InvalidParameter {
+            name: "gravity",
+            value: 0.0,
+            expected: "a non-zero gravity: the hydrostatic pool needs one",
+        });
+    }
     let walls = Container::aabb(Vec2::ZERO, Vec2::new(width, 3.0 * depth))?;
     let mut world = FluidWorld::new(params.clone(), walls)?;
     world
@@ -137,7 +144,7 @@ pub fn hydrostatic(
     for _ in 0..(measure / frame).round() as usize {
         capped = capped.max(world.step(frame)?.capped_particles);
         max_height = max_height.max(height(&world));
-        wall_gap = wall_gap.max(wall_gaps(&world, width, spacing));
+        wall_gap = wall_gap.max(wall_gaps(&world, width));
     }
     let cost = start.elapsed().as_secs_f64() / (settle + measure) as f64;
     let surface_after = surface(&world);
@@ -257,10 +264,11 @@ fn fit_line(points: &[(f64, f64)]) -> (f64, f64) {
     }
 }
 
-/// The largest gap between the walls of a `width`-wide box and the liquid in it, in
-/// spacings beyond half a spacing: bands two spacings wide along both side walls (from the
-/// floor to two spacings below the surface) and along the floor.
-pub fn wall_gaps(world: &FluidWorld, width: f32, spacing: f32) -> f32 {
+/// The largest gap between the walls of a `width`-wide box with its floor at `y = 0` and
+/// the liquid in it, in rest spacings beyond half a spacing: bands two spacings wide along
+/// both side walls (from the floor to two spacings below the surface) and along the floor.
+pub fn wall_gaps(world: &FluidWorld, width: f32) -> f32 {
+    let spacing = world.params().rest_spacing();
     let p = world.particles().positions();
     let mut y: Vec<f32> = p.iter().map(|x| x.y).collect();
     let surface = quantile(&mut y, 0.98);

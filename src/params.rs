@@ -40,7 +40,8 @@ pub struct FluidParams {
     pub interaction_radius: f32,
     /// Rest density `ρ₀` in the paper's kernel units (`Σ (1−q)²` over neighbours,
     /// dimensionless): the density a liquid at rest has. Default [`DEFAULT_REST_DENSITY`]:
-    /// the density of a square lattice at spacing `0.43·h` (16 neighbours each), which is
+    /// the density of a square lattice at spacing `0.43·h` (20 neighbours each; the settled
+    /// liquid packs hexagonally at the same density, with about 16), which is
     /// [`rest_spacing`](Self::rest_spacing). Clavet's near-pressure is always repulsive, and
     /// with `P = k(ρ − ρ₀)` alone a liquid would settle about 20% below `ρ₀`; the rest
     /// tension of [`pressure_law`] cancels the near-pressure's stress at `ρ₀`, so a block
@@ -62,8 +63,9 @@ pub struct FluidParams {
     pub stiffness: f32,
     /// How incompressible the liquid is, from `0` (Clavet's pressures alone, whose
     /// compression grows with depth as `g/(k·h)`) to `1` (the default: wherever the density
-    /// exceeds `ρ₀`, an extra pressure as stiff as the relaxation's stability allows; see
-    /// the incompressibility pressure of [`relax_jacobi`](crate::step::relax_jacobi)).
+    /// exceeds `ρ₀`, an extra pressure as stiff as the relaxation's stability allows, the
+    /// same for every particle: Macklin & Müller 2013's density constraint as a stiff
+    /// pressure; see the README's Numerics).
     /// Dimensionless. Range `[0, 1]`. With `1`, a pool at rest compresses by about
     /// `g·Δt²/h²` times its depth, so more substeps (or iterations) make it stiffer, while
     /// `stiffness` and `near_stiffness` set the tension and droplets at any substep.
@@ -166,7 +168,8 @@ impl Quality {
 }
 
 /// Default rest density: the kernel density `Σ(1−q)²` of a square lattice at spacing
-/// `0.43·h`, 16 neighbours per particle (see [`lattice_density`]).
+/// `0.43·h`, 20 neighbours per particle (see [`lattice_density`]; about 16 once the liquid
+/// has settled into its hexagonal packing).
 pub const DEFAULT_REST_DENSITY: f32 = 2.0;
 
 /// The interaction radius at which the [`Quality`] presets' substep counts apply, in metres
@@ -331,7 +334,9 @@ impl FluidParams {
     /// [`reference_radius`](Self::reference_radius); at a radius `f` times that, the
     /// substep count is divided by `f` (rounded up, within `1..=64`), which keeps the substep
     /// length proportional to `h` (see [`with_resolution`](Self::with_resolution)). So
-    /// `with_quality` and `with_resolution` can be applied in either order.
+    /// `with_quality` and `with_resolution` can be applied in either order (with gravity:
+    /// without it the reference is the radius itself, see
+    /// [`reference_radius`](Self::reference_radius)).
     #[must_use]
     pub fn with_quality(&self, quality: Quality) -> Self {
         let (substeps, relaxation_iterations) = quality.counts();
@@ -422,7 +427,7 @@ impl FluidParams {
             viscosity_linear: self.viscosity_linear / (factor * factor),
             viscosity_quadratic: self.viscosity_quadratic / (factor * factor),
             substeps: scaled_substeps(self.substeps, factor),
-            effects: self.effects.scaled(factor),
+            effects: self.effects.at_resolution(factor),
             ..self.clone()
         }
     }
@@ -443,7 +448,7 @@ impl FluidParams {
 
     /// The square-lattice spacing at which particles start at
     /// [`rest_density`](Self::rest_density): spawn blocks at this spacing for a liquid that starts at rest.
-    /// Unit: m. About `0.39·h` with the defaults.
+    /// Unit: m. About `0.43·h` with the defaults.
     pub fn rest_spacing(&self) -> f32 {
         // lattice_density decreases monotonically in the spacing; bisect on s/h in (0.05, 1).
         let (mut lo, mut hi) = (0.05f32, 1.0f32);

@@ -103,6 +103,27 @@ impl Effects {
         e
     }
 
+    /// The effects at `factor` times the interaction radius (see
+    /// [`FluidParams::with_resolution`](crate::FluidParams::with_resolution)): each liquid's
+    /// stiffnesses divided by `factor` and its viscosities by `factor²`, as the base
+    /// liquid's; the stickiness reach scales with `factor`.
+    #[must_use]
+    pub fn at_resolution(&self, factor: f32) -> Self {
+        let mut e = self.clone();
+        if let Some(liquids) = &mut e.liquids {
+            for l in liquids {
+                l.stiffness /= factor;
+                l.near_stiffness /= factor;
+                l.viscosity_linear /= factor * factor;
+                l.viscosity_quadratic /= factor * factor;
+            }
+        }
+        if let Some(s) = &mut e.stickiness {
+            s.distance *= factor;
+        }
+        e
+    }
+
     /// One linear RGBA8 colour per particle for the renderer's per-particle colour mode:
     /// the particle's own colour where the colour column exists, else its liquid's colour
     /// (several liquids), else white. `out` is cleared and refilled (no allocation once

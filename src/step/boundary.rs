@@ -122,8 +122,13 @@ impl Boundary {
     /// Records where each sampled particle is now (the positions the samples were taken
     /// at), so that the relaxation can follow it: in each iteration a sample is re-read
     /// from the [`BoundaryTable`] for `h` and `spacing` at the particle's current distance
-    /// along the sample's `normal` (a flat surface; exact for the samples of
-    /// `BoundaryTable::sample`, which is what the rapier coupling gives). A sample taken
+    /// along the sample's `normal` (a flat surface). Only samples that are that table's row
+    /// at their distance (what `BoundaryTable::sample` gives, as the rapier coupling uses)
+    /// are followed; a hook's own sums are used as given. [`FluidWorld`] calls this after
+    /// every [`Obstacles::boundary`].
+    ///
+    /// [`FluidWorld`]: crate::FluidWorld
+    /// [`Obstacles::boundary`]: crate::Obstacles::boundary A sample taken
     /// once per substep lags behind the particle over several iterations, and the stiff
     /// incompressibility pressure at a body then makes the liquid and the body jitter.
     pub fn follow(&mut self, positions: &[Vec2], h: f32, spacing: f32) {
@@ -131,11 +136,18 @@ impl Boundary {
             self.table = BoundaryTable::new(h, spacing);
         }
         self.origin.clear();
-        self.origin.extend(
-            self.samples
-                .iter()
-                .map(|&(i, _)| positions.get(i as usize).copied().unwrap_or(Vec2::NAN)),
-        );
+        let table = &self.table;
+        // Only a sample that is the table's own row at its distance is followed; a hook's
+        // own sums (or a position that is not finite) are kept as given (a NaN origin).
+        self.origin.extend(self.samples.iter().map(|&(i, b)| {
+            let t = table.sample(b.distance);
+            let tabled = (t.rho - b.rho).abs() <= 1e-4 * t.rho.max(1e-6)
+                && (t.push - b.push).abs() <= 1e-4 * t.push.abs().max(1e-6);
+            match positions.get(i as usize) {
+                Some(&x) if tabled && x.is_finite() => x,
+                _ => Vec2::NAN,
+            }
+        }));
     }
 
     /// Sample `k` for its particle at `x` (see [`follow`](Self::follow)).
@@ -188,6 +200,17 @@ pub struct BoundaryTable {
 impl BoundaryTable {
     /// The table for interaction radius `h` and lattice spacing `spacing` (both > 0).
     pub fn new(h: f32, spacing: f32) -> Self {
+        // A radius or spacing that is not finite and > 0, or a lattice of more than a
+        // thousand rows within `h`, has no table: every sample is zero.
+        if !(h.is_finite() && spacing.is_finite() && h > 0.0 && spacing > 0.0)
+            || h / spacing > 1000.0
+        {
+            return Self {
+                h,
+                spacing,
+                rows: Vec::new(),
+            };
+        }
         let mut rows = Vec::with_capacity(TABLE_SIZE + 1);
         let reach = (h / spacing).ceil() as i32 + 1;
         for t in 0..=TABLE_SIZE {
@@ -240,6 +263,12 @@ impl BoundaryTable {
     /// The sums at distance `d` (linear interpolation; zero at and beyond `h`; a negative
     /// `d`, a particle not yet pushed back out of the solid, reads the row at 0).
     pub fn sample(&self, d: f32) -> BoundarySample {
+        if self.rows.len() < TABLE_SIZE + 1 {
+            return BoundarySample {
+                distance: d,
+                ..BoundarySample::default()
+            };
+        }
         let t = (d / self.h).clamp(0.0, 1.0) * TABLE_SIZE as f32;
         let k = (t as usize).min(TABLE_SIZE - 1);
         let f = t - k as f32;

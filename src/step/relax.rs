@@ -28,7 +28,7 @@ const LIMITER_TARGET: f32 = 1.5;
 /// Per-particle scratch of the pair passes, reused between calls (it allocates only when the
 /// particle count grows): the Jacobi relaxation's coefficients, and the packed positions and
 /// velocities of [`apply_viscosity`](crate::step::apply_viscosity), which share one buffer
-/// (the passes run one after the other). 20 bytes per particle with the Jacobi relaxation,
+/// (the passes run one after the other). 24 bytes per particle with the Jacobi relaxation,
 /// 16 with Gauss–Seidel (only the viscosity pass uses it then).
 #[derive(Debug, Clone, Default)]
 pub struct RelaxCoeffs {
@@ -260,7 +260,7 @@ pub const BODY_INCOMPRESSIBILITY: f32 = 0.5;
 /// Particle `i`'s pressures for one relaxation iteration, each already multiplied by the
 /// factor that keeps the iteration stable, from its pressure law `[k·ρ₀ + Pₜ, k, k_near,
 /// ρ₀]` (see [`pressure_law`]), its kernel sums, `Δt²/(2h)` and the incompressibility
-/// stiffness `k_c` ([`incompressible_stiffness`]); as `[P, Pⁿ, P_c]`, where `P` includes
+/// stiffness `k_c` ([`RestStiffness::at`]); as `[P, Pⁿ, P_c]`, where `P` includes
 /// `P_c`:
 ///
 /// - Clavet's pressures `P = k(ρ − ρ₀) − Pₜ`, `Pⁿ = k_near·ρⁿ`, shrunk by
@@ -353,25 +353,23 @@ impl RestStiffness {
 /// (Jacobi) form; see [`Relaxation::Jacobi`](crate::Relaxation::Jacobi).
 ///
 /// Each iteration: (1) every particle's density `ρ = Σ(1−q)²` and near-density
-/// `ρⁿ = Σ(1−q)³` at the current positions; (2) every particle's displacement
-/// `Δxᵢ = −Δt²/2 · Σⱼ ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²)·r̂ᵢⱼ / Lᵢⱼ` with `P = k(ρ−ρ₀) − Pₜ`
-/// (the rest tension `Pₜ` of [`pressure_law`], ours: it puts the lattice at `ρ₀` at rest),
-/// `Pⁿ = kₙ·ρⁿ` (eqs. 2–5), clamped to [`MAX_DISPLACEMENT`]`·h/n` (`n` iterations), written to `scratch` and
-/// swapped in.
+/// `ρⁿ = Σ(1−q)³` at the current positions, and from them its pressures (see
+/// [`scaled_pressures`]); (2) every particle's displacement
+/// `Δxᵢ = −Δt²/2 · Σⱼ ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²)·r̂ᵢⱼ` (eqs. 2–6), clamped to
+/// [`MAX_DISPLACEMENT`]`·h/n` (`n` iterations), written to `scratch` and swapped in.
 ///
-/// `Lᵢⱼ = max(1, λᵢ/1.5, λⱼ/1.5)` is a stability limiter (ours, not the paper's), with
+/// The pressures are Clavet's `P = k(ρ−ρ₀) − Pₜ` (with the rest tension `Pₜ` of
+/// [`pressure_law`], ours: it puts the lattice at `ρ₀` at rest) and `Pⁿ = kₙ·ρⁿ`, each
+/// scaled by the stability limiter `1/max(1, λᵢ/1.5)` (ours, not the paper's), with
 /// `λᵢ = Gᵢ·(1 + 1/Nᵢ)` and
 /// `Gᵢ = Δt²/(2h) · (2Nᵢ·max(Pᵢ, 0) + 4Pⁿᵢ·Σ(1−q) + 4k·ρᵢ + 6kₙ·Σ(1−q)⁴)`: the sum over the
 /// `Nᵢ` neighbours of the pair term's derivative with respect to the pair distance, i.e. an
-/// estimate of the largest eigenvalue of one update (tight for an isolated pair, where it
-/// is `2G`, and for a large neighbourhood, where it is about `G`). A Jacobi step is stable
-/// below 2; the limiter keeps it at 1.5. Where `λ ≤ 1.5` this is exactly the paper's
-/// update; where the paper's step would overshoot — stiff parameters, large time steps, the
-/// high pressure deep in a tall column — it shrinks to a stable one instead of exploding.
-/// The fixed point is unchanged, so the liquid settles where the paper's would, only more
-/// softly. With the defaults it is already active in the bulk (doubling the stiffness
-/// changes nothing, see `docs/accuracy.md`). `Lᵢⱼ` is symmetric, so momentum is conserved
-/// exactly (unless the displacement clamp engages).
+/// estimate of the largest eigenvalue of one update. A Jacobi step is stable below 2; the
+/// limiter keeps it at 1.5. With the default stiffnesses it is idle at rest (λ ≈ 0.29 at the
+/// default substep); it shrinks the update where it would overshoot (stiff parameters,
+/// large time steps). Plus the incompressibility pressure `P_c`, which takes the rest of
+/// the budget. The pair term stays symmetric, so momentum is conserved exactly (unless the
+/// displacement clamp engages).
 ///
 /// # Panics
 /// If `neighbors` was built for a different number of particles.
@@ -622,7 +620,8 @@ impl<const B: bool, const W: bool> Samples<'_, B, W> {
 }
 
 /// First pass of a Jacobi iteration: each particle's density, near-density, pressures and
-/// limiter, as `(ρ, ρⁿ, [x, y, P, Pⁿ], limiter)`.
+/// incompressibility pressure, as `(ρ, ρⁿ, [x, y, P, Pⁿ], [P, P_c])` (see
+/// [`scaled_pressures`]).
 struct DensityPass<'a, M, const B: bool, const W: bool> {
     pos: &'a [Vec2],
     neighbors: &'a Neighbors,
@@ -631,7 +630,7 @@ struct DensityPass<'a, M, const B: bool, const W: bool> {
     h2: f32,
     inv_h: f32,
     gain_scale: f32,
-    /// The incompressibility pressure's stiffness ([`incompressible_stiffness`]).
+    /// The incompressibility pressure's stiffness ([`RestStiffness::at`]).
     stiff_k: f32,
 }
 
