@@ -125,12 +125,12 @@ impl Boundary {
     /// along the sample's `normal` (a flat surface). Only samples that are that table's row
     /// at their distance (what `BoundaryTable::sample` gives, as the rapier coupling uses)
     /// are followed; a hook's own sums are used as given. [`FluidWorld`] calls this after
-    /// every [`Obstacles::boundary`].
+    /// every [`Obstacles::boundary`]. A sample taken once per substep lags behind the
+    /// particle over several iterations, and the stiff incompressibility pressure at a
+    /// body then makes the liquid and the body jitter.
     ///
     /// [`FluidWorld`]: crate::FluidWorld
-    /// [`Obstacles::boundary`]: crate::Obstacles::boundary A sample taken
-    /// once per substep lags behind the particle over several iterations, and the stiff
-    /// incompressibility pressure at a body then makes the liquid and the body jitter.
+    /// [`Obstacles::boundary`]: crate::Obstacles::boundary
     pub fn follow(&mut self, positions: &[Vec2], h: f32, spacing: f32) {
         if !self.table.is_for(h, spacing) {
             self.table = BoundaryTable::new(h, spacing);

@@ -353,8 +353,8 @@ impl RestStiffness {
 /// (Jacobi) form; see [`Relaxation::Jacobi`](crate::Relaxation::Jacobi).
 ///
 /// Each iteration: (1) every particle's density `ρ = Σ(1−q)²` and near-density
-/// `ρⁿ = Σ(1−q)³` at the current positions, and from them its pressures (see
-/// [`scaled_pressures`]); (2) every particle's displacement
+/// `ρⁿ = Σ(1−q)³` at the current positions, and from them its pressures (below); (2)
+/// every particle's displacement
 /// `Δxᵢ = −Δt²/2 · Σⱼ ((Pᵢ+Pⱼ)(1−q) + (Pⁿᵢ+Pⁿⱼ)(1−q)²)·r̂ᵢⱼ` (eqs. 2–6), clamped to
 /// [`MAX_DISPLACEMENT`]`·h/n` (`n` iterations), written to `scratch` and swapped in.
 ///
