@@ -177,7 +177,8 @@ pub struct FluidWorld {
     drains: Vec<Drain>,
     /// Scratch of the temperature stage (empty unless it runs) and of the emitters.
     heat_scratch: (Vec<f32>, Vec<f32>),
-    /// Per-particle `[ρ₀, k, k_near]` and `[σ, β]` (several liquids, temperature).
+    /// Per-particle pressure laws `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` and `[σ, β]` (several
+    /// liquids, temperature).
     material_cache: (Vec<[f32; 4]>, Vec<[f32; 2]>),
     spots: Vec<Vec2>,
     stats: StepStats,

@@ -374,7 +374,7 @@ impl App {
             ),
             "LMB/TOUCH POUR  RMB PUSH  B/MMB DROP BODY  R RESET  ARROWS TILT  SPACE PAUSE"
                 .to_string(),
-            "S NEXT SCENE  1 COLOUR BY SPEED  2 SOLVER  3 SUBSTEPS 4/2  4 PADDLE  5 TWO-WAY"
+            "S NEXT SCENE  1 COLOUR BY SPEED  2 SOLVER  3 FAST/BALANCED  4 PADDLE  5 TWO-WAY"
                 .to_string(),
             format!(
                 "COUPLING: {} BODIES NEAR LIQUID, {} CONTACTS{}",
