@@ -143,16 +143,15 @@ pub struct FluidParams {
 /// (see [`FluidParams::with_resolution`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
-    /// 4 substeps, 1 iteration at the reference radius: about 0.4 of the cost of
-    /// `Balanced` (the cost the defaults had before the solver became resolution- and
-    /// rest-consistent). A resting pool 0.5 m deep settles 3.5% below its spawned height,
+    /// 4 substeps, 1 iteration at the reference radius: about half the cost of `Balanced`
+    /// (`docs/accuracy.md`), the substep and iteration counts the defaults had before. A resting pool 0.5 m deep settles 3.5% below its spawned height,
     /// 1 m deep 5%; the dam-break front is as close to experiment as the others'.
     Fast,
     /// 6 substeps, 2 iterations at the reference radius: the defaults. A resting pool
     /// 0.5 m deep keeps its height within 1%, 1 m deep within 1.5%.
     Balanced,
-    /// 8 substeps, 3 iterations at the reference radius: about 1.8× the cost of
-    /// `Balanced`; a 1 m pool within 0.6% of its height.
+    /// 8 substeps, 3 iterations at the reference radius: about 1.7× the cost of
+    /// `Balanced` (`docs/accuracy.md`); a 1 m pool within 0.6% of its height.
     Accurate,
 }
 
