@@ -571,24 +571,7 @@ pub fn lattice_sums(spacing_over_h: f32) -> LatticeSums {
 /// The kernel density `Σⱼ (1 − rⱼ/h)²` (Clavet et al. 2005, Algorithm 2) that a particle
 /// sees inside an infinite square lattice of spacing `spacing_over_h · h` (itself excluded).
 pub fn lattice_density(spacing_over_h: f32) -> f32 {
-    let s = spacing_over_h as f64;
-    if s.is_nan() || s <= 1e-3 {
-        return f32::INFINITY;
-    }
-    let n = (1.0 / s).ceil() as i64;
-    let mut rho = 0.0f64;
-    for y in -n..=n {
-        for x in -n..=n {
-            if x == 0 && y == 0 {
-                continue;
-            }
-            let q = s * ((x * x + y * y) as f64).sqrt();
-            if q < 1.0 {
-                rho += (1.0 - q) * (1.0 - q);
-            }
-        }
-    }
-    rho as f32
+    lattice_sums(spacing_over_h).density
 }
 
 #[cfg(test)]

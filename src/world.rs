@@ -691,49 +691,32 @@ impl FluidWorld {
             } else {
                 None
             };
-            match (params.relaxation, per_particle) {
-                (Relaxation::Jacobi, None) => step::relax_jacobi_general(
-                    particles,
-                    neighbors,
-                    params,
-                    dt,
-                    k_c,
-                    scratch,
-                    relax_coeffs,
-                    use_boundary.then_some(&mut *boundary),
-                    walls,
-                    |_| uniform,
-                ),
-                (Relaxation::Jacobi, Some(laws)) => step::relax_jacobi_general(
-                    particles,
-                    neighbors,
-                    params,
-                    dt,
-                    k_c,
-                    scratch,
-                    relax_coeffs,
-                    use_boundary.then_some(&mut *boundary),
-                    walls,
-                    |i| laws[i],
-                ),
-                (Relaxation::GaussSeidel, None) => step::relax_gauss_seidel_general(
-                    particles,
-                    neighbors,
-                    params,
-                    dt,
-                    k_c,
-                    walls,
-                    |_| uniform,
-                ),
-                (Relaxation::GaussSeidel, Some(laws)) => step::relax_gauss_seidel_general(
-                    particles,
-                    neighbors,
-                    params,
-                    dt,
-                    k_c,
-                    walls,
-                    |i| laws[i],
-                ),
+            // One loop per kind of pressure law (a macro, not a closure over `dyn Fn`, so
+            // each is compiled for its law and the uniform one reads no table).
+            macro_rules! relax {
+                ($material:expr) => {
+                    match params.relaxation {
+                        Relaxation::Jacobi => step::relax_jacobi_general(
+                            particles,
+                            neighbors,
+                            params,
+                            dt,
+                            k_c,
+                            scratch,
+                            relax_coeffs,
+                            use_boundary.then_some(&mut *boundary),
+                            walls,
+                            $material,
+                        ),
+                        Relaxation::GaussSeidel => step::relax_gauss_seidel_general(
+                            particles, neighbors, params, dt, k_c, walls, $material,
+                        ),
+                    }
+                };
+            }
+            match per_particle {
+                None => relax!(|_| uniform),
+                Some(laws) => relax!(|i| laws[i]),
             }
         });
         if let Some((obstacles, index, count)) = obstacles {

@@ -382,7 +382,7 @@ pub fn relax_jacobi(
     coeffs: &mut RelaxCoeffs,
 ) {
     let (law, k_c) = params_law(params, dt);
-    let job = Jacobi {
+    relax_jacobi_general(
         particles,
         neighbors,
         params,
@@ -390,8 +390,10 @@ pub fn relax_jacobi(
         k_c,
         scratch,
         coeffs,
-    };
-    job.run::<false, false, _>(None, None, |_| law);
+        None,
+        None,
+        |_| law,
+    );
 }
 
 /// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
@@ -423,7 +425,7 @@ pub fn relax_jacobi_with_boundary(
         "Boundary::begin was not called for this many particles"
     );
     let (law, k_c) = params_law(params, dt);
-    let job = Jacobi {
+    relax_jacobi_general(
         particles,
         neighbors,
         params,
@@ -431,8 +433,10 @@ pub fn relax_jacobi_with_boundary(
         k_c,
         scratch,
         coeffs,
-    };
-    job.run::<true, false, _>(Some(boundary), None, |_| law);
+        Some(boundary),
+        None,
+        |_| law,
+    );
 }
 
 /// The uniform pressure law of `params` (see [`pressure_law`]) and the incompressibility
