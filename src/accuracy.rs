@@ -21,10 +21,9 @@
 //!   incompressible fluid*. Nucl. Sci. Eng. 123, 1996.
 //! - A. Ritter. *Die Fortpflanzung der Wasserwellen*. Z. Ver. Deutsch. Ing. 36, 1892.
 
-use std::time::Instant;
-
 use glam::Vec2;
 
+use crate::clock::Stopwatch;
 use crate::{Container, Error, FluidParams, FluidWorld};
 
 /// What the hydrostatic pool measured.
@@ -122,7 +121,7 @@ pub fn hydrostatic(
         .particles_mut()
         .spawn_block(Vec2::ZERO, Vec2::new(width, depth), spacing)?;
     let frame = 1.0 / 60.0;
-    let start = Instant::now();
+    let start = Stopwatch::start();
     let surface = |w: &FluidWorld| {
         let mut y: Vec<f32> = w.particles().positions().iter().map(|p| p.y).collect();
         quantile(&mut y, 0.98)
@@ -339,7 +338,7 @@ pub fn dam_break_with_friction(
     let s = params.rest_spacing();
     let mut elapsed = 0.0f64;
     for f in 1..=frames {
-        let start = Instant::now();
+        let start = Stopwatch::start();
         let capped = world.step(frame)?.capped_particles;
         elapsed += start.elapsed().as_secs_f64();
         report.capped_particles = report.capped_particles.max(capped);

@@ -83,6 +83,7 @@
 #![warn(missing_docs)]
 
 pub mod accuracy;
+mod clock;
 mod container;
 #[cfg(feature = "rapier")]
 pub mod coupling;

@@ -1,7 +1,9 @@
 //! [`FluidWorld`]: the particles, the walls and the solver state, and the step that runs
 //! the stages of Clavet et al. 2005, Algorithm 1, in order.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
+
+use crate::clock::Stopwatch;
 
 use glam::Vec2;
 
@@ -100,7 +102,8 @@ impl Stage {
 }
 
 /// What the last [`FluidWorld::step`] did and how long each stage took (summed over its
-/// substeps; wall-clock, so noisy — benchmarks are the place for precise figures).
+/// substeps; wall-clock, so noisy — benchmarks are the place for precise figures). On
+/// `wasm32-unknown-unknown`, which has no clock without JavaScript, the times are zero.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepStats {
     /// Wall-clock time per stage, indexed like [`Stage::ALL`].
@@ -756,7 +759,7 @@ impl FluidWorld {
 
 #[inline]
 fn timed<R>(stats: &mut StepStats, stage: Stage, f: impl FnOnce() -> R) -> R {
-    let start = Instant::now();
+    let start = Stopwatch::start();
     let r = f();
     stats.stage_time[stage as usize] += start.elapsed();
     r
