@@ -193,7 +193,7 @@ pub(crate) fn map_kernel<K: Kernel>(out: &mut [K::Out], kernel: &K) {
     });
 }
 
-/// `(a[i], b[i], c[i], d[i]) = kernel.run(i)` for every `i`, like [`map_into4`]; the slices
+/// `(a[i], b[i], c[i], d[i]) = kernel.run(i)` for every `i`, like [`map_kernel`] with four outputs; the slices
 /// have the same length.
 pub(crate) fn map_kernel4<A, B, C, D, K>(
     a: &mut [A],

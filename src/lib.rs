@@ -33,8 +33,8 @@
 //! | feature    | default | what it adds |
 //! |------------|---------|--------------|
 //! | `parallel` | yes     | stages run on rayon's thread pool (results identical without it) |
-//! | `render`   | no      | [`render`]: the wgpu metaball renderer and its WGSL shaders |
-//! | `rapier`   | no      | [`coupling`]: rapier2d colliders as geometry, two-way impulses |
+//! | `render`   | no      | module `render`: the wgpu metaball renderer and its WGSL shaders |
+//! | `rapier`   | no      | module `coupling`: rapier2d colliders as geometry, two-way impulses |
 //!
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.

@@ -31,7 +31,7 @@ pub const MAX_FRAME_DT: f32 = 1.0;
 /// still miss lies at `h` within round-off, where its kernel weight `(1 − r/h)` is zero.
 const LIST_MARGIN: f32 = 1e-5;
 
-/// Entries kept per neighbour-list row with the given skin: [`MAX_NEIGHBORS`] scaled by
+/// Entries kept per neighbour-list row with the given skin: [`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS) scaled by
 /// the area of the list radius, so the skin does not make pathological clumps hit the cap
 /// sooner than pairs within `h` alone would.
 fn list_cap(skin: f32) -> usize {
