@@ -1,6 +1,8 @@
 //! [`FluidWorld`]: the particles, the walls and the solver state, and the step that runs
 //! the stages of Clavet et al. 2005, Algorithm 1, in order.
 
+mod query;
+
 use std::time::Duration;
 
 use crate::clock::Stopwatch;
@@ -191,6 +193,8 @@ pub struct FluidWorld {
     list_shape: (f32, f32),
     /// Substeps since the particle arrays were last reordered.
     since_reorder: u64,
+    /// The spatial queries' hash (see [`FluidWorld::particles_in_aabb`]).
+    query: query::QueryIndex,
 }
 
 impl FluidWorld {
@@ -222,6 +226,7 @@ impl FluidWorld {
             list_pos: Vec::new(),
             list_shape: (0.0, 0.0),
             since_reorder: 0,
+            query: Default::default(),
         };
         world.derive_rest();
         Ok(world)
@@ -274,6 +279,7 @@ impl FluidWorld {
 
     /// The particles, to spawn, remove or edit.
     pub fn particles_mut(&mut self) -> &mut Particles {
+        self.query.invalidate();
         &mut self.particles
     }
 
@@ -406,6 +412,7 @@ impl FluidWorld {
             "a frame time in seconds within [1e-6, 1]",
         )?;
         self.particles.check_state()?;
+        self.query.invalidate();
         self.stats = StepStats::default();
         self.prepare_effects();
         self.emit(frame_dt);
