@@ -7,6 +7,7 @@ use crate::error::{check_finite_vec, check_range, Error};
 
 /// A wall: the liquid may occupy `{ x : normal · x ≥ offset }`.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct HalfPlane {
     /// Unit normal pointing into the liquid side.
     pub normal: Vec2,
@@ -50,6 +51,7 @@ impl HalfPlane {
 /// pressure grows with depth right up to the wall;
 /// [`with_boundary_density(false)`](Self::with_boundary_density) turns that off.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Container {
     planes: Vec<HalfPlane>,
     friction: f32,
@@ -117,6 +119,45 @@ impl Container {
     pub fn with_half_plane(mut self, plane: HalfPlane) -> Self {
         self.planes.push(plane);
         self
+    }
+
+    /// Checks every wall and the friction: each half-plane's normal finite and of unit
+    /// length (within 1e-3, as [`HalfPlane::new`] makes it) and its offset within
+    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE), the friction in `[0, 1]`. A
+    /// container built with [`aabb`](Self::aabb) and [`HalfPlane::new`] always passes; one
+    /// loaded from saved data, or given a hand-made [`HalfPlane`], may not.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending value.
+    pub fn validate(&self) -> Result<(), Error> {
+        for w in &self.planes {
+            check_finite_vec("half_plane.normal", w.normal)?;
+            let len = w.normal.length();
+            if (len - 1.0).abs() > 1e-3 {
+                return Err(Error::InvalidParameter {
+                    name: "half_plane.normal",
+                    value: len as f64,
+                    expected: "a unit normal (HalfPlane::new normalises it)",
+                });
+            }
+            let m = crate::MAX_STATE_MAGNITUDE;
+            check_range(
+                "half_plane.offset",
+                w.offset,
+                -m,
+                true,
+                m,
+                "a finite offset within the state limit (1e12)",
+            )?;
+        }
+        check_range(
+            "friction",
+            self.friction,
+            0.0,
+            true,
+            1.0,
+            "a friction coefficient in [0, 1]",
+        )
     }
 
     /// Sets the wall friction `μ` of the collision impulse (Clavet et al. 2005, §6):

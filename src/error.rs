@@ -68,6 +68,14 @@ pub enum Error {
         /// What was expected there, in words.
         expected: &'static str,
     },
+    /// A saved world (feature `serde`) does not describe a valid world: a field out of
+    /// range, columns of different lengths, springs between particles that do not exist.
+    InvalidSnapshot {
+        /// The offending part, as named in the saved data (`"particles.vel"`).
+        what: &'static str,
+        /// What was expected of it, in words.
+        expected: &'static str,
+    },
     /// Two slices that must have one entry per particle differ in length.
     LengthMismatch {
         /// Name of the argument, as spelled in the API (`"colors"`).
@@ -118,6 +126,9 @@ impl fmt::Display for Error {
             Error::Gpu(message) => write!(f, "GPU error: {message}"),
             Error::InvalidData { line, expected } => {
                 write!(f, "malformed data on line {line}: expected {expected}")
+            }
+            Error::InvalidSnapshot { what, expected } => {
+                write!(f, "invalid saved world: `{what}` must be {expected}")
             }
             Error::LengthMismatch {
                 name,

@@ -35,6 +35,7 @@
 //! | `parallel` | yes     | stages run on rayon's thread pool (results identical without it) |
 //! | `render`   | no      | module `render`: the wgpu metaball renderer and its WGSL shaders |
 //! | `rapier`   | no      | module `coupling`: rapier2d colliders as geometry, two-way impulses |
+//! | `serde`    | no      | `FluidWorld` saves and loads with serde, and continues bitwise |
 //!
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.

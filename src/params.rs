@@ -13,6 +13,7 @@ use crate::error::{check_finite_vec, check_range, Error};
 
 /// How the double density relaxation (Clavet et al. 2005, Algorithm 2) is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum Relaxation {
     /// Parallel gather form (Jacobi). Each iteration first computes every particle's density
     /// and near-density, then every particle sums its *own* displacement from the symmetric
@@ -34,6 +35,7 @@ pub enum Relaxation {
 /// [`FluidWorld`](crate::FluidWorld) validates on construction and on
 /// [`set_params`](crate::FluidWorld::set_params).
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct FluidParams {
     /// Interaction radius `h`: particles closer than this interact. Also the spatial-hash
     /// cell size. Unit: m. Default `0.1`. Must be finite and > 0.
@@ -96,6 +98,7 @@ pub struct FluidParams {
     pub relaxation_iterations: u32,
     /// Cap on particle speed after each substep, or `f32::INFINITY` for none (the paper
     /// has none). Unit: m/s. Default `f32::INFINITY`. Must be > 0 (∞ allowed).
+    #[cfg_attr(feature = "serde", serde(with = "crate::world::snapshot::or_infinity"))]
     pub max_speed: f32,
     /// Substeps between reorders of the particle arrays by spatial-hash cell, which keeps
     /// neighbours close in memory. Particle indices change at a reorder (see

@@ -68,6 +68,7 @@ pub struct Particles {
 /// other than its default allocates that attribute's column at the next spawn (existing
 /// particles get the default); until then the attribute costs nothing.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Template {
     /// Liquid kind (index into [`Effects::liquids`](crate::effects::Effects::liquids)).
     /// Default `0`.
@@ -78,6 +79,7 @@ pub struct Template {
     pub color: [u8; 4],
     /// Lifetime: a particle older than this is removed at the end of a step (counted in
     /// [`StepStats::expired`](crate::StepStats::expired)). Unit: s. Default `∞`.
+    #[cfg_attr(feature = "serde", serde(with = "crate::world::snapshot::or_infinity"))]
     pub lifetime: f32,
     /// A user tag. Default `0`.
     pub tag: u32,

@@ -2,6 +2,8 @@
 //! the stages of Clavet et al. 2005, Algorithm 1, in order.
 
 mod query;
+#[cfg(feature = "serde")]
+pub(crate) mod snapshot;
 
 use std::time::Duration;
 

@@ -6,6 +6,7 @@ use crate::error::{check_finite_vec, check_range, check_state_vec, Error};
 
 /// Where an [`Emitter`] spawns.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum EmitterShape {
     /// All particles from one point; a burst of several in one frame lines up behind the
     /// point, against the velocity, one spacing apart.
@@ -22,6 +23,7 @@ pub enum EmitterShape {
 /// [`StepStats::emit_skipped`](crate::StepStats::emit_skipped). New particles get the
 /// [`Particles::template`](crate::Particles::template) attributes.
 #[derive(Debug, Clone, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Emitter {
     /// Where particles appear.
     pub shape: EmitterShape,
@@ -115,6 +117,7 @@ impl Emitter {
 /// Removes every particle that enters the rectangle `min..=max` at the end of each step;
 /// removals are counted in [`StepStats::drained`](crate::StepStats::drained).
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Drain {
     /// Lower corner. Unit: m.
     pub min: Vec2,

@@ -15,6 +15,7 @@ use crate::step::pair_terms;
 /// so a column of it weighs less and it rises through a denser one (oil on water). Every
 /// particle has the same mass in Clavet's method; density differences come from spacing.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Liquid {
     /// Rest density `ρ₀` of this liquid, kernel units (see
     /// [`FluidParams::rest_density`]). Default: the params' value.

@@ -34,6 +34,7 @@ pub const MAX_LIQUIDS: usize = 256;
 
 /// The effects a scene enables; every one is off by default.
 #[derive(Debug, Clone, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Effects {
     /// Several liquids in one world: a particle of kind `k` (see
     /// [`Particles::kinds`](crate::Particles::kinds)) uses `liquids[k]` for its rest

@@ -15,6 +15,7 @@ pub const MAX_SPRINGS_PER_PARTICLE: u16 = 24;
 
 /// Rest length a new spring starts with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub enum SpringRest {
     /// The pair's distance when the spring forms: the material keeps the shape it had.
     /// A known stability variant; the default, because a purely elastic material
@@ -34,6 +35,7 @@ pub enum SpringRest {
 /// distance `r` by `Δt·α·(r − L ∓ γL)` when the deformation exceeds the yield `γL`, and it
 /// pushes the pair by `D = Δt²·k·(1 − L/h)·(L − r)·r̂`, half to each.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Springs {
     /// Spring stiffness `k_spring`. Unit: 1/s². Default `20000` (a 0.4 m jelly cube sags
     /// by 10% under gravity at the default step). Range `[0, 1e9]`. Each
@@ -135,6 +137,23 @@ pub(crate) struct SpringSet {
 }
 
 impl SpringSet {
+    /// The pairs and their rest lengths, for saving.
+    #[cfg(feature = "serde")]
+    pub(crate) fn to_parts(&self) -> (Vec<[u32; 2]>, Vec<f32>) {
+        (self.pairs.clone(), self.rest.clone())
+    }
+
+    /// A set of `pairs` (`i < j`, ascending, each once: the caller checked) with rest
+    /// lengths `rest`, for loading.
+    #[cfg(feature = "serde")]
+    pub(crate) fn from_parts(pairs: Vec<[u32; 2]>, rest: Vec<f32>) -> Self {
+        Self {
+            pairs,
+            rest,
+            ..Self::default()
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.pairs.len()
     }

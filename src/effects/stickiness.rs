@@ -10,6 +10,7 @@ use crate::exec;
 /// `I = −Δt·k_stick·d·(1 − d/d_stick)·n̂` (Clavet et al. 2005, §6), applied as a position
 /// change `Δt·I`. Liquid then clings to walls and ceilings and drips off slowly.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Stickiness {
     /// Strength `k_stick`. Unit: 1/s². Default `20000`: holds a film of water under a
     /// ceiling against gravity. Range `[0, 1e9]`.

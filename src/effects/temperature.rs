@@ -10,6 +10,7 @@ use crate::neighbors::Neighbors;
 /// density of warm liquid, so it rises (convection, a lava lamp). The thesis lists
 /// temperature among a liquid's properties because it changes density and so pressure.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct Temperature {
     /// Diffusion rate `κ` in `ΔTᵢ = Δt·κ·Σⱼ (1 − q)·(Tⱼ − Tᵢ)`. Unit: 1/s. Default `1.0`.
     /// Range `[0, 1e6]`; a pair-symmetric limiter keeps large values stable.

@@ -1,0 +1,249 @@
+//! Save and load (feature `serde`): a loaded world continues bitwise as the saved one, with
+//! every effect and column in use, mid-flow and at rest; bad saved data is an error, never a
+//! panic.
+#![cfg(feature = "serde")]
+
+mod common;
+
+use sph2d::effects::{Drain, Emitter, EmitterShape, Liquid, Springs, Stickiness, Temperature};
+use sph2d::glam::Vec2;
+use sph2d::{FluidParams, FluidWorld};
+
+fn save(world: &FluidWorld) -> String {
+    serde_json::to_string(world).unwrap()
+}
+
+fn load(text: &str) -> Result<FluidWorld, serde_json::Error> {
+    serde_json::from_str(text)
+}
+
+/// Steps `world` `frames` frames, saves it, loads the copy, steps both `frames` more and
+/// asserts the same state hash.
+fn continues_bitwise(mut world: FluidWorld, frames: usize) {
+    for _ in 0..frames {
+        world.step(1.0 / 60.0).unwrap();
+    }
+    let mut copy = load(&save(&world)).unwrap();
+    assert_eq!(
+        copy.particles().state_hash(),
+        world.particles().state_hash()
+    );
+    for f in 0..frames {
+        world.step(1.0 / 60.0).unwrap();
+        copy.step(1.0 / 60.0).unwrap();
+        assert_eq!(
+            copy.particles().state_hash(),
+            world.particles().state_hash(),
+            "diverged {f} frames after loading"
+        );
+    }
+    assert_eq!(copy.particles().len(), world.particles().len());
+}
+
+#[test]
+fn a_loaded_dam_break_continues_bitwise() {
+    // Mid-flow: the lists are rebuilt every substep.
+    continues_bitwise(common::dam_break(FluidParams::default(), 1.0), 60);
+}
+
+#[test]
+fn a_loaded_resting_pool_continues_bitwise() {
+    // At rest the lists are reused across substeps and frames: the loaded world must
+    // rebuild the very lists the saved one keeps.
+    let mut pool = common::still_pool(FluidParams::default(), 2.0, 0.5, 1.0);
+    for _ in 0..120 {
+        pool.step(1.0 / 60.0).unwrap();
+    }
+    let rebuilds: u32 = (0..4)
+        .map(|_| pool.step(1.0 / 60.0).unwrap().neighbor_rebuilds)
+        .sum();
+    assert!(
+        rebuilds < 8,
+        "the pool should reuse its lists ({rebuilds} rebuilds)"
+    );
+    continues_bitwise(pool, 40);
+}
+
+#[test]
+fn a_loaded_world_with_every_effect_continues_bitwise() {
+    let mut params = FluidParams::default();
+    params.effects.liquids = Some(vec![
+        Liquid::from_params(&params, [0.2, 0.4, 1.0, 1.0]),
+        Liquid {
+            rest_density: 2.4,
+            ..Liquid::from_params(&params, [1.0, 0.5, 0.1, 1.0])
+        },
+    ]);
+    params.effects.temperature = Some(Temperature::default());
+    params.effects.springs = Some(Springs::default());
+    params.effects.stickiness = Some(Stickiness::default());
+    let mut world = common::dam_break(params, 0.8);
+    let n = world.particles().len();
+    {
+        let p = world.particles_mut();
+        for (i, k) in p.kinds_mut().iter_mut().enumerate() {
+            *k = (i % 2) as u8;
+        }
+        for (i, t) in p.temperatures_mut().iter_mut().enumerate() {
+            *t = 280.0 + (i % 40) as f32;
+        }
+        for (i, t) in p.tags_mut().iter_mut().enumerate() {
+            *t = i as u32;
+        }
+        p.colors_mut()[0] = [1, 2, 3, 4];
+        p.template.lifetime = 1.5;
+        p.template.kind = 1;
+    }
+    assert_eq!(world.particles().len(), n);
+    let jet = EmitterShape::Segment(Vec2::new(1.5, 1.6), Vec2::new(1.7, 1.6));
+    world
+        .add_emitter(Emitter::new(jet, Vec2::new(0.0, -1.0), 200.0).unwrap())
+        .unwrap();
+    world.add_drain(Drain::new(Vec2::new(3.0, 0.0), Vec2::new(3.2, 0.2)).unwrap());
+    continues_bitwise(world, 60);
+}
+
+/// A way to corrupt saved data.
+type Corruption = Box<dyn Fn(&mut serde_json::Value)>;
+
+/// The saved JSON of a small dam break, as a value to corrupt.
+fn saved_value() -> serde_json::Value {
+    let mut world = common::dam_break(FluidParams::default(), 0.4);
+    world.step(1.0 / 60.0).unwrap();
+    serde_json::to_value(&world).unwrap()
+}
+
+#[test]
+fn bad_saved_data_is_an_error() {
+    let good = saved_value();
+    assert!(serde_json::from_value::<FluidWorld>(good.clone()).is_ok());
+    let n = good["particles"]["pos"].as_array().unwrap().len();
+    let cases: Vec<(&str, Corruption)> = vec![
+        ("version", Box::new(|v| v["version"] = 2.into())),
+        (
+            "short column",
+            Box::new(|v| {
+                v["particles"]["vel"].as_array_mut().unwrap().pop();
+            }),
+        ),
+        (
+            "huge position",
+            Box::new(|v| v["particles"]["pos"][0] = serde_json::json!([1e30, 0.0])),
+        ),
+        (
+            "NaN as null",
+            Box::new(|v| v["particles"]["vel"][3] = serde_json::json!([null, 0.0])),
+        ),
+        (
+            "non-unit wall normal",
+            Box::new(|v| v["container"]["planes"][0]["normal"] = serde_json::json!([0.0, 10.0])),
+        ),
+        (
+            "friction",
+            Box::new(|v| v["container"]["friction"] = serde_json::json!(-1.0)),
+        ),
+        (
+            "rest density",
+            Box::new(|v| v["params"]["rest_density"] = serde_json::json!(-2.0)),
+        ),
+        (
+            "substeps",
+            Box::new(|v| v["params"]["substeps"] = serde_json::json!(0)),
+        ),
+        (
+            "list positions",
+            Box::new(|v| {
+                v["lists"]["positions"].as_array_mut().unwrap().pop();
+            }),
+        ),
+        (
+            "list skin",
+            Box::new(|v| v["lists"]["skin"] = serde_json::json!(7.0)),
+        ),
+        (
+            "spring to a missing particle",
+            Box::new(move |v| {
+                v["particles"]["springs"] = serde_json::json!([[[0, n + 5]], [0.1]]);
+            }),
+        ),
+        (
+            "springs out of order",
+            Box::new(|v| {
+                v["particles"]["springs"] = serde_json::json!([[[2, 3], [0, 1]], [0.1, 0.1]]);
+            }),
+        ),
+        (
+            "spring rest lengths",
+            Box::new(|v| v["particles"]["springs"] = serde_json::json!([[[0, 1]], []])),
+        ),
+        (
+            "tag column",
+            Box::new(|v| v["particles"]["tag"] = serde_json::json!([1, 2])),
+        ),
+        (
+            "emitter rate",
+            Box::new(|v| {
+                v["emitters"] = serde_json::json!([{
+                    "shape": {"Point": [0.5, 0.5]}, "velocity": [0.0, 0.0], "rate": -5.0,
+                    "max_density": 0.5, "enabled": true, "carry": 0.0, "slot": 0
+                }])
+            }),
+        ),
+        (
+            "inverted drain",
+            Box::new(|v| v["drains"] = serde_json::json!([{"min": [1.0, 1.0], "max": [0.0, 0.0]}])),
+        ),
+        (
+            "missing field",
+            Box::new(|v| {
+                v.as_object_mut().unwrap().remove("lists");
+            }),
+        ),
+    ];
+    for (name, corrupt) in cases {
+        let mut v = good.clone();
+        corrupt(&mut v);
+        let r = serde_json::from_value::<FluidWorld>(v);
+        assert!(r.is_err(), "{name}: loaded");
+        eprintln!("{name}: {}", r.err().unwrap());
+    }
+}
+
+#[test]
+fn mangled_saved_text_never_panics() {
+    let text = serde_json::to_string(&saved_value()).unwrap();
+    let bytes = text.as_bytes();
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let (mut loaded, mut refused) = (0, 0);
+    for _ in 0..400 {
+        let mut b = bytes.to_vec();
+        // A few digits, signs or separators replaced: numbers change, structure breaks.
+        for _ in 0..(1 + next() % 3) {
+            let at = (next() % b.len() as u64) as usize;
+            b[at] = b"0123456789-.e,]"[(next() % 15) as usize];
+        }
+        let Ok(s) = std::str::from_utf8(&b) else {
+            continue;
+        };
+        match load(s) {
+            Ok(mut w) => {
+                loaded += 1;
+                // A world that loads steps without panicking (an error is fine).
+                for _ in 0..2 {
+                    let _ = w.step(1.0 / 60.0);
+                }
+            }
+            Err(_) => refused += 1,
+        }
+    }
+    assert!(
+        loaded > 0 && refused > 0,
+        "{loaded} loaded, {refused} refused"
+    );
+}
