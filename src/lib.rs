@@ -92,6 +92,7 @@ pub mod effects;
 mod error;
 mod exec;
 mod grid;
+mod handles;
 mod lanes;
 mod neighbors;
 mod obstacles;
@@ -107,6 +108,7 @@ pub use error::Error;
 #[doc(hidden)]
 pub use exec::force_baseline_kernels;
 pub use grid::SpatialHash;
+pub use handles::ParticleHandle;
 pub use neighbors::{Neighbors, MAX_NEIGHBORS};
 pub use obstacles::{BoundaryView, Obstacles, SubstepView};
 pub use params::{

@@ -6,6 +6,7 @@ use glam::Vec2;
 
 use crate::effects::SpringSet;
 use crate::error::{check_range, check_state_vec, Error};
+use crate::handles::{Handles, ParticleHandle};
 
 /// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
 /// liquid of more than 16 million particles is far past any frame budget, so requests
@@ -58,6 +59,10 @@ pub struct Particles {
     pub(crate) color: Option<Vec<[u8; 4]>>,
     pub(crate) life: Option<Vec<[f32; 2]>>,
     pub(crate) tag: Option<Vec<u32>>,
+    /// A `u64` of user data per particle (allocated on first use).
+    pub(crate) user: Option<Vec<u64>>,
+    /// Stable handles (allocated by the first [`handle`](Self::handle) call).
+    pub(crate) handles: Option<Handles>,
     /// Elastic/plastic springs between particles (effect `springs`).
     pub(crate) springs: Option<SpringSet>,
     /// Attribute values new particles get.
@@ -246,6 +251,10 @@ impl Particles {
         extend_column(&mut self.color, n, t.color);
         extend_column(&mut self.life, n, [0.0, t.lifetime]);
         extend_column(&mut self.tag, n, t.tag);
+        extend_column(&mut self.user, n, 0);
+        if let Some(h) = &mut self.handles {
+            h.push_new(n);
+        }
     }
 
     /// Liquid kind of each particle, if the column exists (see [`Template::kind`]).
@@ -305,6 +314,46 @@ impl Particles {
         enable_column(&mut self.tag, n, 0)
     }
 
+    /// User data, a `u64` per particle, if the column exists.
+    pub fn user_data(&self) -> Option<&[u64]> {
+        self.user.as_deref()
+    }
+
+    /// User data, writable; allocates the column (all `0`) on first use. It follows its
+    /// particle through reorders and removals; new particles get `0`.
+    pub fn user_data_mut(&mut self) -> &mut [u64] {
+        let n = self.len();
+        enable_column(&mut self.user, n, 0)
+    }
+
+    /// The stable handle of particle `index` (`None` if there is no such particle). The
+    /// first call gives every particle a handle; from then on spawned particles get one
+    /// too (4 bytes per particle, and 8 per slot of the table). See [`ParticleHandle`].
+    ///
+    /// ```
+    /// # use sph2d::{glam::Vec2, Particles};
+    /// let mut p = Particles::new();
+    /// p.spawn_block(Vec2::ZERO, Vec2::new(0.2, 0.2), 0.05)?;
+    /// let h = p.handle(5).unwrap();
+    /// p.remove_indices(&[0, 1])?;
+    /// assert_eq!(p.index_of(h), Some(3)); // the same particle, two places earlier
+    /// p.remove_indices(&[3])?;
+    /// assert_eq!(p.index_of(h), None); // it is gone
+    /// # Ok::<(), sph2d::Error>(())
+    /// ```
+    pub fn handle(&mut self, index: usize) -> Option<ParticleHandle> {
+        let n = self.len();
+        self.handles
+            .get_or_insert_with(|| Handles::new(n))
+            .handle(index)
+    }
+
+    /// The current index of the particle `handle` names, or `None` if it was removed (or
+    /// the handle is from another particle set). Constant time.
+    pub fn index_of(&self, handle: ParticleHandle) -> Option<usize> {
+        self.handles.as_ref()?.index_of(handle)
+    }
+
     /// Number of elastic/plastic springs (0 unless the `springs` effect is on).
     pub fn spring_count(&self) -> usize {
         self.springs.as_ref().map_or(0, |s| s.len())
@@ -321,6 +370,8 @@ impl Particles {
             + cap(&self.color)
             + cap(&self.life)
             + cap(&self.tag)
+            + cap(&self.user)
+            + self.handles.as_ref().map_or(0, |h| h.heap_bytes())
             + self.springs.as_ref().map_or(0, |s| s.heap_bytes())
     }
 
@@ -496,6 +547,10 @@ impl Particles {
         clear_opt(&mut self.color);
         clear_opt(&mut self.life);
         clear_opt(&mut self.tag);
+        clear_opt(&mut self.user);
+        if let Some(h) = &mut self.handles {
+            h.clear();
+        }
         if let Some(s) = &mut self.springs {
             s.clear();
         }
@@ -556,6 +611,10 @@ impl Particles {
         compact_opt(&mut self.color, &keep);
         compact_opt(&mut self.life, &keep);
         compact_opt(&mut self.tag, &keep);
+        compact_opt(&mut self.user, &keep);
+        if let Some(h) = &mut self.handles {
+            h.retain(&keep);
+        }
         before - self.len()
     }
 
@@ -637,6 +696,10 @@ impl Particles {
         permute_opt(&mut self.color, order);
         permute_opt(&mut self.life, order);
         permute_opt(&mut self.tag, order);
+        permute_opt(&mut self.user, order);
+        if let Some(h) = &mut self.handles {
+            h.permute(order);
+        }
         if let Some(springs) = &mut self.springs {
             springs.permute(order);
         }

@@ -91,6 +91,8 @@ fn a_loaded_world_with_every_effect_continues_bitwise() {
             *t = i as u32;
         }
         p.colors_mut()[0] = [1, 2, 3, 4];
+        p.user_data_mut()[1] = u64::MAX;
+        p.handle(3).unwrap();
         p.template.lifetime = 1.5;
         p.template.kind = 1;
     }
@@ -100,6 +102,11 @@ fn a_loaded_world_with_every_effect_continues_bitwise() {
         .add_emitter(Emitter::new(jet, Vec2::new(0.0, -1.0), 200.0).unwrap())
         .unwrap();
     world.add_drain(Drain::new(Vec2::new(3.0, 0.0), Vec2::new(3.2, 0.2)).unwrap());
+    let tracked = world.particles_mut().handle(10).unwrap();
+    let mut copy = load(&save(&world)).unwrap();
+    assert_eq!(copy.particles().index_of(tracked), Some(10));
+    assert_eq!(copy.particles().user_data().unwrap()[1], u64::MAX);
+    copy.step(1.0 / 60.0).unwrap();
     continues_bitwise(world, 60);
 }
 
@@ -175,6 +182,10 @@ fn bad_saved_data_is_an_error() {
         (
             "spring rest lengths",
             Box::new(|v| v["particles"]["springs"] = serde_json::json!([[[0, 1]], []])),
+        ),
+        (
+            "handle table",
+            Box::new(|v| v["particles"]["handles"] = serde_json::json!([[0, 0], [0], []])),
         ),
         (
             "tag column",

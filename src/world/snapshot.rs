@@ -66,6 +66,9 @@ struct SavedParticles {
     /// Age and lifetime (`None`: `+∞`).
     life: Option<Vec<(f32, Option<f32>)>>,
     tag: Option<Vec<u32>>,
+    user: Option<Vec<u64>>,
+    /// The handle table: each particle's slot, each slot's generation, the free slots.
+    handles: Option<(Vec<u32>, Vec<u32>, Vec<u32>)>,
     /// Spring pairs `i < j` in ascending order, and their rest lengths.
     springs: Option<(Vec<[u32; 2]>, Vec<f32>)>,
     template: Template,
@@ -98,6 +101,8 @@ impl Serialize for FluidWorld {
                     .collect()
             }),
             tag: p.tag.clone(),
+            user: p.user.clone(),
+            handles: p.handles.as_ref().map(|h| h.to_parts()),
             springs: p.springs.as_ref().map(|s| s.to_parts()),
             template: p.template,
         };
@@ -232,6 +237,21 @@ fn load_particles(s: SavedParticles) -> Result<Particles, Error> {
     check_len("particles.color", &s.color, n)?;
     check_len("particles.life", &s.life, n)?;
     check_len("particles.tag", &s.tag, n)?;
+    check_len("particles.user", &s.user, n)?;
+    let handles = match s.handles {
+        None => None,
+        Some((id, generations, free)) => {
+            if id.len() != n {
+                return Err(invalid("particles.handles", "one slot per particle"));
+            }
+            Some(
+                crate::handles::Handles::from_parts(id, generations, free).ok_or(invalid(
+                    "particles.handles",
+                    "a slot of its own per particle, the others free, each once",
+                ))?,
+            )
+        }
+    };
     check_values("particles.pos", vec_values(&s.pos))?;
     check_values("particles.prev", vec_values(&s.prev))?;
     check_values("particles.vel", vec_values(&s.vel))?;
@@ -288,6 +308,8 @@ fn load_particles(s: SavedParticles) -> Result<Particles, Error> {
         color: s.color,
         life,
         tag: s.tag,
+        user: s.user,
+        handles,
         springs,
         template: s.template,
     })
