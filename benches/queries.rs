@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the world's spatial queries on a settled pool of 16k and 64k
 //! particles: a box and a circle of about 300 particles, the nearest particle to a point
-//! inside and far outside the liquid, and the hash rebuild the first query after a step
-//! pays.
+//! inside and far outside the liquid, ray casts onto the surface from above (rendered
+//! surface and particle discs), and the hash rebuild the first query after a step pays.
 
 use std::time::Duration;
 
@@ -41,6 +41,15 @@ fn queries(c: &mut Criterion) {
         let far = centre + Vec2::new(0.0, 5.0);
         group.bench_function(BenchmarkId::new("nearest-5m-above", label), |b| {
             b.iter(|| world.nearest_particle(far, f32::INFINITY))
+        });
+        // Straight down onto the surface from 1 m above it, and along it just below.
+        let above = Vec2::new(centre.x, 2.0);
+        let surface = sph2d::Isosurface::default();
+        group.bench_function(BenchmarkId::new("ray-surface-down", label), |b| {
+            b.iter(|| world.ray_cast_surface(above, Vec2::NEG_Y, 5.0, surface))
+        });
+        group.bench_function(BenchmarkId::new("ray-particles-down", label), |b| {
+            b.iter(|| world.ray_cast_particles(above, Vec2::NEG_Y, 5.0, 0.5 * s))
         });
         // The first query after the positions changed rebuilds the hash.
         group.bench_function(BenchmarkId::new("first-after-change", label), |b| {

@@ -116,7 +116,7 @@ pub use params::{
     DEFAULT_REST_DENSITY, MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS, REFERENCE_RADIUS_M,
 };
 pub use particles::{Particles, Template, DEFAULT_TEMPERATURE, MAX_PARTICLES, MAX_STATE_MAGNITUDE};
-pub use world::{FluidWorld, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
+pub use world::{FluidWorld, Isosurface, RayHit, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
 
 /// Re-export of the glam version this crate's API uses.
 pub use glam;

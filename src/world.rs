@@ -2,12 +2,15 @@
 //! the stages of Clavet et al. 2005, Algorithm 1, in order.
 
 mod query;
+mod raycast;
 #[cfg(feature = "serde")]
 pub(crate) mod snapshot;
 
 use std::time::Duration;
 
 use crate::clock::Stopwatch;
+
+pub use raycast::{Isosurface, RayHit};
 
 use glam::Vec2;
 

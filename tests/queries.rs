@@ -194,3 +194,153 @@ fn shapes_find_exactly_what_a_scan_finds() {
     }
     assert!(hits > 12, "{hits}");
 }
+
+/// The field of the renderer's splats at `x`, over every particle (brute force).
+fn field(world: &FluidWorld, s: sph2d::Isosurface, x: Vec2) -> f32 {
+    world
+        .particles()
+        .positions()
+        .iter()
+        .map(|p| {
+            let s2 = (x - *p).length_squared() / (s.radius * s.radius);
+            if s2 < 1.0 {
+                (1.0 - s2).powi(3)
+            } else {
+                0.0
+            }
+        })
+        .sum()
+}
+
+#[test]
+fn particle_ray_casts_find_the_first_disc_a_scan_finds() {
+    let mut world = flowing();
+    let mut rng = Rng(7);
+    let radius = 0.03;
+    let mut hits = 0;
+    for _ in 0..300 {
+        let origin = Vec2::new(rng.unit() * 4.0 - 0.7, rng.unit() * 3.0 - 0.5);
+        // Normalised as the cast normalises it, so the scan's arithmetic is the same.
+        let dir = Vec2::from_angle(rng.unit() * std::f32::consts::TAU)
+            .try_normalize()
+            .unwrap();
+        let max = if rng.unit() < 0.5 { f32::INFINITY } else { 1.5 };
+        let got = world.ray_cast_particles(origin, dir, max, radius);
+        let pos = world.particles().positions();
+        let mut best: Option<(f32, usize)> = None;
+        for (i, p) in pos.iter().enumerate() {
+            let m = *p - origin;
+            let b = dir.dot(m);
+            let c = m.length_squared() - radius * radius;
+            let disc = b * b - c;
+            if disc < 0.0 {
+                continue;
+            }
+            let t = if c <= 0.0 { 0.0 } else { b - disc.sqrt() };
+            if t >= 0.0 && t <= max && best.is_none_or(|(bt, bi)| t < bt || (t == bt && i < bi)) {
+                best = Some((t, i));
+            }
+        }
+        match (got, best) {
+            (None, None) => {}
+            (Some(h), Some((t, i))) => {
+                hits += 1;
+                // Grazing rays cancel digits in b² − c: equal to a few ulps of the scene.
+                assert_eq!(h.particle, i, "{origin} {dir}");
+                assert!(
+                    (h.distance - t).abs() <= 1e-4,
+                    "{origin} {dir}: {} vs {t}",
+                    h.distance
+                );
+                assert!((h.point - (origin + dir * t)).length() < 2e-4);
+                assert!((h.normal.length() - 1.0).abs() < 1e-4);
+            }
+            (g, b) => panic!("{origin} {dir} {max}: got {g:?}, scan {b:?}"),
+        }
+    }
+    assert!(hits > 50, "{hits} hits");
+}
+
+#[test]
+fn surface_ray_casts_stop_where_the_rendered_field_crosses_its_threshold() {
+    let mut world = flowing();
+    let s = sph2d::Isosurface::default();
+    let mut rng = Rng(11);
+    let mut hits = 0;
+    for _ in 0..150 {
+        let origin = Vec2::new(rng.unit() * 4.0 - 0.7, rng.unit() * 3.0 - 0.5);
+        let dir = Vec2::from_angle(rng.unit() * std::f32::consts::TAU);
+        let got = world.ray_cast_surface(origin, dir, f32::INFINITY, s);
+        // Brute force on the same samples, every R/8 from the origin over 8 m.
+        let step = s.radius / 8.0;
+        let first = (0..=(8.0 / step) as usize)
+            .map(|k| k as f32 * step)
+            .find(|&t| field(&world, s, origin + dir * t) >= s.threshold);
+        match (got, first) {
+            (None, None) => {}
+            (Some(h), Some(t)) => {
+                hits += 1;
+                assert!(
+                    h.distance <= t + 1e-4 && h.distance >= t - step - 1e-4,
+                    "{origin} {dir}: hit at {}, the scan crosses by {t}",
+                    h.distance
+                );
+                // On the surface, with the liquid ahead and none just before.
+                let f = field(&world, s, h.point);
+                assert!(f >= s.threshold * 0.999, "{f}");
+                if h.distance > 0.0 {
+                    let before = h.point - dir * (s.radius * 2e-3);
+                    assert!(field(&world, s, before) < s.threshold * 1.001);
+                    // The normal points back out of the liquid, against the ray.
+                    assert!(h.normal.dot(dir) < 0.0, "{h:?}");
+                }
+            }
+            (g, b) => panic!("{origin} {dir}: got {g:?}, scan {b:?}"),
+        }
+    }
+    assert!(hits > 30, "{hits} hits");
+}
+
+#[test]
+fn ray_cast_edge_cases() {
+    let mut world = flowing();
+    let s = sph2d::Isosurface::default();
+    let inside = world.particles().positions()[0];
+    let h = world.ray_cast_surface(inside, Vec2::X, 1.0, s).unwrap();
+    assert_eq!(h.distance, 0.0);
+    let h = world
+        .ray_cast_particles(inside, Vec2::X, 1.0, 0.01)
+        .unwrap();
+    assert_eq!(h.distance, 0.0);
+    // Away from the liquid, from above the tank.
+    let above = Vec2::new(1.0, 10.0);
+    assert!(world
+        .ray_cast_surface(above, Vec2::Y, f32::INFINITY, s)
+        .is_none());
+    assert!(world
+        .ray_cast_particles(above, Vec2::Y, f32::INFINITY, 0.02)
+        .is_none());
+    // Towards it, but stopping short.
+    assert!(world.ray_cast_surface(above, Vec2::NEG_Y, 1.0, s).is_none());
+    assert!(world
+        .ray_cast_surface(above, Vec2::NEG_Y, 20.0, s)
+        .is_some());
+    // Bad input.
+    assert!(world.ray_cast_surface(above, Vec2::ZERO, 20.0, s).is_none());
+    assert!(world
+        .ray_cast_surface(Vec2::NAN, Vec2::Y, 20.0, s)
+        .is_none());
+    assert!(world
+        .ray_cast_particles(above, Vec2::NEG_Y, f32::NAN, 0.02)
+        .is_none());
+    assert!(world
+        .ray_cast_particles(above, Vec2::NEG_Y, 20.0, -1.0)
+        .is_none());
+    let bad = sph2d::Isosurface {
+        radius: 0.0,
+        threshold: 0.35,
+    };
+    assert!(world
+        .ray_cast_surface(above, Vec2::NEG_Y, 20.0, bad)
+        .is_none());
+}

@@ -33,7 +33,7 @@ impl QueryIndex {
 impl FluidWorld {
     /// Brings the queries' hash up to date if the positions may have changed since it was
     /// built.
-    fn refresh_query_grid(&mut self) {
+    pub(super) fn refresh_query_grid(&mut self) {
         let h = self.params.interaction_radius;
         let q = &mut self.query;
         if q.stale || q.cell != h || q.cell == 0.0 {
@@ -48,7 +48,7 @@ impl FluidWorld {
     /// [`refresh_query_grid`](Self::refresh_query_grid): the hash's cells of the box, or every
     /// particle when the box spans more cells than there are particles (also the case for
     /// boxes beyond the hash's `i32` cell range). Returns whether it visited every particle.
-    fn visit_box(&self, min: Vec2, max: Vec2, f: impl FnMut(usize)) -> bool {
+    pub(super) fn visit_box(&self, min: Vec2, max: Vec2, f: impl FnMut(usize)) -> bool {
         let n = self.particles.len();
         let cell = self.query.cell.max(f32::MIN_POSITIVE) as f64;
         let span = |lo: f32, hi: f32| (hi as f64 - lo as f64) / cell + 2.0;
