@@ -348,6 +348,19 @@ impl Particles {
             .handle(index)
     }
 
+    /// Gives every particle a stable handle from now on (as the first
+    /// [`handle`](Self::handle) call does); idempotent.
+    pub fn enable_handles(&mut self) {
+        let n = self.len();
+        self.handles.get_or_insert_with(|| Handles::new(n));
+    }
+
+    /// The handle of particle `index` if handles are enabled (see
+    /// [`enable_handles`](Self::enable_handles)), without enabling them.
+    pub fn try_handle(&self, index: usize) -> Option<ParticleHandle> {
+        self.handles.as_ref()?.handle(index)
+    }
+
     /// The current index of the particle `handle` names, or `None` if it was removed (or
     /// the handle is from another particle set). Constant time.
     pub fn index_of(&self, handle: ParticleHandle) -> Option<usize> {

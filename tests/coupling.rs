@@ -855,3 +855,96 @@ fn long_frames_do_not_miss_a_floor_below_the_liquid() {
         assert!(lowest > 0.1 - 0.05 * h, "fell through the floor: {lowest}");
     }
 }
+
+/// Moves a fixed collider to `(x, y)`.
+fn move_collider(scene: &mut Scene, h: ColliderHandle, x: f32, y: f32) {
+    let c = scene.physics.colliders.get_mut(h).unwrap();
+    c.set_position(Pose::translation(x, y));
+}
+
+#[test]
+fn contact_events_begin_and_end_with_contact() {
+    let mut scene = Scene::new(pool(1.0, 0.3));
+    for _ in 0..30 {
+        scene.step();
+    }
+    // A fixed box above the liquid touches nothing.
+    let block = scene.fixed(ColliderBuilder::cuboid(0.1, 0.1).translation(Vec2::new(0.5, 1.5)));
+    scene.step();
+    let r = scene.coupling.report();
+    assert!(r.touched.is_empty() && r.contact_began.is_empty() && r.contact_ended.is_empty());
+    // Pushed into the pool: contact begins, with contacts and an impulse on it.
+    move_collider(&mut scene, block, 0.5, 0.15);
+    scene.step();
+    let r = scene.coupling.report().clone();
+    assert_eq!(r.contact_began, [block], "{r:?}");
+    let touched = r.touched.iter().find(|c| c.collider == block).unwrap();
+    assert!(
+        touched.contacts > 0 && touched.impulse.length() > 0.0,
+        "{touched:?}"
+    );
+    // Held there: still touched, no new event.
+    scene.step();
+    let r = scene.coupling.report();
+    assert!(r.contact_began.is_empty() && r.touched.iter().any(|c| c.collider == block));
+    // Taken out: contact ends, once.
+    move_collider(&mut scene, block, 0.5, 2.5);
+    scene.step();
+    let r = scene.coupling.report();
+    assert_eq!(r.contact_ended, [block]);
+    assert!(!r.touched.iter().any(|c| c.collider == block));
+    scene.step();
+    assert!(scene.coupling.report().contact_ended.is_empty());
+}
+
+#[test]
+fn sensors_count_the_particles_inside_and_those_that_enter_and_leave() {
+    let mut scene = Scene::new(pool(1.0, 0.3));
+    for _ in 0..30 {
+        scene.step();
+    }
+    let sensor = scene.fixed(
+        ColliderBuilder::ball(0.12)
+            .translation(Vec2::new(0.5, 0.15))
+            .sensor(true),
+    );
+    // Off by default: nothing is reported.
+    scene.step();
+    assert!(scene.coupling.sensors().is_empty());
+    scene.coupling.track_sensors(true, true);
+    scene.step();
+    let r = scene.coupling.sensors()[0].clone();
+    assert_eq!(r.collider, sensor);
+    assert!(
+        r.inside > 10 && r.entered == r.inside && r.exited == 0,
+        "{r:?}"
+    );
+    // The indices are the particles in the ball, as the world's own query finds them.
+    let c = scene.physics.colliders.get(sensor).unwrap();
+    let mut expect = Vec::new();
+    scene
+        .fluid
+        .particles_in_shape(c.shape(), c.position(), &mut expect);
+    expect.sort_unstable();
+    assert_eq!(r.particles, expect);
+    // The sensor does not push the liquid: no contact with it.
+    let report = scene.coupling.report();
+    assert!(!report.touched.iter().any(|c| c.collider == sensor));
+    // Out of the liquid: all of them left.
+    move_collider(&mut scene, sensor, 0.5, 2.0);
+    scene.step();
+    let out = scene.coupling.sensors()[0].clone();
+    assert_eq!((out.inside, out.entered, out.exited), (0, 0, r.inside));
+    // Back in: they enter again; a slight move later, few enter or leave.
+    move_collider(&mut scene, sensor, 0.5, 0.15);
+    scene.step();
+    let back = scene.coupling.sensors()[0].clone();
+    assert_eq!(back.entered, back.inside);
+    scene.step();
+    let still = scene.coupling.sensors()[0].clone();
+    assert!(still.entered + still.exited < still.inside / 2, "{still:?}");
+    // Off again: the reports go.
+    scene.coupling.track_sensors(false, false);
+    scene.step();
+    assert!(scene.coupling.sensors().is_empty());
+}

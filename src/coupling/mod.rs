@@ -9,8 +9,10 @@
 //!   SCA 2005. §6 and Algorithm 6 (particle–body interaction: advance bodies, collision
 //!   impulses `I = vₙ − μ·vₜ` to particles and bodies, extraction).
 
+mod events;
 mod rapier;
 
+pub use self::events::{ColliderContact, SensorReport};
 pub use self::rapier::{
     CouplingParams, CouplingReport, RapierCoupling, SkipReason, SkippedCollider,
 };

@@ -12,6 +12,8 @@ use rapier2d::dynamics::{RigidBodyHandle, RigidBodySet};
 use rapier2d::geometry::{BroadPhaseBvh, Collider, ColliderHandle, ColliderSet, InteractionGroups};
 use rapier2d::pipeline::QueryFilter;
 
+use super::events::{self, ColliderContact, SensorReport, Sensors};
+
 use crate::effects::{EmitterShape, Stickiness};
 use crate::error::{check_range, Error};
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
@@ -144,6 +146,13 @@ pub struct CouplingReport {
     pub skipped: Vec<SkippedCollider>,
     /// Total impulse given to dynamic bodies this step. Unit: kg·m/s.
     pub impulse: Vec2,
+    /// Every collider the liquid touched this step, in the order the colliders were
+    /// visited, with its contacts and impulse (bounded by the colliders near the liquid).
+    pub touched: Vec<ColliderContact>,
+    /// Colliders touched this step that were not touched the step before.
+    pub contact_began: Vec<ColliderHandle>,
+    /// Colliders touched the step before that were not touched this step.
+    pub contact_ended: Vec<ColliderHandle>,
 }
 
 /// One collider taking part in this step.
@@ -159,6 +168,8 @@ struct Entry {
     com: Vec2,
     impulse: Vec2,
     torque: f32,
+    /// Particle–piece contacts, summed over the substeps.
+    contacts: usize,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -268,6 +279,9 @@ pub struct RapierCoupling {
     seen: Vec<(ColliderHandle, Pose)>,
     candidates_buf: Vec<ColliderHandle>,
     report: CouplingReport,
+    /// The colliders touched in the last step, for the contact events.
+    touching: Vec<ColliderHandle>,
+    sensors: Sensors,
 }
 
 impl RapierCoupling {
@@ -383,6 +397,7 @@ impl RapierCoupling {
         };
         fluid.step_with(frame_dt, &mut hook)?;
         self.finish(bodies);
+        self.sensors.update(fluid, colliders);
         Ok(&self.report)
     }
 
@@ -463,6 +478,7 @@ impl RapierCoupling {
                 com: body.map_or(end.translation, |(_, rb)| rb.center_of_mass()),
                 impulse: Vec2::ZERO,
                 torque: 0.0,
+                contacts: 0,
             });
         }
         self.report.colliders = state.entries.len();
@@ -488,6 +504,32 @@ impl RapierCoupling {
         }
         self.last_pose.clear();
         self.last_pose.extend(self.seen.iter().copied());
+        let touched = state
+            .entries
+            .iter()
+            .filter(|e| e.contacts > 0)
+            .map(|e| ColliderContact {
+                collider: e.handle,
+                contacts: e.contacts,
+                impulse: e.impulse,
+            });
+        events::contact_events(touched, &mut self.touching, &mut self.report);
+    }
+
+    /// Turns the sensor reports on or off (off by default; off costs nothing). While on,
+    /// every step reports, for each enabled sensor collider, the particles inside its shape
+    /// and how many entered and left since the last step ([`sensors`](Self::sensors));
+    /// with `indices`, also which. Tracking gives the liquid's particles stable handles
+    /// ([`Particles::enable_handles`](crate::Particles::enable_handles)), by which entering
+    /// and leaving are told apart through reorders.
+    pub fn track_sensors(&mut self, on: bool, indices: bool) {
+        self.sensors.set(on, indices);
+    }
+
+    /// What each sensor collider held after the last step (empty unless
+    /// [`track_sensors`](Self::track_sensors) is on), in the order of the collider set.
+    pub fn sensors(&self) -> &[SensorReport] {
+        self.sensors.reports()
     }
 }
 
@@ -802,6 +844,7 @@ impl Obstacles for Hook<'_> {
                     let e = &mut state.entries[piece.entry as usize];
                     e.impulse += j;
                     e.torque += (contact - e.com).perp_dot(j);
+                    e.contacts += 1;
                     x = new_x;
                     moved = Some(k);
                     state.contacts += 1;
