@@ -22,10 +22,15 @@
 //! that starts at `+0` and is only added to or subtracted from is never `−0` (exact
 //! cancellation rounds to `+0`), so a zero leaves it as it is. The rows' sums are
 //! those of the eight-lane build (`row_sums_agree_on_both_builds_at_every_length`).
+//!
+//! The four-lane build compiles, and gives the same bits, with glam's `scalar-math` feature
+//! on too (which a dependency can turn on: rapier2d's `enhanced-determinism` does): its mask
+//! type is read off glam's own signatures ([`QuadMask`]), and no lane op leans on glam's SIMD
+//! types or on an order of operations that differs between glam's backends ([`sum4`]).
 
 use std::ops::{Add, BitAnd, Div, Mul, Sub};
 
-use glam::{BVec4A, Vec2, Vec4};
+use glam::{BVec4, BVec4A, Vec2, Vec4};
 
 /// A register of f32 lanes (eight or four).
 pub(crate) trait Floats:
@@ -36,9 +41,9 @@ pub(crate) trait Floats:
     /// Correctly rounded square root per lane.
     fn sqrt(self) -> Self;
     /// `min` per lane, with the same rule for NaN as glam's [`Vec4::min`] on this target
-    /// (on x86_64 SSE's: the second operand where either is NaN). No pair body uses it
-    /// since the relaxation's limiter became per particle; kept, and tested op by op, for
-    /// bodies that clamp per lane.
+    /// (on x86_64 SSE's, and glam's scalar `Vec4`'s: the second operand where either is
+    /// NaN). No pair body uses it since the relaxation's limiter became per particle; kept,
+    /// and tested op by op, for bodies that clamp per lane.
     #[allow(dead_code)]
     fn min(self, other: Self) -> Self;
     /// `max` per lane, with the same NaN rule as [`Vec4::max`] on this target.
@@ -53,8 +58,8 @@ pub(crate) trait Floats:
     fn select(mask: Self::M, if_true: Self, if_false: Self) -> Self;
     /// Whether any lane of `mask` is set.
     fn any(mask: Self::M) -> bool;
-    /// `Σ` of the lanes in glam's order for a [`Vec4`]; eight lanes are first folded to
-    /// four as `lᵢ + lᵢ₊₄`, so both builds sum a row alike.
+    /// `Σ` of the lanes as [`sum4`] adds four; eight lanes are first folded to four as
+    /// `lᵢ + lᵢ₊₄`, so both builds sum a row alike.
     fn sum(self) -> f32;
     /// The lanes, in order (for tests).
     #[cfg(test)]
@@ -208,6 +213,47 @@ fn cold_scalar(j: &[u32], scalar: &mut impl FnMut(u32)) {
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Portable;
 
+/// The mask that glam's [`Vec4`] comparisons return and [`Vec4::select`] takes: [`BVec4A`]
+/// normally, but [`BVec4`] where glam's `scalar-math` feature is on anywhere in the build
+/// (glam's scalar `Vec4` imports `BVec4` under the name `BVec4A`). This crate cannot see
+/// glam's features, so the type is read off [`Vec4::cmplt`]'s own signature, by its size:
+/// every backend's `BVec4A` (SSE2, NEON, SIMD128, core-simd, scalar) is 16 bytes, `BVec4`
+/// (four `bool`s) is 4. The pick is made at compile time and costs nothing at run time (on
+/// the SIMD builds this is `BVec4A`, as before); a wrong pick could not compile, since the
+/// [`Quad`] methods pass glam's own masks through this type, both ways.
+pub(crate) type QuadMask = <MaskOfSize<{ return_size(&Vec4::cmplt) }> as GlamMask>::M;
+
+/// The size of what `f` returns (it is not called).
+const fn return_size<F: Fn(Vec4, Vec4) -> R, R>(_: &F) -> usize {
+    std::mem::size_of::<R>()
+}
+
+/// The glam mask type of `N` bytes, as [`GlamMask::M`] (for [`QuadMask`]).
+pub(crate) struct MaskOfSize<const N: usize>;
+
+/// A glam mask type, picked by its size (see [`QuadMask`]).
+pub(crate) trait GlamMask {
+    /// The mask type.
+    type M;
+}
+
+impl GlamMask for MaskOfSize<{ std::mem::size_of::<BVec4A>() }> {
+    type M = BVec4A;
+}
+
+impl GlamMask for MaskOfSize<{ std::mem::size_of::<BVec4>() }> {
+    type M = BVec4;
+}
+
+/// `(l₀ + l₁) + (l₂ + l₃)`: the order of glam's SSE2, NEON and SIMD128
+/// `Vec4::element_sum` (glam's scalar one adds left to right instead), written out so that
+/// every build of glam, and the AVX2 build's reduction, sum four lanes alike.
+#[inline(always)]
+fn sum4(v: Vec4) -> f32 {
+    let [a, b, c, d] = v.to_array();
+    (a + b) + (c + d)
+}
+
 /// Four lanes in a [`Vec4`].
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Quad(Vec4);
@@ -229,7 +275,7 @@ quad_op!(Mul, mul);
 quad_op!(Div, div);
 
 impl Floats for Quad {
-    type M = BVec4A;
+    type M = QuadMask;
     #[inline(always)]
     fn sqrt(self) -> Self {
         Quad(self.0.sqrt())
@@ -243,28 +289,28 @@ impl Floats for Quad {
         Quad(self.0.max(o.0))
     }
     #[inline(always)]
-    fn lt(self, o: Self) -> BVec4A {
+    fn lt(self, o: Self) -> QuadMask {
         self.0.cmplt(o.0)
     }
     #[inline(always)]
-    fn le(self, o: Self) -> BVec4A {
+    fn le(self, o: Self) -> QuadMask {
         self.0.cmple(o.0)
     }
     #[inline(always)]
-    fn gt(self, o: Self) -> BVec4A {
+    fn gt(self, o: Self) -> QuadMask {
         self.0.cmpgt(o.0)
     }
     #[inline(always)]
-    fn select(m: BVec4A, a: Self, b: Self) -> Self {
+    fn select(m: QuadMask, a: Self, b: Self) -> Self {
         Quad(Vec4::select(m, a.0, b.0))
     }
     #[inline(always)]
-    fn any(m: BVec4A) -> bool {
+    fn any(m: QuadMask) -> bool {
         m.any()
     }
     #[inline(always)]
     fn sum(self) -> f32 {
-        self.0.element_sum()
+        sum4(self.0)
     }
     #[cfg(test)]
     fn to_vec(self) -> Vec<f32> {
@@ -281,7 +327,7 @@ impl Lanes for Portable {
         Quad(Vec4::splat(x))
     }
     #[inline(always)]
-    fn first(self, n: usize) -> BVec4A {
+    fn first(self, n: usize) -> QuadMask {
         // Lane numbers compared with n (cheaper than building a mask from four bools).
         const LANE: Vec4 = Vec4::new(0.0, 1.0, 2.0, 3.0);
         LANE.cmplt(Vec4::splat(n as f32))
@@ -325,7 +371,7 @@ mod avx2 {
     use std::arch::x86_64::*;
     use std::ops::{Add, BitAnd, Div, Mul, Sub};
 
-    use glam::{Vec2, Vec4};
+    use glam::Vec2;
 
     use super::{Floats, Lanes};
 
@@ -415,13 +461,18 @@ mod avx2 {
         #[inline(always)]
         fn sum(self) -> f32 {
             // SAFETY: as above.
-            let (lo, hi) = unsafe {
-                (
-                    Vec4::from(_mm256_castps256_ps128(self.0)),
-                    Vec4::from(_mm256_extractf128_ps::<1>(self.0)),
-                )
-            };
-            (lo + hi).element_sum()
+            unsafe {
+                // lᵢ + lᵢ₊₄, then [`sum4`]'s order in SSE: lane 0 becomes (l₀ + l₁) + (l₂ + l₃).
+                // (The instructions of glam's SSE2 `element_sum`, written here because
+                // glam's `Vec4` is no `__m128` with its `scalar-math` feature on.)
+                let v = _mm_add_ps(
+                    _mm256_castps256_ps128(self.0),
+                    _mm256_extractf128_ps::<1>(self.0),
+                );
+                let v = _mm_add_ps(v, _mm_shuffle_ps::<0b00_11_00_01>(v, v));
+                let v = _mm_add_ps(v, _mm_shuffle_ps::<0b00_00_00_10>(v, v));
+                _mm_cvtss_f32(v)
+            }
         }
         #[cfg(test)]
         fn to_vec(self) -> Vec<f32> {
@@ -759,8 +810,8 @@ mod tests {
                     }
                 }
                 let want = [
-                    (want[0] + want[2]).element_sum().to_bits(),
-                    (want[1] + want[3]).element_sum().to_bits(),
+                    Quad(want[0] + want[2]).sum().to_bits(),
+                    Quad(want[1] + want[3]).sum().to_bits(),
                 ];
                 assert_eq!(portable, (want, scalar.clone()), "len {len}, start {start}");
                 #[cfg(target_arch = "x86_64")]
