@@ -3,6 +3,9 @@
 //! bodies, at 16k and 64k particles, one thread. The difference is the coupling's cost;
 //! `StepStats::time(Stage::Obstacles)` measures it inside the step too and is printed.
 //!
+//! A second group, `sensors`, times the same frame with 10 sensor balls in the pool and the
+//! sensor reports off and on (`RapierCoupling::track_sensors`): off must cost nothing.
+//!
 //! `cargo bench --features rapier --bench coupling`
 
 use std::time::Duration;
@@ -91,5 +94,52 @@ fn coupling(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, coupling);
+/// 10 floating boxes plus 10 sensor balls in the pool, with sensor tracking off and on.
+fn sensors(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let mut group = c.benchmark_group("sensors");
+    group.sample_size(10).warm_up_time(Duration::from_secs(1));
+    let world = pool.install(|| settled_pool(16_000));
+    let (mut bodies, mut colliders) = bodies(&world, 10);
+    let width = world
+        .particles()
+        .positions()
+        .iter()
+        .map(|p| p.x)
+        .fold(0.0, f32::max);
+    for k in 0..10 {
+        let x = width * (k as f32 + 0.25) / 10.0;
+        colliders.insert(
+            ColliderBuilder::ball(0.15)
+                .translation(Vec2::new(x, 0.5 * POOL_DEPTH))
+                .sensor(true),
+        );
+    }
+    for (label, on) in [("off", false), ("on", true)] {
+        let mut coupling = RapierCoupling::new(CouplingParams::default()).unwrap();
+        coupling.track_sensors(on, false);
+        let mut w = world.clone();
+        for _ in 0..3 {
+            coupling.step(&mut w, DT, &mut bodies, &colliders).unwrap();
+        }
+        let inside: usize = coupling.sensors().iter().map(|s| s.inside).sum();
+        eprintln!("  sensors {label}: {inside} particles inside the 10 sensors");
+        group.bench_function(BenchmarkId::new("16k, 10 bodies, 10 sensors", label), |b| {
+            pool.install(|| {
+                b.iter(|| {
+                    coupling
+                        .step(&mut w, DT, &mut bodies, &colliders)
+                        .map(|_| ())
+                        .unwrap()
+                })
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, coupling, sensors);
 criterion_main!(benches);
