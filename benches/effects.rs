@@ -55,6 +55,8 @@ fn variants(base: &FluidParams) -> Vec<(&'static str, Effects)> {
                 temperature: Some(Temperature::default()),
                 springs: Some(Springs::default()),
                 stickiness: Some(Stickiness::default()),
+                // Colour mixing acts on the colour column, which this pool has not.
+                ..Effects::default()
             },
         ),
     ]

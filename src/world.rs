@@ -72,11 +72,16 @@ pub enum Stage {
     Collide,
     /// Velocity from positions.
     Velocity,
+    /// Colour mixing (effect `color_mixing`), once per frame after the substeps.
+    ColorMix,
 }
 
 impl Stage {
+    /// The number of stages.
+    pub const COUNT: usize = 12;
+
     /// Every stage, in execution order.
-    pub const ALL: [Stage; 11] = [
+    pub const ALL: [Stage; Stage::COUNT] = [
         Stage::Hash,
         Stage::Neighbors,
         Stage::Gravity,
@@ -88,6 +93,7 @@ impl Stage {
         Stage::Obstacles,
         Stage::Collide,
         Stage::Velocity,
+        Stage::ColorMix,
     ];
 
     /// Lower-case name for reports.
@@ -104,6 +110,7 @@ impl Stage {
             Stage::Obstacles => "obstacles",
             Stage::Collide => "collide",
             Stage::Velocity => "velocity",
+            Stage::ColorMix => "color-mix",
         }
     }
 }
@@ -114,7 +121,7 @@ impl Stage {
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct StepStats {
     /// Wall-clock time per stage, indexed like [`Stage::ALL`].
-    pub stage_time: [Duration; 11],
+    pub stage_time: [Duration; Stage::COUNT],
     /// Substeps run.
     pub substeps: u32,
     /// Directed neighbour pairs in the lists of the last substep (with the
@@ -200,6 +207,8 @@ pub struct FluidWorld {
     since_reorder: u64,
     /// The spatial queries' hash (see [`FluidWorld::particles_in_aabb`]).
     query: query::QueryIndex,
+    /// Scratch of the colour mixing.
+    color_scratch: Vec<[u8; 4]>,
 }
 
 impl FluidWorld {
@@ -232,6 +241,7 @@ impl FluidWorld {
             list_shape: (0.0, 0.0),
             since_reorder: 0,
             query: Default::default(),
+            color_scratch: Vec::new(),
         };
         world.derive_rest();
         Ok(world)
@@ -430,6 +440,7 @@ impl FluidWorld {
             };
             self.substep(dt, hook);
         }
+        self.mix_colors(frame_dt);
         self.age_and_drain(frame_dt);
         Ok(&self.stats)
     }
@@ -478,6 +489,9 @@ impl FluidWorld {
         }
         if !e.per_particle_pressure() {
             self.material_cache = (Vec::new(), Vec::new());
+        }
+        if e.color_mixing.is_none() {
+            self.color_scratch = Vec::new();
         }
         match (&e.springs, &self.particles.springs) {
             (Some(_), None) => self.particles.springs = Some(Default::default()),
@@ -545,6 +559,24 @@ impl FluidWorld {
                 }
             }
         }
+    }
+
+    /// One frame of colour mixing, if the effect is on and the colour column exists.
+    fn mix_colors(&mut self, frame_dt: f32) {
+        let Some(mixing) = self.params.effects.color_mixing else {
+            return;
+        };
+        let Some(colors) = self.particles.color.as_mut() else {
+            return;
+        };
+        let (pos, neighbors) = (&self.particles.pos, &self.neighbors);
+        let (h, out) = (self.params.interaction_radius, &mut self.color_scratch);
+        timed(&mut self.stats, Stage::ColorMix, || {
+            mixing.mix(pos, colors, neighbors, h, frame_dt, out);
+            if out.len() == colors.len() {
+                std::mem::swap(colors, out);
+            }
+        });
     }
 
     /// Ages particles with a lifetime and removes the expired, then runs the drains.

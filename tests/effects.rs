@@ -2,7 +2,7 @@
 //! bad parameters, and that an effect that is off allocates nothing.
 
 use sph2d::effects::{
-    Drain, Effects, Emitter, EmitterShape, Liquid, Springs, Stickiness, Temperature,
+    ColorMixing, Drain, Effects, Emitter, EmitterShape, Liquid, Springs, Stickiness, Temperature,
 };
 use sph2d::glam::Vec2;
 use sph2d::{Container, Error, FluidParams, FluidWorld, HalfPlane};
@@ -432,6 +432,7 @@ fn switching_effects_mid_run_and_combining_them_is_safe() {
             ..Springs::default()
         }),
         stickiness: Some(Stickiness::default()),
+        color_mixing: Some(ColorMixing::default()),
     };
     let s = base.rest_spacing();
     let walls = tank(1.5, 1.5)
@@ -579,4 +580,100 @@ fn springs_born_at_h_need_plasticity() {
         ..bad
     };
     ok.validate().unwrap();
+}
+
+/// A pool 2 m wide: the left half red, the right half blue, with colour mixing at `mixing`.
+fn two_colours(mixing: Option<ColorMixing>) -> FluidWorld {
+    let mut params = FluidParams::default();
+    params.effects.color_mixing = mixing;
+    let s = params.rest_spacing();
+    let mut world = FluidWorld::new(params, tank(2.0, 1.0)).unwrap();
+    let p = world.particles_mut();
+    p.template.color = [255, 0, 0, 255];
+    p.spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), s).unwrap();
+    p.template.color = [0, 0, 255, 255];
+    p.spawn_block(Vec2::new(1.0, 0.0), Vec2::new(2.0, 0.3), s)
+        .unwrap();
+    world
+}
+
+fn channel_sums(world: &FluidWorld) -> [u64; 4] {
+    let mut sum = [0u64; 4];
+    for c in world.particles().colors().unwrap() {
+        for k in 0..4 {
+            sum[k] += c[k] as u64;
+        }
+    }
+    sum
+}
+
+#[test]
+fn touching_colours_blend_and_the_total_is_kept() {
+    let mut world = two_colours(Some(ColorMixing { rate: 4.0 }));
+    let before = channel_sums(&world);
+    run(&mut world, 120);
+    let p = world.particles();
+    let (pos, col) = (p.positions(), p.colors().unwrap());
+    // At the interface both colours are present; far from it each side keeps its own.
+    let mixed = (0..p.len())
+        .filter(|&i| (pos[i].x - 1.0).abs() < 0.05)
+        .filter(|&i| col[i][0] > 40 && col[i][2] > 40)
+        .count();
+    assert!(mixed > 5, "{mixed} mixed particles at the interface");
+    let far_red = (0..p.len())
+        .filter(|&i| pos[i].x < 0.3)
+        .all(|i| col[i][0] > 200 && col[i][2] < 55);
+    assert!(far_red, "the far left should stay red");
+    // Antisymmetric pair terms: the totals move only by rounding.
+    let after = channel_sums(&world);
+    for k in 0..3 {
+        let (b, a) = (before[k] as f64, after[k] as f64);
+        assert!(
+            (a - b).abs() <= 0.01 * b.max(1.0),
+            "channel {k}: {b} -> {a}"
+        );
+    }
+    assert_eq!(after[3], before[3], "equal alphas stay equal");
+}
+
+#[test]
+fn colours_do_not_mix_without_the_effect_or_at_rate_zero() {
+    for mixing in [None, Some(ColorMixing { rate: 0.0 })] {
+        let mut world = two_colours(mixing);
+        let before = world.particles().colors().unwrap().to_vec();
+        let tags: Vec<bool> = before.iter().map(|c| c[0] == 255).collect();
+        run(&mut world, 30);
+        // The same multiset of colours (particles may reorder, colours follow them).
+        let reds = world
+            .particles()
+            .colors()
+            .unwrap()
+            .iter()
+            .filter(|c| **c == [255, 0, 0, 255]);
+        assert_eq!(
+            reds.count(),
+            tags.iter().filter(|t| **t).count(),
+            "{mixing:?}"
+        );
+        let mut others = world.particles().colors().unwrap().iter();
+        assert!(others.all(|c| *c == [255, 0, 0, 255] || *c == [0, 0, 255, 255]));
+    }
+}
+
+#[test]
+fn colour_mixing_is_the_same_on_any_thread_count() {
+    let run_on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut world = two_colours(Some(ColorMixing::default()));
+            run(&mut world, 40);
+            world.particles().colors().unwrap().to_vec()
+        })
+    };
+    assert_eq!(run_on(1), run_on(2));
+    let bad = ColorMixing { rate: -1.0 };
+    assert!(bad.validate().is_err());
 }

@@ -1,5 +1,5 @@
 //! Opt-in effects a scene enables: several liquids, temperature, elastic and plastic
-//! springs, stickiness to walls. Each is an `Option` in [`Effects`] (a field of
+//! springs, stickiness to walls, colour mixing. Each is an `Option` in [`Effects`] (a field of
 //! [`FluidParams`](crate::FluidParams)): `None` means no pass, no memory and no branch in
 //! the core's hot loops; the step picks the code path once per stage.
 //!
@@ -13,12 +13,14 @@
 //!   SCA 2005. §5.1 (elasticity, Algorithm 3), §5.2 (plasticity, Algorithm 4), §6
 //!   (stickiness).
 
+mod color_mixing;
 mod emitters;
 mod liquids;
 mod springs;
 mod stickiness;
 mod temperature;
 
+pub use color_mixing::ColorMixing;
 pub use emitters::{Drain, Emitter, EmitterShape};
 pub use liquids::Liquid;
 pub(crate) use liquids::{apply_viscosity_per_particle, Materials};
@@ -53,6 +55,9 @@ pub struct Effects {
     /// Stickiness to the container walls (Clavet et al. 2005, §6); for rapier bodies see
     /// `CouplingParams::stickiness`. Default `None`.
     pub stickiness: Option<Stickiness>,
+    /// Touching particles of different colours blend over time ([`ColorMixing`]; the
+    /// colour column). Default `None`.
+    pub color_mixing: Option<ColorMixing>,
 }
 
 impl Effects {
@@ -81,6 +86,9 @@ impl Effects {
         }
         if let Some(s) = &self.stickiness {
             s.validate()?;
+        }
+        if let Some(m) = &self.color_mixing {
+            m.validate()?;
         }
         Ok(())
     }
@@ -137,7 +145,8 @@ impl Effects {
         }
         let to8 = |c: [f32; 4]| c.map(|v| (v.clamp(0.0, 1.0) * 255.0 + 0.5) as u8);
         match &self.liquids {
-            Some(liquids) => {
+            // An empty list (which `validate` refuses) falls back to white, not a panic.
+            Some(liquids) if !liquids.is_empty() => {
                 let palette: Vec<[u8; 4]> = liquids.iter().map(|l| to8(l.color)).collect();
                 match particles.kinds() {
                     Some(kinds) => out.extend(
@@ -148,7 +157,7 @@ impl Effects {
                     None => out.resize(particles.len(), palette[0]),
                 }
             }
-            None => out.resize(particles.len(), [255; 4]),
+            _ => out.resize(particles.len(), [255; 4]),
         }
     }
 

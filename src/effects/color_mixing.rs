@@ -1,0 +1,95 @@
+//! Colour mixing: particles of different colours that touch blend over time (the effect
+//! LiquidFun calls `colorMixing`), on the colour column of
+//! [`Particles`](crate::Particles).
+
+use glam::Vec2;
+
+use crate::error::{check_range, Error};
+use crate::exec;
+use crate::neighbors::Neighbors;
+
+/// Colour mixing between touching particles: each frame, particle `i`'s colour moves
+/// towards its neighbours' by `cᵢ ← cᵢ + min(rate·Δt, 1/Σw)·Σⱼ wᵢⱼ·(cⱼ − cᵢ)`, with the
+/// kernel weight `wᵢⱼ = 1 − rᵢⱼ/h` over the neighbours within `h`, each channel rounded to
+/// the nearest of the 256 levels (ties to even). The pair term is antisymmetric, so the
+/// liquid's total colour is kept up to that rounding, and two touching colours meet in the
+/// middle. It acts on the colour column only (see
+/// [`Particles::colors_mut`](crate::Particles::colors_mut)); without one it does nothing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+pub struct ColorMixing {
+    /// How fast touching colours blend: the fraction of the difference to one neighbour at
+    /// full weight that is mixed per second. Unit: 1/s. Default `2.0`. Range `[0, 1e4]`.
+    pub rate: f32,
+}
+
+impl Default for ColorMixing {
+    fn default() -> Self {
+        Self { rate: 2.0 }
+    }
+}
+
+impl ColorMixing {
+    /// Checks the rate.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `0 ≤ rate ≤ 1e4`.
+    pub fn validate(&self) -> Result<(), Error> {
+        check_range(
+            "color_mixing.rate",
+            self.rate,
+            0.0,
+            true,
+            1e4,
+            "a mixing rate in [0, 1e4] per second",
+        )
+    }
+
+    /// One frame of `dt` of mixing of `colors` (one per position in `pos`) over the
+    /// neighbour lists `neighbors` (the pairs within `h` count), into `out`. Deterministic
+    /// on any thread count: each particle gathers from its own row.
+    pub(crate) fn mix(
+        &self,
+        pos: &[Vec2],
+        colors: &[[u8; 4]],
+        neighbors: &Neighbors,
+        h: f32,
+        dt: f32,
+        out: &mut Vec<[u8; 4]>,
+    ) {
+        let n = pos.len().min(colors.len()).min(neighbors.len());
+        out.clear();
+        out.resize(n, [0; 4]);
+        let (h2, inv_h, k) = (h * h, 1.0 / h, self.rate * dt);
+        exec::map_into(out, |i| {
+            let ci = colors[i].map(f32::from);
+            let (mut sum, mut wsum) = ([0.0f32; 4], 0.0f32);
+            for &j in neighbors.of(i) {
+                let j = j as usize;
+                if j >= n {
+                    continue;
+                }
+                let r2 = pos[i].distance_squared(pos[j]);
+                if r2 >= h2 {
+                    continue;
+                }
+                let w = 1.0 - r2.sqrt() * inv_h;
+                wsum += w;
+                let cj = colors[j];
+                for c in 0..4 {
+                    sum[c] += w * (f32::from(cj[c]) - ci[c]);
+                }
+            }
+            if wsum <= 0.0 {
+                return colors[i];
+            }
+            // No overshoot: at most the full way to the neighbours' weighted mean.
+            let f = k.min(1.0 / wsum);
+            let mut c = [0u8; 4];
+            for ch in 0..4 {
+                c[ch] = (ci[ch] + f * sum[ch]).round_ties_even().clamp(0.0, 255.0) as u8;
+            }
+            c
+        });
+    }
+}
