@@ -3,8 +3,9 @@
 //! bodies, at 16k and 64k particles, one thread. The difference is the coupling's cost;
 //! `StepStats::time(Stage::Obstacles)` measures it inside the step too and is printed.
 //!
-//! A second group, `sensors`, times the same frame with 10 sensor balls in the pool and the
-//! sensor reports off and on (`RapierCoupling::track_sensors`): off must cost nothing.
+//! A second group, `sensors`, times one substep of the 16k pool with 10 floating boxes and
+//! 10 sensor balls, the sensor reports off and on (`RapierCoupling::track_sensors`): off
+//! must cost nothing.
 //!
 //! `cargo bench --features rapier --bench coupling`
 

@@ -522,6 +522,30 @@ impl RapierCoupling {
     /// with `indices`, also which. Tracking gives the liquid's particles stable handles
     /// ([`Particles::enable_handles`](crate::Particles::enable_handles)), by which entering
     /// and leaving are told apart through reorders.
+    ///
+    /// Cost: one shape query per sensor near the liquid (see
+    /// [`FluidWorld::particles_in_shape`]) and the queries' hash rebuild: about 0.24 ms a
+    /// step for 10 sensors in a 16k-particle pool on the development VM (`cargo bench
+    /// --features rapier --bench coupling -- sensors`).
+    ///
+    /// ```
+    /// use rapier2d::prelude::*;
+    /// use sph2d::coupling::{CouplingParams, RapierCoupling};
+    /// use sph2d::{glam::Vec2, Container, FluidParams, FluidWorld};
+    ///
+    /// let mut fluid = FluidWorld::new(FluidParams::default(), Container::aabb(Vec2::ZERO, Vec2::ONE)?)?;
+    /// let s = fluid.params().rest_spacing();
+    /// fluid.particles_mut().spawn_block(Vec2::ZERO, Vec2::new(1.0, 0.3), s)?;
+    /// let (mut bodies, mut colliders) = (RigidBodySet::new(), ColliderSet::new());
+    /// let drain_area = ColliderBuilder::ball(0.1).translation(Vec2::new(0.5, 0.1)).sensor(true);
+    /// colliders.insert(drain_area);
+    /// let mut coupling = RapierCoupling::new(CouplingParams::default())?;
+    /// coupling.track_sensors(true, true);
+    /// coupling.step(&mut fluid, 1.0 / 60.0, &mut bodies, &colliders)?;
+    /// let report = &coupling.sensors()[0];
+    /// assert_eq!(report.particles.len(), report.inside);
+    /// # Ok::<(), sph2d::Error>(())
+    /// ```
     pub fn track_sensors(&mut self, on: bool, indices: bool) {
         self.sensors.set(on, indices);
     }

@@ -15,6 +15,27 @@ use crate::neighbors::Neighbors;
 /// liquid's total colour is kept up to that rounding, and two touching colours meet in the
 /// middle. It acts on the colour column only (see
 /// [`Particles::colors_mut`](crate::Particles::colors_mut)); without one it does nothing.
+///
+/// ```
+/// use sph2d::effects::ColorMixing;
+/// use sph2d::{glam::Vec2, Container, FluidParams, FluidWorld};
+///
+/// let mut params = FluidParams::default();
+/// params.effects.color_mixing = Some(ColorMixing { rate: 4.0 });
+/// let s = params.rest_spacing();
+/// let mut world = FluidWorld::new(params, Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0))?)?;
+/// let p = world.particles_mut();
+/// p.template.color = [255, 0, 0, 255];
+/// p.spawn_block(Vec2::ZERO, Vec2::new(0.5, 0.3), s)?;
+/// p.template.color = [0, 0, 255, 255];
+/// p.spawn_block(Vec2::new(0.5, 0.0), Vec2::new(1.0, 0.3), s)?;
+/// for _ in 0..60 {
+///     world.step(1.0 / 60.0)?;
+/// }
+/// let purple = world.particles().colors().unwrap().iter().any(|c| c[0] > 60 && c[2] > 60);
+/// assert!(purple);
+/// # Ok::<(), sph2d::Error>(())
+/// ```
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct ColorMixing {

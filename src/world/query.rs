@@ -20,6 +20,8 @@ pub(crate) struct QueryIndex {
     cell: f32,
     /// Whether the positions may have changed since it was built.
     stale: bool,
+    /// The particles' bounding box when it was built (`lo > hi` without particles).
+    pub(super) bounds: (Vec2, Vec2),
 }
 
 impl QueryIndex {
@@ -40,6 +42,11 @@ impl FluidWorld {
             q.grid.build(&self.particles.pos, h);
             q.cell = h;
             q.stale = false;
+            let mut b = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+            for p in &self.particles.pos {
+                b = (b.0.min(*p), b.1.max(*p));
+            }
+            q.bounds = b;
         }
     }
 

@@ -77,9 +77,9 @@ impl FluidWorld {
     /// The field is sampled every `R/8` along the ray, and the crossing found by bisection
     /// to `R/1000`; the normal is the field's negative gradient there.
     ///
-    /// Cost: the particles within `R` of the ray, about eight field evaluations per `R` of
-    /// its length (and the queries' hash, see
-    /// [`particles_in_aabb`](Self::particles_in_aabb)).
+    /// Cost: the particles within `R` of the ray up to the hit (or to where it leaves the
+    /// liquid's bounding box), about eight field evaluations per `R` of that length (and
+    /// the queries' hash, see [`particles_in_aabb`](Self::particles_in_aabb)).
     ///
     /// ```
     /// # use sph2d::{glam::Vec2, Container, FluidParams, FluidWorld, Isosurface};
@@ -114,8 +114,8 @@ impl FluidWorld {
             return None;
         }
         let r = surface.radius;
-        let end = self.ray_end(origin, dir, max_distance, r)?;
         self.refresh_query_grid();
+        let end = self.ray_end(origin, dir, max_distance, r)?;
         let pos = &self.particles.pos;
         let step = r / MARCH_STEPS_PER_RADIUS;
         let mut near = Vec::new();
@@ -208,8 +208,8 @@ impl FluidWorld {
         if !ok || self.particles.is_empty() {
             return None;
         }
-        let end = self.ray_end(origin, dir, max_distance, radius)?;
         self.refresh_query_grid();
+        let end = self.ray_end(origin, dir, max_distance, radius)?;
         let pos = &self.particles.pos;
         let piece = radius.max(self.params.interaction_radius);
         let mut t0 = 0.0f32;
@@ -263,15 +263,11 @@ impl FluidWorld {
         }
     }
 
-    /// Where a ray cast stops: `max_distance`, or where the ray leaves the particles'
-    /// bounding box grown by `reach` (for an infinite one). `None` if the ray misses that
-    /// box altogether.
+    /// Where a ray cast stops: `max_distance`, or sooner where the ray leaves the
+    /// particles' bounding box (kept with the queries' hash) grown by `reach`. `None` if the
+    /// ray misses that box altogether.
     fn ray_end(&self, origin: Vec2, dir: Vec2, max_distance: f32, reach: f32) -> Option<f32> {
-        let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
-        for p in &self.particles.pos {
-            lo = lo.min(*p);
-            hi = hi.max(*p);
-        }
+        let (lo, hi) = self.query.bounds;
         let (lo, hi) = (lo - Vec2::splat(reach), hi + Vec2::splat(reach));
         // Slab test: the ray's parameter range inside the box.
         let (mut t_in, mut t_out) = (0.0f32, max_distance);
