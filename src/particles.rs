@@ -361,8 +361,9 @@ impl Particles {
         self.handles.as_ref()?.handle(index)
     }
 
-    /// The current index of the particle `handle` names, or `None` if it was removed (or
-    /// the handle is from another particle set). Constant time.
+    /// The current index of the particle `handle` names, or `None` if it was removed.
+    /// Constant time. A handle belongs to the particle set that gave it: in another set it
+    /// may name some other particle.
     pub fn index_of(&self, handle: ParticleHandle) -> Option<usize> {
         self.handles.as_ref()?.index_of(handle)
     }

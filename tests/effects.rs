@@ -677,3 +677,30 @@ fn colour_mixing_is_the_same_on_any_thread_count() {
     let bad = ColorMixing { rate: -1.0 };
     assert!(bad.validate().is_err());
 }
+
+#[test]
+fn touching_colours_meet_in_the_middle() {
+    // Changes of less than a colour level a frame still add up (stochastic rounding).
+    let mut params = FluidParams::default();
+    params.effects.color_mixing = Some(ColorMixing { rate: 2.0 });
+    let s = params.rest_spacing();
+    let mut world = FluidWorld::new(params, tank(0.4, 0.4)).unwrap();
+    let p = world.particles_mut();
+    p.template.color = [255, 0, 0, 255];
+    p.spawn_block(Vec2::ZERO, Vec2::new(0.2, 0.15), s).unwrap();
+    p.template.color = [0, 0, 255, 255];
+    p.spawn_block(Vec2::new(0.2, 0.0), Vec2::new(0.4, 0.15), s)
+        .unwrap();
+    run(&mut world, 900);
+    let reds: Vec<u8> = world
+        .particles()
+        .colors()
+        .unwrap()
+        .iter()
+        .map(|c| c[0])
+        .collect();
+    let (lo, hi) = (reds.iter().min().unwrap(), reds.iter().max().unwrap());
+    assert!(hi - lo < 60, "red levels still span {lo}..{hi}");
+    let mean = reds.iter().map(|&r| r as f32).sum::<f32>() / reds.len() as f32;
+    assert!((mean - 127.5).abs() < 15.0, "mean red {mean}");
+}

@@ -344,3 +344,42 @@ fn ray_cast_edge_cases() {
         .ray_cast_surface(above, Vec2::NEG_Y, 20.0, bad)
         .is_none());
 }
+
+#[test]
+fn far_rays_end_and_hit() {
+    // A pool 5 km along the ray: far past where R/1000 is below one f32 step.
+    let mut world = FluidWorld::new(
+        FluidParams {
+            gravity: Vec2::ZERO,
+            ..FluidParams::default()
+        },
+        sph2d::Container::unbounded(),
+    )
+    .unwrap();
+    let s = world.params().rest_spacing();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::new(5000.0, 0.0), Vec2::new(5000.5, 0.5), s)
+        .unwrap();
+    let surface = sph2d::Isosurface::default();
+    let from = Vec2::new(0.0, 0.25);
+    let hit = world
+        .ray_cast_surface(from, Vec2::X, f32::INFINITY, surface)
+        .unwrap();
+    assert!((hit.point.x - 5000.0).abs() < 0.1, "{hit:?}");
+    let hit = world
+        .ray_cast_particles(from, Vec2::X, f32::INFINITY, 0.5 * s)
+        .unwrap();
+    assert!((hit.point.x - 5000.0).abs() < 0.1, "{hit:?}");
+    // Liquid spread over 4e6 m along the ray (two blocks far apart): the casts end.
+    world
+        .particles_mut()
+        .spawn_block(Vec2::new(4e6, 0.0), Vec2::new(4e6 + 1.0, 0.5), s)
+        .unwrap();
+    let behind = Vec2::new(5001.0, 0.25);
+    let _ = world.ray_cast_surface(behind, Vec2::X, f32::INFINITY, surface);
+    let _ = world.ray_cast_particles(behind, Vec2::X, f32::INFINITY, 0.5 * s);
+    // And from far beyond the liquid, back towards it.
+    let back = world.ray_cast_particles(Vec2::new(1e7, 0.25), Vec2::NEG_X, f32::INFINITY, s);
+    assert!(back.is_some());
+}

@@ -10,10 +10,12 @@ use crate::neighbors::Neighbors;
 
 /// Colour mixing between touching particles: each frame, particle `i`'s colour moves
 /// towards its neighbours' by `cᵢ ← cᵢ + min(rate·Δt, 1/Σw)·Σⱼ wᵢⱼ·(cⱼ − cᵢ)`, with the
-/// kernel weight `wᵢⱼ = 1 − rᵢⱼ/h` over the neighbours within `h`, each channel rounded to
-/// the nearest of the 256 levels (ties to even). The pair term is antisymmetric, so the
-/// liquid's total colour is kept up to that rounding, and two touching colours meet in the
-/// middle. It acts on the colour column only (see
+/// kernel weight `wᵢⱼ = 1 − rᵢⱼ/h` over the neighbours within `h`. Each channel's change is
+/// rounded to a whole one of the 256 levels stochastically (up with the probability of its
+/// fraction, from a hash of the particle's position bits: the same on any thread count), so
+/// changes of less than a level still happen on average and two touching colours do meet.
+/// The pair term is antisymmetric, so the liquid's total colour is kept on average, up to
+/// that rounding and where the `1/Σw` cap or a capped neighbour row makes it one-sided. It acts on the colour column only (see
 /// [`Particles::colors_mut`](crate::Particles::colors_mut)); without one it does nothing.
 ///
 /// ```
@@ -106,11 +108,25 @@ impl ColorMixing {
             }
             // No overshoot: at most the full way to the neighbours' weighted mean.
             let f = k.min(1.0 / wsum);
+            let seed = pos[i].x.to_bits() ^ pos[i].y.to_bits().rotate_left(16);
             let mut c = [0u8; 4];
             for ch in 0..4 {
-                c[ch] = (ci[ch] + f * sum[ch]).round_ties_even().clamp(0.0, 255.0) as u8;
+                let d = f * sum[ch];
+                let u = unit_hash(seed ^ ch as u32);
+                c[ch] = (ci[ch] + (d + u).floor()).clamp(0.0, 255.0) as u8;
             }
             c
         });
     }
+}
+
+/// A deterministic value in `[0, 1)` from `x` (an integer hash, for stochastic rounding).
+#[inline]
+fn unit_hash(mut x: u32) -> f32 {
+    x ^= x >> 16;
+    x = x.wrapping_mul(0x7feb_352d);
+    x ^= x >> 15;
+    x = x.wrapping_mul(0x846c_a68b);
+    x ^= x >> 16;
+    (x >> 8) as f32 / (1u32 << 24) as f32
 }

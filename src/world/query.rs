@@ -70,7 +70,8 @@ impl FluidWorld {
 
     /// The indices of the particles inside the box `min..=max` (bounds included), written
     /// to `out` (cleared first) in a deterministic order: cell by cell, ascending within a
-    /// cell. An empty or non-finite box finds nothing. Allocates only if `out` must grow.
+    /// cell (ascending overall for a box wider than the liquid, which is one pass over the
+    /// particles). An empty or non-finite box finds nothing. Allocates only if `out` must grow.
     ///
     /// Cost: the hash's cells that the box covers (the first query after a step, or after
     /// [`particles_mut`](Self::particles_mut), also rebuilds the queries' hash: one pass over
@@ -195,7 +196,8 @@ impl FluidWorld {
     /// `Shape::contains_point`), written to `out` (cleared first), in the order of
     /// [`particles_in_aabb`](Self::particles_in_aabb): the particles in the shape's
     /// bounding box, each tested against the shape. For a rapier sensor, pass the
-    /// collider's `shape()` and `position()`.
+    /// collider's `shape()` and `position()`. A shape without a finite bounding box (a
+    /// half-space) finds nothing.
     ///
     /// ```
     /// # use sph2d::{glam::Vec2, Container, FluidParams, FluidWorld};

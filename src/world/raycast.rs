@@ -115,12 +115,13 @@ impl FluidWorld {
         }
         let r = surface.radius;
         self.refresh_query_grid();
-        let end = self.ray_end(origin, dir, max_distance, r)?;
+        let (start, end) = self.ray_span(origin, dir, max_distance, r)?;
         let pos = &self.particles.pos;
         let step = r / MARCH_STEPS_PER_RADIUS;
         let mut near = Vec::new();
-        // The ray in pieces of length R: each gathers the particles within R of it once.
-        let mut t0 = 0.0f32;
+        // The ray in pieces of length R from where it enters the liquid's box: each gathers
+        // the particles within R of it once.
+        let mut t0 = start;
         let mut prev: Option<(f32, f32)> = None;
         while t0 <= end {
             let t1 = (t0 + r).min(end);
@@ -140,10 +141,15 @@ impl FluidWorld {
                         let (mut lo_t, mut hi_t) = match prev {
                             Some((pt, _)) => (pt, t),
                             None if t == 0.0 => (0.0, 0.0),
-                            None => (t - step, t),
+                            None => ((t - step).max(0.0), t),
                         };
-                        while hi_t - lo_t > r * 1e-3 {
+                        // At most 24 halvings (R/8 down to below R/1000), and none once
+                        // the interval is a single f32 step (far along a long ray).
+                        for _ in 0..24 {
                             let mid = 0.5 * (lo_t + hi_t);
+                            if hi_t - lo_t <= r * 1e-3 || mid <= lo_t || mid >= hi_t {
+                                break;
+                            }
                             if surface.field(pos, &near, origin + dir * mid).0 >= surface.threshold
                             {
                                 hi_t = mid;
@@ -162,13 +168,15 @@ impl FluidWorld {
                         });
                     }
                     prev = Some((t, f));
-                    if t >= t1 {
+                    let next = (t + step).min(t1);
+                    // `next <= t`: the step is below one f32 step at this distance.
+                    if t >= t1 || next <= t {
                         break;
                     }
-                    t = (t + step).min(t1);
+                    t = next;
                 }
             }
-            if t1 >= end {
+            if t1 >= end || t1 <= t0 {
                 break;
             }
             t0 = t1;
@@ -209,10 +217,10 @@ impl FluidWorld {
             return None;
         }
         self.refresh_query_grid();
-        let end = self.ray_end(origin, dir, max_distance, radius)?;
+        let (start, end) = self.ray_span(origin, dir, max_distance, radius)?;
         let pos = &self.particles.pos;
         let piece = radius.max(self.params.interaction_radius);
-        let mut t0 = 0.0f32;
+        let mut t0 = start;
         loop {
             let t1 = (t0 + piece).min(end);
             let (a, b) = (origin + dir * t0, origin + dir * t1);
@@ -256,17 +264,23 @@ impl FluidWorld {
                     });
                 }
             }
-            if t1 >= end {
+            if t1 >= end || t1 <= t0 {
                 return None;
             }
             t0 = t1;
         }
     }
 
-    /// Where a ray cast stops: `max_distance`, or sooner where the ray leaves the
-    /// particles' bounding box (kept with the queries' hash) grown by `reach`. `None` if the
-    /// ray misses that box altogether.
-    fn ray_end(&self, origin: Vec2, dir: Vec2, max_distance: f32, reach: f32) -> Option<f32> {
+    /// The part of a ray a cast visits: from where it enters the particles' bounding box
+    /// (kept with the queries' hash) grown by `reach`, to `max_distance` or sooner where it
+    /// leaves that box. `None` if the ray misses the box within `max_distance`.
+    fn ray_span(
+        &self,
+        origin: Vec2,
+        dir: Vec2,
+        max_distance: f32,
+        reach: f32,
+    ) -> Option<(f32, f32)> {
         let (lo, hi) = self.query.bounds;
         let (lo, hi) = (lo - Vec2::splat(reach), hi + Vec2::splat(reach));
         // Slab test: the ray's parameter range inside the box.
@@ -283,6 +297,6 @@ impl FluidWorld {
                 t_out = t_out.min(a.max(b));
             }
         }
-        (t_in <= t_out && t_out.is_finite()).then_some(t_out)
+        (t_in <= t_out && t_out.is_finite()).then_some((t_in, t_out))
     }
 }

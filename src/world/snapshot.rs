@@ -198,7 +198,12 @@ impl FluidWorld {
         world.emitters = s.emitters;
         world.drains = s.drains;
         world.since_reorder = lists.since_reorder;
-        if !lists.positions.is_empty() && lists.radius > 0.0 {
+        // Lists built for another radius or skin than the parameters' are not reused by the
+        // step (it rebuilds them at the next substep), so they need not be rebuilt here;
+        // this also bounds the work a loaded file can ask for.
+        let current = lists.radius == world.params.interaction_radius
+            && lists.skin == world.params.neighbor_skin;
+        if !lists.positions.is_empty() && current {
             // The lists as the step built them: from the same positions, with the same
             // radius and cap (the grid numbers the particles as the step's did, since they
             // are still in the order that build left them).
