@@ -434,6 +434,13 @@ impl FluidParams {
         }
     }
 
+    /// The uniform pressure law of these parameters for rest tension ratio `c` (their
+    /// [`rest_tension_ratio`](Self::rest_tension_ratio), which callers keep: it takes a
+    /// few microseconds): [`pressure_law`] of their rest density and stiffnesses.
+    pub(crate) fn uniform_pressure_law(&self, c: f32) -> [f32; 4] {
+        pressure_law(self.rest_density, self.stiffness, self.near_stiffness, c)
+    }
+
     /// The near-pressure's share `c` of the stress of the rest lattice (the square lattice at
     /// [`rest_spacing`](Self::rest_spacing)):
     /// `c = ρⁿ·Σq(1−q)² / (ρ₀·Σq(1−q))` over its [`lattice_sums`]. About `0.186` with the
@@ -615,7 +622,7 @@ mod tests {
         assert!(
             p.near_stiffness * (1.0 - c * p.rest_density) > p.stiffness * (p.rest_density - 1.0)
         );
-        let law = pressure_law(p.rest_density, p.stiffness, p.near_stiffness, c);
+        let law = p.uniform_pressure_law(c);
         // Two coincident particles each see the other at q = 0: ρ = ρⁿ = 1.
         let pair = p.stiffness * 1.0 - law[0] + p.near_stiffness * 1.0;
         assert!(pair > 0.0, "coincident pair pressure {pair}");

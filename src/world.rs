@@ -21,7 +21,7 @@ use crate::exec;
 use crate::grid::SpatialHash;
 use crate::neighbors::Neighbors;
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
-use crate::params::{pressure_law, FluidParams, Relaxation};
+use crate::params::{FluidParams, Relaxation};
 use crate::particles::Particles;
 use crate::step;
 use crate::step::{Boundary, WallSamples};
@@ -188,6 +188,8 @@ pub struct FluidWorld {
     /// kept with them (each takes a few microseconds to compute).
     tension_ratio: f32,
     rest_spacing: f32,
+    /// The uniform pressure law of `params` (see [`pressure_law`](crate::pressure_law)).
+    uniform_law: [f32; 4],
     /// What the incompressibility stiffness depends on, for `params`.
     rest_stiffness: step::RestStiffness,
     emitters: Vec<Emitter>,
@@ -222,6 +224,7 @@ impl FluidWorld {
             tension_ratio: 0.0,
             rest_spacing: 0.0,
             rest_stiffness: Default::default(),
+            uniform_law: [0.0; 4],
             walls: WallSamples::new(),
             params,
             container,
@@ -268,13 +271,8 @@ impl FluidWorld {
         let p = &self.params;
         self.tension_ratio = p.rest_tension_ratio();
         self.rest_spacing = p.rest_spacing();
-        let law = pressure_law(
-            p.rest_density,
-            p.stiffness,
-            p.near_stiffness,
-            self.tension_ratio,
-        );
-        self.rest_stiffness = step::RestStiffness::new(p, law, self.rest_spacing);
+        self.uniform_law = p.uniform_pressure_law(self.tension_ratio);
+        self.rest_stiffness = step::RestStiffness::new(p, self.uniform_law, self.rest_spacing);
     }
 
     /// The walls.
@@ -714,19 +712,15 @@ impl FluidWorld {
             use_boundary = true;
         }
         let (walls, container) = (&mut self.walls, &self.container);
-        let (ratio, spacing) = (self.tension_ratio, self.rest_spacing);
+        let (ratio, spacing, uniform_law) =
+            (self.tension_ratio, self.rest_spacing, self.uniform_law);
         let k_c = self.rest_stiffness.at(dt);
         timed(stats, Stage::Relax, || {
             // A substep's relaxation moves a particle by at most MAX_DISPLACEMENT·h.
             let reach = step::MAX_DISPLACEMENT * h;
             walls.build(&particles.pos, container, h, spacing, reach, params.gravity);
             let walls = (!walls.is_empty()).then_some(&*walls);
-            let uniform = pressure_law(
-                params.rest_density,
-                params.stiffness,
-                params.near_stiffness,
-                ratio,
-            );
+            let uniform = uniform_law;
             let per_particle = if effects.per_particle_pressure() {
                 let kinds = particles.kind.as_deref();
                 Materials::new(params, kinds, particles.temperature.as_deref()).pressures(

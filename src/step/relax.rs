@@ -5,7 +5,7 @@ use super::{pair_terms, PairLanes};
 use crate::exec;
 use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
 use crate::neighbors::Neighbors;
-use crate::params::{pressure_law, FluidParams};
+use crate::params::FluidParams;
 use crate::particles::Particles;
 
 /// Largest displacement, as a fraction of `h`, that one substep's relaxation may give a
@@ -259,7 +259,7 @@ pub const BODY_INCOMPRESSIBILITY: f32 = 0.5;
 
 /// Particle `i`'s pressures for one relaxation iteration, each already multiplied by the
 /// factor that keeps the iteration stable, from its pressure law `[k·ρ₀ + Pₜ, k, k_near,
-/// ρ₀]` (see [`pressure_law`]), its kernel sums, `Δt²/(2h)` and the incompressibility
+/// ρ₀]` (see [`pressure_law`](crate::pressure_law)), its kernel sums, `Δt²/(2h)` and the incompressibility
 /// stiffness `k_c` ([`RestStiffness::at`]); as `[P, Pⁿ, P_c]`, where `P` includes
 /// `P_c`:
 ///
@@ -359,7 +359,7 @@ impl RestStiffness {
 /// [`MAX_DISPLACEMENT`]`·h/n` (`n` iterations), written to `scratch` and swapped in.
 ///
 /// The pressures are Clavet's `P = k(ρ−ρ₀) − Pₜ` (with the rest tension `Pₜ` of
-/// [`pressure_law`], ours: it puts the lattice at `ρ₀` at rest) and `Pⁿ = kₙ·ρⁿ`, each
+/// [`pressure_law`](crate::pressure_law), ours: it puts the lattice at `ρ₀` at rest) and `Pⁿ = kₙ·ρⁿ`, each
 /// scaled by the stability limiter `1/max(1, λᵢ/1.5)` (ours, not the paper's), with
 /// `λᵢ = Gᵢ·(1 + 1/Nᵢ)` and
 /// `Gᵢ = Δt²/(2h) · (2Nᵢ·max(Pᵢ, 0) + 4Pⁿᵢ·Σ(1−q) + 4k·ρᵢ + 6kₙ·Σ(1−q)⁴)`: the sum over the
@@ -439,16 +439,11 @@ pub fn relax_jacobi_with_boundary(
     );
 }
 
-/// The uniform pressure law of `params` (see [`pressure_law`]) and the incompressibility
+/// The uniform pressure law of `params` (see [`pressure_law`](crate::pressure_law)) and the incompressibility
 /// stiffness for substeps of `dt`, computed from scratch (a few microseconds; the world
 /// keeps them with its parameters).
 fn params_law(params: &FluidParams, dt: f32) -> ([f32; 4], f32) {
-    let law = pressure_law(
-        params.rest_density,
-        params.stiffness,
-        params.near_stiffness,
-        params.rest_tension_ratio(),
-    );
+    let law = params.uniform_pressure_law(params.rest_tension_ratio());
     let k_c = RestStiffness::new(params, law, params.rest_spacing()).at(dt);
     (law, k_c)
 }
@@ -456,7 +451,7 @@ fn params_law(params: &FluidParams, dt: f32) -> ([f32; 4], f32) {
 /// [`relax_jacobi`] with optional boundary samples (see [`relax_jacobi_with_boundary`]),
 /// optional container wall samples (see [`WallSamples`]), and the per-particle
 /// `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` from `material` (see
-/// [`pressure_law`]; several liquids and temperature give each
+/// [`pressure_law`](crate::pressure_law); several liquids and temperature give each
 /// particle its own). Every combination of boundaries compiles to its own loop, so what is
 /// absent costs nothing. `k_c` is the incompressibility stiffness
 /// ([`RestStiffness::at`]).

@@ -22,6 +22,8 @@ pub(crate) struct QueryIndex {
     stale: bool,
     /// The particles' bounding box when it was built (`lo > hi` without particles).
     pub(super) bounds: (Vec2, Vec2),
+    /// Scratch of the surface ray cast (the particles near a piece of the ray).
+    pub(super) ray_scratch: Vec<usize>,
 }
 
 impl QueryIndex {

@@ -102,23 +102,29 @@ impl FluidWorld {
         max_distance: f32,
         surface: Isosurface,
     ) -> Option<RayHit> {
-        let dir = direction.try_normalize()?;
-        let ok = origin.is_finite()
-            && !max_distance.is_nan()
-            && max_distance >= 0.0
-            && surface.radius.is_finite()
-            && surface.radius > 0.0
-            && surface.threshold > 0.0
-            && surface.threshold <= 64.0;
-        if !ok || self.particles.is_empty() {
-            return None;
-        }
         let r = surface.radius;
-        self.refresh_query_grid();
-        let (start, end) = self.ray_span(origin, dir, max_distance, r)?;
+        let shape_ok = surface.threshold > 0.0 && surface.threshold <= 64.0;
+        let (dir, start, end) = self.begin_ray(origin, direction, max_distance, r, shape_ok)?;
+        let mut near = std::mem::take(&mut self.query.ray_scratch);
+        let hit = self.march_surface(origin, dir, start, end, surface, &mut near);
+        self.query.ray_scratch = near;
+        hit
+    }
+
+    /// The march of [`ray_cast_surface`](Self::ray_cast_surface) over `start..=end` along
+    /// the unit `dir`, with `near` as the scratch of each piece's particles.
+    fn march_surface(
+        &self,
+        origin: Vec2,
+        dir: Vec2,
+        start: f32,
+        end: f32,
+        surface: Isosurface,
+        near: &mut Vec<usize>,
+    ) -> Option<RayHit> {
+        let r = surface.radius;
         let pos = &self.particles.pos;
         let step = r / MARCH_STEPS_PER_RADIUS;
-        let mut near = Vec::new();
         // The ray in pieces of length R from where it enters the liquid's box: each gathers
         // the particles within R of it once.
         let mut t0 = start;
@@ -135,7 +141,7 @@ impl FluidWorld {
             } else {
                 let mut t = t0;
                 loop {
-                    let (f, _, _) = surface.field(pos, &near, origin + dir * t);
+                    let (f, _, _) = surface.field(pos, near, origin + dir * t);
                     if f >= surface.threshold {
                         // Entered between the last sample and this one (or starts inside).
                         let (mut lo_t, mut hi_t) = match prev {
@@ -150,15 +156,14 @@ impl FluidWorld {
                             if hi_t - lo_t <= r * 1e-3 || mid <= lo_t || mid >= hi_t {
                                 break;
                             }
-                            if surface.field(pos, &near, origin + dir * mid).0 >= surface.threshold
-                            {
+                            if surface.field(pos, near, origin + dir * mid).0 >= surface.threshold {
                                 hi_t = mid;
                             } else {
                                 lo_t = mid;
                             }
                         }
                         let point = origin + dir * hi_t;
-                        let (_, grad, particle) = surface.field(pos, &near, point);
+                        let (_, grad, particle) = surface.field(pos, near, point);
                         let normal = (-grad).try_normalize().unwrap_or(-dir);
                         return Some(RayHit {
                             point,
@@ -207,17 +212,7 @@ impl FluidWorld {
         max_distance: f32,
         radius: f32,
     ) -> Option<RayHit> {
-        let dir = direction.try_normalize()?;
-        let ok = origin.is_finite()
-            && !max_distance.is_nan()
-            && max_distance >= 0.0
-            && radius.is_finite()
-            && radius > 0.0;
-        if !ok || self.particles.is_empty() {
-            return None;
-        }
-        self.refresh_query_grid();
-        let (start, end) = self.ray_span(origin, dir, max_distance, radius)?;
+        let (dir, start, end) = self.begin_ray(origin, direction, max_distance, radius, true)?;
         let pos = &self.particles.pos;
         let piece = radius.max(self.params.interaction_radius);
         let mut t0 = start;
@@ -269,6 +264,34 @@ impl FluidWorld {
             }
             t0 = t1;
         }
+    }
+
+    /// What both casts check and set up: the unit direction and the span of the ray to visit
+    /// (see [`ray_span`](Self::ray_span)), after bringing the queries' hash up to date. `None`
+    /// for a zero or non-finite direction, a non-finite origin, a NaN or negative
+    /// `max_distance`, a `reach` that is not finite and positive, `shape_ok` false, no
+    /// particles, or a ray that misses the liquid's box.
+    fn begin_ray(
+        &mut self,
+        origin: Vec2,
+        direction: Vec2,
+        max_distance: f32,
+        reach: f32,
+        shape_ok: bool,
+    ) -> Option<(Vec2, f32, f32)> {
+        let dir = direction.try_normalize()?;
+        let ok = shape_ok
+            && origin.is_finite()
+            && !max_distance.is_nan()
+            && max_distance >= 0.0
+            && reach.is_finite()
+            && reach > 0.0;
+        if !ok || self.particles.is_empty() {
+            return None;
+        }
+        self.refresh_query_grid();
+        let (start, end) = self.ray_span(origin, dir, max_distance, reach)?;
+        Some((dir, start, end))
     }
 
     /// The part of a ray a cast visits: from where it enters the particles' bounding box
