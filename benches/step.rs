@@ -90,7 +90,7 @@ fn stages(c: &mut Criterion) {
     let mut grid = SpatialHash::new();
     grid.build(&pos, radius);
     let mut nb = Neighbors::new();
-    nb.build(&grid, &pos, radius);
+    nb.build(&grid, &pos, radius).unwrap();
 
     group.bench_function("hash", |b| {
         let mut g = SpatialHash::new();
@@ -98,7 +98,7 @@ fn stages(c: &mut Criterion) {
     });
     group.bench_function("neighbors", |b| {
         let mut nb2 = Neighbors::new();
-        pool.install(|| b.iter(|| nb2.build(&grid, &pos, radius)))
+        pool.install(|| b.iter(|| nb2.build(&grid, &pos, radius).unwrap()))
     });
     group.bench_function("viscosity", |b| {
         let (mut out, mut scratch) = (vel.clone(), step::RelaxCoeffs::new());
@@ -216,5 +216,38 @@ fn skin(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, full_step, stages, skin);
+/// One frame of an emitter at its documented maximum rate into an empty, unbounded world
+/// (1e7 particles per second: 166,666 in a 1/60 s frame), and one at a tenth of it: the
+/// emission's crowding check is hashed, so the frame's cost grows linearly with its burst
+/// (issue 22: the earlier pass over the whole burst took 19.8 s for the large one).
+fn emitter_burst(c: &mut Criterion) {
+    use sph2d::effects::{Emitter, EmitterShape};
+    use sph2d::glam::Vec2;
+    let mut group = c.benchmark_group("emitter-burst");
+    group.sample_size(10);
+    for rate in [1e6f32, 1e7] {
+        let burst = (rate / 60.0) as u64;
+        group.throughput(Throughput::Elements(burst));
+        group.bench_function(BenchmarkId::from_parameter(burst), |b| {
+            b.iter_batched(
+                || {
+                    let mut world =
+                        FluidWorld::new(FluidParams::default(), sph2d::Container::unbounded())
+                            .unwrap();
+                    let e = Emitter::new(EmitterShape::Point(Vec2::ZERO), Vec2::NEG_Y, rate);
+                    world.add_emitter(e.unwrap()).unwrap();
+                    world
+                },
+                |mut world| {
+                    world.step(1.0 / 60.0).unwrap();
+                    world
+                },
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, full_step, stages, skin, emitter_burst);
 criterion_main!(benches);

@@ -3,7 +3,7 @@
 
 use glam::Vec2;
 
-use crate::error::{check_finite_vec, check_range, Error};
+use crate::error::{check_finite_vec, check_range, check_state_vec, Error};
 
 /// A wall: the liquid may occupy `{ x : normal · x ≥ offset }`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,9 +19,11 @@ impl HalfPlane {
     /// A wall through `point` whose liquid side is the one `normal` points to.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] if either vector is not finite or `normal` has zero length.
+    /// [`Error::InvalidParameter`] if `point` is not finite or beyond
+    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE) on either axis (where the
+    /// particles it collides could not go), or `normal` is not finite or has zero length.
     pub fn new(point: Vec2, normal: Vec2) -> Result<Self, Error> {
-        check_finite_vec("point", point)?;
+        check_state_vec("point", point)?;
         check_finite_vec("normal", normal)?;
         let n = normal.try_normalize().ok_or(Error::InvalidParameter {
             name: "normal",
@@ -94,10 +96,11 @@ impl Container {
     /// An axis-aligned box from `min` to `max` with friction 0 (free slip).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] unless both corners are finite and `min < max` on both axes.
+    /// [`Error::InvalidParameter`] unless both corners are finite, within
+    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE), and `min < max` on both axes.
     pub fn aabb(min: Vec2, max: Vec2) -> Result<Self, Error> {
-        check_finite_vec("min", min)?;
-        check_finite_vec("max", max)?;
+        check_state_vec("min", min)?;
+        check_state_vec("max", max)?;
         for (lo, hi) in [(min.x, max.x), (min.y, max.y)] {
             if hi.partial_cmp(&lo) != Some(std::cmp::Ordering::Greater) {
                 return Err(Error::InvalidParameter {
@@ -114,7 +117,11 @@ impl Container {
             .with_half_plane(HalfPlane::new(max, Vec2::NEG_Y)?))
     }
 
-    /// Adds a wall.
+    /// Adds a wall. A wall made with [`HalfPlane::new`] is always valid; a hand-made one
+    /// (its fields are public) is checked by [`validate`](Self::validate) when the
+    /// container is handed to [`FluidWorld::new`](crate::FluidWorld::new) or
+    /// [`FluidWorld::set_container`](crate::FluidWorld::set_container), which refuse a
+    /// non-unit normal or an offset beyond the state limit instead of stepping into NaN.
     #[must_use]
     pub fn with_half_plane(mut self, plane: HalfPlane) -> Self {
         self.planes.push(plane);
@@ -122,8 +129,9 @@ impl Container {
     }
 
     /// Checks every wall and the friction: each half-plane's normal finite and of unit
-    /// length (within 1e-3, as [`HalfPlane::new`] makes it) and its offset within
-    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE), the friction in `[0, 1]`. A
+    /// length (within 1e-3, as [`HalfPlane::new`] makes it) and its offset within twice
+    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE) (a wall through a point within
+    /// the limit has at most √2 times it), the friction in `[0, 1]`. A
     /// container built with [`aabb`](Self::aabb) and [`HalfPlane::new`] always passes; one
     /// loaded from saved data, or given a hand-made [`HalfPlane`], may not.
     ///
@@ -140,14 +148,15 @@ impl Container {
                     expected: "a unit normal (HalfPlane::new normalises it)",
                 });
             }
-            let m = crate::MAX_STATE_MAGNITUDE;
+            // A wall through a point within the state limit has |offset| ≤ √2·1e12.
+            let m = 2.0 * crate::MAX_STATE_MAGNITUDE;
             check_range(
                 "half_plane.offset",
                 w.offset,
                 -m,
                 true,
                 m,
-                "a finite offset within the state limit (1e12)",
+                "a finite offset within twice the state limit (2e12)",
             )?;
         }
         check_range(

@@ -24,17 +24,18 @@ pub enum Error {
     NonFiniteState {
         /// Index of the first offending particle.
         particle: usize,
-        /// `"position"` or `"velocity"`.
+        /// `"position"`, `"velocity"` or `"temperature"`.
         field: &'static str,
     },
     /// A particle's position or velocity is beyond
-    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE) at the start of a step, where
+    /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE) (its temperature beyond
+    /// [`MAX_TEMPERATURE_MAGNITUDE`](crate::MAX_TEMPERATURE_MAGNITUDE)) at the start of a step, where
     /// products in the step could overflow f32. The step was not run; the state is
     /// untouched.
     StateOutOfRange {
         /// Index of the first offending particle.
         particle: usize,
-        /// `"position"` or `"velocity"`.
+        /// `"position"`, `"velocity"` or `"temperature"`.
         field: &'static str,
         /// The largest component, in absolute value.
         value: f32,
@@ -104,11 +105,18 @@ impl fmt::Display for Error {
                 particle,
                 field,
                 value,
-            } => write!(
-                f,
-                "particle {particle} has a {field} component of {value}, beyond ±1e12; \
-                 the step was not run. Bring it back or remove it"
-            ),
+            } => {
+                let limit = if *field == "temperature" {
+                    "±1e9 K (MAX_TEMPERATURE_MAGNITUDE)"
+                } else {
+                    "±1e12 (MAX_STATE_MAGNITUDE)"
+                };
+                write!(
+                    f,
+                    "particle {particle} has a {field} component of {value}, beyond {limit}; \
+                     the step was not run. Bring it back or remove it"
+                )
+            }
             Error::TooManyParticles { requested, max } => write!(
                 f,
                 "request would make {requested} particles, more than the limit of {max}; \

@@ -91,6 +91,16 @@ impl SpatialHash {
         ((tile << 6) | inner) & self.mask
     }
 
+    /// Number of particles of the last [`build`](Self::build).
+    pub fn len(&self) -> usize {
+        self.cell.len()
+    }
+
+    /// Whether the last [`build`](Self::build) had no particles.
+    pub fn is_empty(&self) -> bool {
+        self.cell.is_empty()
+    }
+
     /// Number of buckets.
     pub fn table_len(&self) -> usize {
         self.mask as usize + 1
@@ -168,10 +178,17 @@ impl SpatialHash {
         }
     }
 
-    /// The range in [`sorted`](Self::sorted) of bucket `b`.
+    /// The range in [`sorted`](Self::sorted) of bucket `b`: empty for a bucket beyond
+    /// [`table_len`](Self::table_len) or before the first [`build`](Self::build).
     #[inline]
     pub fn bucket_range(&self, b: u32) -> Range<usize> {
-        self.cell_start[b as usize] as usize..self.cell_start[b as usize + 1] as usize
+        match (
+            self.cell_start.get(b as usize),
+            self.cell_start.get(b as usize + 1),
+        ) {
+            (Some(&start), Some(&end)) => start as usize..end as usize,
+            _ => 0..0,
+        }
     }
 
     /// Particle indices in bucket order.
@@ -180,6 +197,9 @@ impl SpatialHash {
     }
 
     /// The cell of particle `i` as computed by the last [`build`](Self::build).
+    ///
+    /// # Panics
+    /// If `i` is not below [`len`](Self::len), as slice indexing does.
     #[inline]
     pub fn particle_cell(&self, i: usize) -> (i32, i32) {
         self.cell[i]
@@ -210,9 +230,21 @@ impl SpatialHash {
         }
         let (x0, y0) = self.cell_of(min);
         let (x1, y1) = self.cell_of(max);
-        let cells = (x1 as i64 - x0 as i64 + 1) as u64 * (y1 as i64 - y0 as i64 + 1) as u64;
+        // Cell indices wrap in i32: a rectangle 2³¹ cells wide or more, or one whose ends
+        // wrapped past each other, cannot be told by cells. Every particle is a candidate
+        // then (the callers test the exact shape).
+        let span = |lo: f32, hi: f32| (hi as f64 - lo as f64) * self.inv_cell;
+        let limit = i32::MAX as f64;
+        let wraps =
+            x1 < x0 || y1 < y0 || !(span(min.x, max.x) < limit && span(min.y, max.y) < limit);
+        if wraps {
+            (0..self.cell.len()).for_each(f);
+            return;
+        }
         let in_rect = |(cx, cy): (i32, i32)| cx >= x0 && cx <= x1 && cy >= y0 && cy <= y1;
-        if cells > self.cell.len() as u64 || x1 < x0 || y1 < y0 {
+        // Each span is in 1..=2³¹ now, so the product fits in u64.
+        let cells = (x1 as i64 - x0 as i64 + 1) as u64 * (y1 as i64 - y0 as i64 + 1) as u64;
+        if cells > self.cell.len() as u64 {
             // Large (or wrapped) rectangles: one pass over the particles is cheaper.
             for (i, &(cx, cy)) in self.cell.iter().enumerate() {
                 if in_rect((cx, cy)) {

@@ -115,7 +115,10 @@ pub use params::{
     lattice_density, lattice_sums, pressure_law, FluidParams, LatticeSums, Quality, Relaxation,
     DEFAULT_REST_DENSITY, MAX_RELAXATION_ITERATIONS, MAX_SUBSTEPS, REFERENCE_RADIUS_M,
 };
-pub use particles::{Particles, Template, DEFAULT_TEMPERATURE, MAX_PARTICLES, MAX_STATE_MAGNITUDE};
+pub use particles::{
+    Particles, Template, DEFAULT_TEMPERATURE, MAX_PARTICLES, MAX_STATE_MAGNITUDE,
+    MAX_TEMPERATURE_MAGNITUDE,
+};
 pub use world::{FluidWorld, Isosurface, RayHit, Stage, StepStats, MAX_FRAME_DT, MIN_FRAME_DT};
 
 /// Re-export of the glam version this crate's API uses.

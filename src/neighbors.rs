@@ -12,6 +12,7 @@ use glam::Vec2;
 
 use std::ops::Range;
 
+use crate::error::Error;
 use crate::exec::{self, CHUNK};
 use crate::grid::SpatialHash;
 
@@ -50,12 +51,49 @@ impl Neighbors {
 
     /// Rebuilds the lists for `positions`, which `grid` was built from with a cell size of
     /// at least `h`: every pair closer than `h`, at most [`MAX_NEIGHBORS`] per row.
-    pub fn build(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32) {
-        self.build_capped(grid, positions, h, MAX_NEIGHBORS);
+    /// Positions other than the grid's (of the same count) give lists that miss pairs, never
+    /// a panic.
+    ///
+    /// # Errors
+    /// [`Error::LengthMismatch`] if `grid` was built from a different number of positions;
+    /// the lists are left empty then.
+    pub fn build(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32) -> Result<(), Error> {
+        self.build_capped(grid, positions, h, MAX_NEIGHBORS)
     }
 
     /// [`build`](Self::build) with at most `cap` entries per row (at least one).
-    pub fn build_capped(&mut self, grid: &SpatialHash, positions: &[Vec2], h: f32, cap: usize) {
+    ///
+    /// # Errors
+    /// As [`build`](Self::build).
+    pub fn build_capped(
+        &mut self,
+        grid: &SpatialHash,
+        positions: &[Vec2],
+        h: f32,
+        cap: usize,
+    ) -> Result<(), Error> {
+        if grid.len() != positions.len() {
+            self.len = 0;
+            self.blocks.clear();
+            return Err(Error::LengthMismatch {
+                name: "positions",
+                expected: grid.len(),
+                actual: positions.len(),
+            });
+        }
+        self.build_rows(grid, positions, h, cap);
+        Ok(())
+    }
+
+    /// [`build_capped`](Self::build_capped) for positions the caller built `grid` from.
+    pub(crate) fn build_rows(
+        &mut self,
+        grid: &SpatialHash,
+        positions: &[Vec2],
+        h: f32,
+        cap: usize,
+    ) {
+        debug_assert_eq!(grid.len(), positions.len());
         let cap = cap.max(1);
         let n = positions.len();
         // Set once every block is built: lists whose build panicked (and was caught) have no
@@ -80,6 +118,9 @@ impl Neighbors {
     }
 
     /// Neighbours of particle `i`.
+    ///
+    /// # Panics
+    /// If `i` is not below [`len`](Self::len), as slice indexing does.
     #[inline]
     pub fn of(&self, i: usize) -> &[u32] {
         let block = &self.blocks[i / CHUNK];

@@ -119,13 +119,19 @@ impl Template {
         check_range(
             "template.temperature",
             self.temperature,
-            -1e9,
+            -MAX_TEMPERATURE_MAGNITUDE,
             true,
-            1e9,
+            MAX_TEMPERATURE_MAGNITUDE,
             "a finite temperature within ±1e9 K",
         )
     }
 }
+
+/// Largest temperature magnitude a particle may carry, in K: the limit of
+/// [`Template::temperature`] and of what [`Particles::check_state`] lets a step start
+/// with. Far beyond any liquid, and small enough that the differences and sums of the heat
+/// diffusion stay finite in f32.
+pub const MAX_TEMPERATURE_MAGNITUDE: f32 = 1e9;
 
 /// Default particle temperature. Unit: K.
 pub const DEFAULT_TEMPERATURE: f32 = 293.0;
@@ -275,7 +281,8 @@ impl Particles {
     }
 
     /// Temperatures, writable; allocates the column (all [`DEFAULT_TEMPERATURE`]) on first
-    /// use. Non-finite values are caught by the next step.
+    /// use. Values that are not finite or beyond [`MAX_TEMPERATURE_MAGNITUDE`] are caught
+    /// by the next step, which then returns an error and changes nothing.
     pub fn temperatures_mut(&mut self) -> &mut [f32] {
         let n = self.len();
         enable_column(&mut self.temperature, n, DEFAULT_TEMPERATURE)
@@ -434,6 +441,11 @@ impl Particles {
         }
         let nx = (((max.x as f64 - min.x as f64) / spacing as f64) + 1e-6).floor();
         let ny = (((max.y as f64 - min.y as f64) / spacing as f64) + 1e-6).floor();
+        if nx < 1.0 || ny < 1.0 {
+            // Thinner than one spacing on an axis: no lattice point, however many the
+            // other axis would have (that count can saturate; never loop over it).
+            return Ok(self.len()..self.len());
+        }
         let count = nx * ny;
         if count + self.len() as f64 > MAX_PARTICLES as f64 {
             return Err(Error::TooManyParticles {
@@ -458,7 +470,8 @@ impl Particles {
     /// Returns the index range of the new particles.
     ///
     /// # Errors
-    /// As [`spawn_block`](Self::spawn_block), and for a radius that is not finite and ≥ 0.
+    /// As [`spawn_block`](Self::spawn_block), and for a radius that is not finite and ≥ 0
+    /// or takes the disc beyond [`MAX_STATE_MAGNITUDE`].
     pub fn spawn_disc(
         &mut self,
         center: Vec2,
@@ -476,6 +489,16 @@ impl Particles {
         )?;
         check_spacing(spacing)?;
         self.template.validate()?;
+        // Every particle of the disc must start within the state limit, or the next step
+        // would refuse the world.
+        let extent = center.abs().max_element() as f64 + radius as f64;
+        if extent > MAX_STATE_MAGNITUDE as f64 {
+            return Err(Error::InvalidParameter {
+                name: "radius",
+                value: radius as f64,
+                expected: "a disc within ±1e12 (MAX_STATE_MAGNITUDE) on both axes",
+            });
+        }
         let n = (radius as f64 / spacing as f64).floor();
         // The disc holds about π n² lattice points; refuse before looping over (2n+1)².
         let estimate = std::f64::consts::PI * (n + 1.0) * (n + 1.0);
@@ -632,7 +655,9 @@ impl Particles {
         before - self.len()
     }
 
-    /// Checks every position and velocity: finite and within [`MAX_STATE_MAGNITUDE`].
+    /// Checks every position and velocity: finite and within [`MAX_STATE_MAGNITUDE`]; and
+    /// every temperature, if the column exists: finite and within
+    /// [`MAX_TEMPERATURE_MAGNITUDE`].
     ///
     /// # Errors
     /// [`Error::NonFiniteState`] or [`Error::StateOutOfRange`] naming the first offending
@@ -664,10 +689,22 @@ impl Particles {
             }
         }
         if let Some(t) = &self.temperature {
-            if let Some(particle) = t.iter().position(|t| !t.is_finite()) {
-                return Err(Error::NonFiniteState {
-                    particle,
-                    field: "temperature",
+            if let Some(particle) = t
+                .iter()
+                .position(|t| !t.is_finite() || t.abs() > MAX_TEMPERATURE_MAGNITUDE)
+            {
+                let t = t[particle];
+                return Err(if t.is_finite() {
+                    Error::StateOutOfRange {
+                        particle,
+                        field: "temperature",
+                        value: t.abs(),
+                    }
+                } else {
+                    Error::NonFiniteState {
+                        particle,
+                        field: "temperature",
+                    }
                 });
             }
         }

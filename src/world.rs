@@ -211,15 +211,20 @@ pub struct FluidWorld {
     query: query::QueryIndex,
     /// Scratch of the colour mixing.
     color_scratch: Vec<[u8; 4]>,
+    /// This frame's emitted particles, for the emitters' crowding check.
+    burst: crate::effects::BurstCells,
 }
 
 impl FluidWorld {
     /// An empty world with the given parameters and walls.
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] from [`FluidParams::validate`].
+    /// [`Error::InvalidParameter`] from [`FluidParams::validate`] or
+    /// [`Container::validate`] (a hand-made [`HalfPlane`](crate::HalfPlane) with a
+    /// non-unit normal, an offset beyond the state limit).
     pub fn new(params: FluidParams, container: Container) -> Result<Self, Error> {
         params.validate()?;
+        container.validate()?;
         let mut world = Self {
             tension_ratio: 0.0,
             rest_spacing: 0.0,
@@ -245,6 +250,7 @@ impl FluidWorld {
             since_reorder: 0,
             query: Default::default(),
             color_scratch: Vec::new(),
+            burst: Default::default(),
         };
         world.derive_rest();
         Ok(world)
@@ -281,8 +287,13 @@ impl FluidWorld {
     }
 
     /// Replaces the walls.
-    pub fn set_container(&mut self, container: Container) {
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] from [`Container::validate`]; the old walls stay then.
+    pub fn set_container(&mut self, container: Container) -> Result<(), Error> {
+        container.validate()?;
         self.container = container;
+        Ok(())
     }
 
     /// The particles.
@@ -511,7 +522,7 @@ impl FluidWorld {
         let template_ok = self.particles.template.validate().is_ok();
         // The hash of the current positions, to refuse spots that are already dense.
         self.grid.build(&self.particles.pos, h);
-        let first_new = self.particles.len();
+        self.burst.begin(0.5 * spacing);
         for e in &mut self.emitters {
             if !e.enabled {
                 continue;
@@ -543,16 +554,17 @@ impl FluidWorld {
                             rho += (1.0 - r / h).powi(2);
                         }
                     });
-                // Particles spawned earlier this frame are not in the hash.
-                let crowded = self.particles.pos[first_new..]
-                    .iter()
-                    .any(|p| (*p - spot).length_squared() < 0.25 * spacing * spacing);
-                if crowded || rho > e.max_density * rho0 {
+                // Particles spawned earlier this frame are not in the hash: their own,
+                // within half a spacing.
+                if self.burst.crowded(spot) || rho > e.max_density * rho0 {
                     self.stats.emit_skipped += 1;
                     continue;
                 }
                 match self.particles.spawn(spot, e.velocity) {
-                    Ok(_) => self.stats.emitted += 1,
+                    Ok(_) => {
+                        self.burst.insert(spot);
+                        self.stats.emitted += 1;
+                    }
                     Err(_) => self.stats.emit_skipped += 1,
                 }
             }
@@ -630,7 +642,7 @@ impl FluidWorld {
         }
         if !reuse {
             timed(stats, Stage::Neighbors, || {
-                neighbors.build_capped(grid, &particles.pos, radius, list_cap(build_skin));
+                neighbors.build_rows(grid, &particles.pos, radius, list_cap(build_skin));
                 list_pos.clone_from(&particles.pos);
                 *list_shape = (h, build_skin);
             });

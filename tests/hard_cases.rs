@@ -422,7 +422,7 @@ fn far_stale_list_entry_adds_nothing_to_viscosity() {
     let mut grid = SpatialHash::new();
     grid.build(&pos, h);
     let mut lists = Neighbors::new();
-    lists.build(&grid, &pos, h);
+    lists.build(&grid, &pos, h).unwrap();
     assert_eq!(lists.of(0), &[1]);
     pos[1] = Vec2::new(1e12, 0.0);
     let vel = vec![Vec2::new(1e10, 0.0), Vec2::ZERO];

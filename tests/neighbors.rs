@@ -25,7 +25,7 @@ fn assert_matches_brute_force(pos: &[Vec2], h: f32, what: &str) {
     let mut grid = SpatialHash::new();
     grid.build(pos, h);
     let mut nb = Neighbors::new();
-    nb.build(&grid, pos, h);
+    nb.build(&grid, pos, h).unwrap();
     let expected = brute_force(pos, h);
     assert_eq!(nb.len(), pos.len());
     for (i, want) in expected.iter().enumerate() {
@@ -161,7 +161,7 @@ fn neighbourhoods_denser_than_the_gather_buffer_match_brute_force() {
     let mut grid = SpatialHash::new();
     grid.build(&pos, h);
     let mut nb = Neighbors::new();
-    nb.build(&grid, &pos, h);
+    nb.build(&grid, &pos, h).unwrap();
     assert_eq!(
         nb.capped(),
         700,
@@ -179,7 +179,7 @@ fn a_clump_at_one_point_is_capped_and_counted() {
     let mut grid = SpatialHash::new();
     grid.build(&pos, 0.1);
     let mut nb = Neighbors::new();
-    nb.build(&grid, &pos, 0.1);
+    nb.build(&grid, &pos, 0.1).unwrap();
     assert_eq!(nb.capped(), 400);
     assert!((0..400).all(|i| nb.of(i).len() == MAX_NEIGHBORS));
 }
@@ -193,11 +193,11 @@ fn rebuilding_reuses_memory() {
     let mut grid = SpatialHash::new();
     let mut nb = Neighbors::new();
     grid.build(&pos, 0.1);
-    nb.build(&grid, &pos, 0.1);
+    nb.build(&grid, &pos, 0.1).unwrap();
     let (g, n) = (grid.heap_bytes(), nb.heap_bytes());
     for _ in 0..5 {
         grid.build(&pos, 0.1);
-        nb.build(&grid, &pos, 0.1);
+        nb.build(&grid, &pos, 0.1).unwrap();
     }
     assert_eq!((grid.heap_bytes(), nb.heap_bytes()), (g, n));
 }

@@ -73,8 +73,21 @@ fn particle_set() -> impl Strategy<Value = Vec<(Vec2, Vec2)>> {
     })
 }
 
+/// 48 cases by default (what CI runs); `PROPTEST_CASES=5000 cargo test --release --test
+/// properties` runs more (the README's robustness section).
+fn config() -> ProptestConfig {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(48);
+    ProptestConfig {
+        cases,
+        ..ProptestConfig::default()
+    }
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(config())]
 
     #[test]
     fn random_scenes_stay_finite_inside_and_complete(

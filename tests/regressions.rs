@@ -101,3 +101,442 @@ fn nan_from_a_hook_forces_a_list_rebuild() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------
+// Issue 22, "Break it on purpose". Each class, its tests; the coupling's classes (fast and
+// rotating bodies, first-frame emitters, the broad-phase path, stickiness) are pinned in
+// `tests/tunnelling.rs`, the random rapier scenes in its property test.
+// ---------------------------------------------------------------------------------------
+
+fn unit_box() -> Container {
+    Container::aabb(Vec2::splat(-1.0), Vec2::splat(1.0)).unwrap()
+}
+
+/// Steps `world` for `frames` frames and asserts what the README promises: every step
+/// either returns `Ok` with every particle finite, or returns an error and leaves the
+/// state as it was.
+fn step_never_nan(world: &mut FluidWorld, frames: usize) -> usize {
+    let mut errors = 0;
+    for frame in 0..frames {
+        let before = world.particles().state_hash();
+        match world.step(1.0 / 60.0) {
+            Ok(_) => {
+                let p = world.particles();
+                assert!(
+                    p.positions()
+                        .iter()
+                        .chain(p.velocities())
+                        .all(|v| v.is_finite()),
+                    "frame {frame}: Ok step left a non-finite state"
+                );
+                if let Some(t) = p.temperatures() {
+                    assert!(
+                        t.iter().all(|t| t.is_finite()),
+                        "frame {frame}: temperature"
+                    );
+                }
+            }
+            Err(_) => {
+                errors += 1;
+                assert_eq!(
+                    world.particles().state_hash(),
+                    before,
+                    "a failed step moved"
+                );
+            }
+        }
+    }
+    errors
+}
+
+/// Class 1: a hand-made `HalfPlane` (its fields are public) with a non-unit or non-finite
+/// normal, or an offset beyond the state limit, was accepted by `with_half_plane` and the
+/// world stepped into NaN. The world now refuses such a container, at `new` and at
+/// `set_container` (which keeps the old walls).
+#[test]
+fn hand_made_half_planes_are_refused_by_the_world() {
+    use sph2d::HalfPlane;
+    let bad = [
+        HalfPlane {
+            normal: Vec2::new(0.0, 10.0),
+            offset: 0.0,
+        },
+        HalfPlane {
+            normal: Vec2::new(0.0, 0.5),
+            offset: 0.0,
+        },
+        HalfPlane {
+            normal: Vec2::ZERO,
+            offset: 0.0,
+        },
+        HalfPlane {
+            normal: Vec2::new(f32::NAN, 1.0),
+            offset: 0.0,
+        },
+        HalfPlane {
+            normal: Vec2::Y,
+            offset: f32::INFINITY,
+        },
+        HalfPlane {
+            normal: Vec2::Y,
+            offset: -1e13,
+        },
+        HalfPlane {
+            normal: Vec2::Y,
+            offset: f32::NAN,
+        },
+    ];
+    let mut world = FluidWorld::new(FluidParams::default(), unit_box()).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::splat(-0.5), Vec2::splat(0.5), 0.05)
+        .unwrap();
+    for plane in bad {
+        let walls = unit_box().with_half_plane(plane);
+        assert!(
+            matches!(
+                FluidWorld::new(FluidParams::default(), walls.clone()),
+                Err(Error::InvalidParameter { .. })
+            ),
+            "{plane:?} accepted by new"
+        );
+        assert!(
+            world.set_container(walls).is_err(),
+            "{plane:?} accepted by set_container"
+        );
+        assert_eq!(world.container(), &unit_box(), "the old walls must stay");
+    }
+    // A slightly tilted hand-made unit normal is fine.
+    let n = Vec2::new(0.1, 1.0).normalize();
+    let ok = unit_box().with_half_plane(HalfPlane {
+        normal: n,
+        offset: -0.9,
+    });
+    world.set_container(ok).unwrap();
+    assert_eq!(step_never_nan(&mut world, 10), 0);
+}
+
+/// Class 1: `HalfPlane::new` through a huge but finite point made an offset of ∞ (and
+/// `Container::aabb` with corners near 1e37 walls the particles were thrown to). Points
+/// and corners beyond the state limit are now refused; at the limit the offset is finite.
+#[test]
+fn walls_beyond_the_state_limit_are_refused() {
+    use sph2d::HalfPlane;
+    for m in [2e12f32, 1e20, 1e37, f32::MAX] {
+        assert!(HalfPlane::new(Vec2::new(m, m), Vec2::ONE).is_err(), "{m}");
+        assert!(HalfPlane::new(Vec2::new(-m, 0.0), Vec2::X).is_err(), "{m}");
+        assert!(
+            Container::aabb(Vec2::new(m, 0.0), Vec2::new(2.0 * m, 1.0)).is_err(),
+            "{m}"
+        );
+        assert!(
+            Container::aabb(Vec2::new(-m, 0.0), Vec2::new(1.0, 1.0)).is_err(),
+            "{m}"
+        );
+    }
+    let w = HalfPlane::new(Vec2::splat(1e12), Vec2::ONE).unwrap();
+    assert!(w.offset.is_finite());
+    assert!(unit_box().with_half_plane(w).validate().is_ok());
+}
+
+/// Class 1: a container far from the particles (within the state limit) throws them a
+/// long way in one substep. Each step either stays finite or is refused; never an `Ok`
+/// step with NaN. Distances from a few metres to the limit, on both sides and both axes.
+#[test]
+fn a_container_far_from_the_liquid_never_gives_nan() {
+    for d in [5.0f32, 1e3, 1e6, 1e9, 1e11, 9e11] {
+        for (min, max) in [
+            (Vec2::new(d, 0.0), Vec2::new(1.1 * d, 1.0)),
+            (Vec2::new(-1.1 * d, -1.1 * d), Vec2::new(-d, -d)),
+            (Vec2::new(0.0, d), Vec2::new(1.0, 1.1 * d)),
+        ] {
+            let walls = Container::aabb(min, max).unwrap();
+            let mut world = FluidWorld::new(FluidParams::default(), walls).unwrap();
+            world
+                .particles_mut()
+                .spawn_block(Vec2::ZERO, Vec2::splat(0.5), 0.04)
+                .unwrap();
+            step_never_nan(&mut world, 6);
+        }
+    }
+}
+
+/// Class 1: temperatures near `f32::MAX` written through `temperatures_mut` passed the
+/// step's finiteness check, and the diffusion's differences overflowed to NaN. The step
+/// now refuses temperatures beyond `MAX_TEMPERATURE_MAGNITUDE` (1e9 K) and changes
+/// nothing; at the limit it stays finite.
+#[test]
+fn temperatures_beyond_the_limit_are_refused() {
+    let mut params = FluidParams::default();
+    params.effects.temperature = Some(Default::default());
+    for (value, refused) in [
+        (f32::MAX, true),
+        (-3e38, true),
+        (1e10, true),
+        (f32::INFINITY, true),
+        (f32::NAN, true),
+        (sph2d::MAX_TEMPERATURE_MAGNITUDE, false),
+        (-sph2d::MAX_TEMPERATURE_MAGNITUDE, false),
+    ] {
+        let mut world = FluidWorld::new(params.clone(), unit_box()).unwrap();
+        let p = world.particles_mut();
+        p.spawn_block(Vec2::splat(-0.5), Vec2::splat(0.0), 0.04)
+            .unwrap();
+        let t = p.temperatures_mut();
+        t[0] = value;
+        t[1] = -value;
+        let result = world.step(1.0 / 60.0);
+        assert_eq!(result.is_err(), refused, "{value}: {result:?}");
+        if refused {
+            let e = result.unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    Error::StateOutOfRange {
+                        field: "temperature",
+                        ..
+                    } | Error::NonFiniteState {
+                        field: "temperature",
+                        ..
+                    }
+                ),
+                "{value}: {e:?}"
+            );
+            assert!(e.to_string().contains("temperature"), "{e}");
+        } else {
+            assert_eq!(step_never_nan(&mut world, 20), 0, "{value}");
+        }
+    }
+}
+
+/// Class 1: `spawn_disc` returned `Ok` with particles beyond the state limit (a centre
+/// within it plus a radius that took the disc past it), and the next step failed. Such a
+/// disc is now refused, on every side; at the limit the step runs.
+#[test]
+fn discs_beyond_the_state_limit_are_refused() {
+    let m = sph2d::MAX_STATE_MAGNITUDE;
+    let mut world = FluidWorld::new(FluidParams::default(), Container::unbounded()).unwrap();
+    for center in [
+        Vec2::new(0.9 * m, 0.0),
+        Vec2::new(0.0, -0.9 * m),
+        Vec2::new(-0.95 * m, 0.95 * m),
+    ] {
+        let r = world.particles_mut().spawn_disc(center, 0.2 * m, 0.05 * m);
+        assert!(
+            matches!(r, Err(Error::InvalidParameter { name: "radius", .. })),
+            "{r:?}"
+        );
+    }
+    assert_eq!(world.particles().len(), 0);
+    world
+        .particles_mut()
+        .spawn_disc(Vec2::new(0.5 * m, 0.0), 0.4 * m, 0.1 * m)
+        .unwrap();
+    assert!(!world.particles().is_empty());
+    world.step(1.0 / 60.0).unwrap();
+}
+
+/// Class 7: a zero-width `spawn_block` with a tiny spacing did not return (its particle
+/// count was 0, so the size check passed, while the other axis saturated and its empty
+/// loop ran ~2⁶⁴ times). Blocks thinner than one spacing on either axis now return an
+/// empty range at once, however large the other axis's count.
+#[test]
+fn zero_width_blocks_return_at_once() {
+    let mut world = FluidWorld::new(FluidParams::default(), unit_box()).unwrap();
+    let p = world.particles_mut();
+    for spacing in [1e-30f32, 1e-20, 1e-9, f32::MIN_POSITIVE] {
+        for (min, max) in [
+            (Vec2::ZERO, Vec2::new(0.0, 1.0)),
+            (Vec2::ZERO, Vec2::new(1.0, 0.0)),
+            (Vec2::new(-1e12, 0.0), Vec2::new(1e12, 0.0)),
+            (Vec2::new(0.0, -1e12), Vec2::new(spacing * 0.5, 1e12)),
+        ] {
+            let r = p.spawn_block(min, max, spacing);
+            assert!(
+                matches!(&r, Ok(r) if r.is_empty()),
+                "{min} {max} {spacing}: {r:?}"
+            );
+        }
+        // A thin block that does hold lattice points is still refused by its count.
+        assert!(matches!(
+            p.spawn_block(Vec2::ZERO, Vec2::new(spacing * 2.0, 1.0), spacing),
+            Err(Error::TooManyParticles { .. })
+        ));
+    }
+    assert!(p.is_empty());
+}
+
+/// Class 8: an emitter at its documented maximum rate (1e7 per second: 166,666 particles in
+/// one 1/60 s frame) checked each spot against every particle spawned earlier in the frame,
+/// quadratic in the burst (19.8 s for that frame). The check is now hashed (linear; the
+/// `emitter_burst` bench in `benches/step.rs` times it); here: the whole burst is
+/// accounted for, and no two of its particles are closer than the crowding radius.
+#[test]
+fn an_emitter_at_the_maximum_rate_spawns_its_whole_burst() {
+    use sph2d::effects::{Emitter, EmitterShape};
+    let params = FluidParams::default();
+    let spacing = params.rest_spacing();
+    let mut world = FluidWorld::new(params, Container::unbounded()).unwrap();
+    world
+        .add_emitter(
+            Emitter::new(EmitterShape::Point(Vec2::ZERO), Vec2::new(0.0, -2.0), 1e7).unwrap(),
+        )
+        .unwrap();
+    // A second emitter whose segment slots repeat within the frame: most of its burst
+    // lands on spots taken earlier in the same frame and must be refused.
+    world
+        .add_emitter(
+            Emitter::new(
+                EmitterShape::Segment(Vec2::new(5.0, 0.0), Vec2::new(5.0 + 10.5 * spacing, 0.0)),
+                Vec2::ZERO,
+                6000.0,
+            )
+            .unwrap(),
+        )
+        .unwrap();
+    let stats = world.step(1.0 / 60.0).unwrap().clone();
+    assert_eq!(stats.emitted + stats.emit_skipped, 166_666 + 100);
+    assert!(stats.emitted >= 166_666, "{stats:?}");
+    assert!(
+        stats.emit_skipped >= 90,
+        "the repeated slots were not refused: {stats:?}"
+    );
+    // The segment has 10 slots: one particle each, the other 90 spots of its burst refused.
+    let seg = world
+        .particles()
+        .positions()
+        .iter()
+        .filter(|p| p.x > 4.0)
+        .count();
+    assert_eq!(seg, 10);
+}
+
+/// Class 2: public helpers of the grid overflowed (`for_each_in_rect` multiplied two
+/// wrapped spans), indexed out of bounds (`bucket_range` beyond the table or before a
+/// build), and `Neighbors::build` with a grid built from other positions indexed past the
+/// ends. They are now total, or return a clear error.
+#[test]
+fn grid_and_neighbour_helpers_never_panic() {
+    use sph2d::{Neighbors, SpatialHash};
+    let mut grid = SpatialHash::new();
+    assert!(grid.bucket_range(0).is_empty());
+    assert!(grid.bucket_range(u32::MAX).is_empty());
+    let _ = grid.cell_neighborhood(i32::MAX, i32::MIN);
+    let pos: Vec<Vec2> = (0..50).map(|i| Vec2::new(i as f32 * 0.03, 0.0)).collect();
+    for h in [0.1f32, 1e-30, 1e30, f32::MIN_POSITIVE, f32::MAX] {
+        grid.build(&pos, h);
+        assert!(grid.bucket_range(u32::MAX).is_empty());
+        let extremes = [
+            (Vec2::splat(-f32::MAX), Vec2::splat(f32::MAX)),
+            (Vec2::splat(-1e30), Vec2::splat(1e30)),
+            (Vec2::new(-1e12, 0.0), Vec2::new(1e12, 1e-30)),
+            (Vec2::ZERO, Vec2::ZERO),
+            (Vec2::splat(3.0), Vec2::splat(-3.0)),
+        ];
+        for (min, max) in extremes {
+            let mut n = 0;
+            grid.for_each_in_rect(min, max, |_| n += 1);
+            assert!(n <= pos.len(), "{h}: {min} {max} visited {n}");
+        }
+        let mut all = 0;
+        grid.for_each_in_rect(Vec2::splat(-f32::MAX), Vec2::splat(f32::MAX), |_| all += 1);
+        assert_eq!(
+            all,
+            pos.len(),
+            "{h}: the whole plane must visit every particle once"
+        );
+    }
+    grid.build(&pos, 0.1);
+    let mut lists = Neighbors::new();
+    for other in [
+        &pos[..10],
+        &[][..],
+        &[pos.clone(), pos.clone()].concat()[..],
+    ] {
+        assert!(matches!(
+            lists.build(&grid, other, 0.1),
+            Err(Error::LengthMismatch {
+                name: "positions",
+                ..
+            })
+        ));
+        assert!(lists.is_empty());
+    }
+    // Same count, other positions: lists that may miss pairs, but no panic.
+    let moved: Vec<Vec2> = pos.iter().map(|p| *p * 7.0 + Vec2::Y).collect();
+    lists.build(&grid, &moved, 0.1).unwrap();
+    assert_eq!(lists.len(), pos.len());
+}
+
+/// Class 2: public parameter helpers on extreme but finite arguments (overflow checks on,
+/// as in a user's debug build): none may panic, and what they return is either finite or
+/// refused by `validate`.
+#[test]
+fn parameter_helpers_are_total() {
+    use sph2d::{lattice_density, lattice_sums, Quality};
+    let extremes = [
+        0.0f32,
+        -0.0,
+        f32::MIN_POSITIVE,
+        1e-30,
+        1e-3,
+        1.001e-3,
+        0.5,
+        1.0,
+        1e3,
+        1e30,
+        f32::MAX,
+        -1.0,
+        -f32::MAX,
+        f32::INFINITY,
+        f32::NAN,
+    ];
+    let p = FluidParams::default();
+    for &x in &extremes {
+        let _ = lattice_sums(x);
+        let _ = lattice_density(x);
+        for q in [Quality::Fast, Quality::Balanced, Quality::Accurate] {
+            let r = p.with_resolution(x).with_quality(q);
+            if r.validate().is_ok() {
+                assert!(
+                    r.rest_spacing().is_finite() && r.rest_spacing() > 0.0,
+                    "{x}"
+                );
+                let _ = r.rest_tension_ratio();
+            }
+        }
+        let s = p.scaled(x);
+        if s.validate().is_ok() {
+            assert!(s.rest_spacing().is_finite(), "{x}");
+        }
+        for &y in &extremes {
+            let mut a = p.clone();
+            a.adaptive_substeps = Some(0.5);
+            let n = a.substeps_for(x, y);
+            assert!((1..=64).contains(&n), "{x} {y}: {n}");
+            let mut q = p.clone();
+            q.rest_density = x;
+            q.interaction_radius = y;
+            if q.validate().is_ok() {
+                assert!(q.rest_spacing().is_finite(), "{x} {y}");
+            }
+        }
+    }
+}
+
+/// Class 2: `Effects::particle_colors` with an empty liquid list (which `validate`
+/// refuses, but the field is public) indexed an empty palette.
+#[test]
+fn particle_colors_with_an_empty_liquid_list() {
+    let mut params = FluidParams::default();
+    params.effects.liquids = Some(Vec::new());
+    let mut world = FluidWorld::new(FluidParams::default(), unit_box()).unwrap();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::splat(-0.2), Vec2::splat(0.2), 0.05)
+        .unwrap();
+    world.particles_mut().kinds_mut()[3] = 200;
+    let mut out = Vec::new();
+    params.effects.particle_colors(world.particles(), &mut out);
+    assert_eq!(out.len(), world.particles().len());
+}

@@ -114,6 +114,74 @@ impl Emitter {
     }
 }
 
+/// The particles spawned so far in one frame's emission, hashed in cells of the crowding
+/// radius, so that refusing a spot within that radius of an earlier spawn costs a few
+/// look-ups instead of a pass over the whole burst (a burst at the maximum rate is 166,666
+/// particles per 1/60 s frame: the pass made it quadratic, 19.8 s for one frame).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct BurstCells {
+    /// Cell → first spawn in it (an index into `next` and the spawn list).
+    head: std::collections::HashMap<(i64, i64), u32>,
+    /// Next spawn in the same cell, `u32::MAX` at the end.
+    next: Vec<u32>,
+    /// Spawn positions, in order.
+    pos: Vec<Vec2>,
+    inv_cell: f64,
+    radius2: f32,
+}
+
+impl BurstCells {
+    /// Empties the set for a frame whose spawns may not come closer than `radius`.
+    pub(crate) fn begin(&mut self, radius: f32) {
+        self.head.clear();
+        self.next.clear();
+        self.pos.clear();
+        self.radius2 = radius * radius;
+        // A radius of 0 (impossible for a valid spacing) degrades to one cell.
+        self.inv_cell = if radius > 0.0 {
+            1.0 / radius as f64
+        } else {
+            0.0
+        };
+    }
+
+    fn cell(&self, p: Vec2) -> (i64, i64) {
+        // `as i64` saturates, so far or non-finite spots still get a cell.
+        (
+            (p.x as f64 * self.inv_cell).floor() as i64,
+            (p.y as f64 * self.inv_cell).floor() as i64,
+        )
+    }
+
+    /// Whether an earlier spawn of this frame lies strictly within the radius of `p`. A
+    /// spot within the radius lies in one of the 3×3 cells around `p`'s cell.
+    pub(crate) fn crowded(&self, p: Vec2) -> bool {
+        let (cx, cy) = self.cell(p);
+        for dy in -1..=1i64 {
+            for dx in -1..=1i64 {
+                let key = (cx.saturating_add(dx), cy.saturating_add(dy));
+                let mut k = self.head.get(&key).copied().unwrap_or(u32::MAX);
+                while k != u32::MAX {
+                    if (self.pos[k as usize] - p).length_squared() < self.radius2 {
+                        return true;
+                    }
+                    k = self.next[k as usize];
+                }
+            }
+        }
+        false
+    }
+
+    /// Records a spawn at `p`.
+    pub(crate) fn insert(&mut self, p: Vec2) {
+        let k = self.pos.len() as u32;
+        let slot = self.head.entry(self.cell(p)).or_insert(u32::MAX);
+        self.next.push(*slot);
+        *slot = k;
+        self.pos.push(p);
+    }
+}
+
 /// Removes every particle that enters the rectangle `min..=max` at the end of each step;
 /// removals are counted in [`StepStats::drained`](crate::StepStats::drained).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -147,6 +215,41 @@ impl Drain {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The hashed crowding check answers as the pass over every earlier spawn did.
+    #[test]
+    fn burst_cells_match_the_pairwise_check() {
+        let mut cells = BurstCells::default();
+        let radius = 0.02;
+        cells.begin(radius);
+        let mut spawned: Vec<Vec2> = Vec::new();
+        let mut seed = 7u32;
+        let mut rand = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            seed as f32 / u32::MAX as f32
+        };
+        let (mut kept, mut refused) = (0, 0);
+        for _ in 0..2000 {
+            let p = Vec2::new(rand() - 0.5, rand() - 0.5) * 0.6;
+            let pairwise = spawned
+                .iter()
+                .any(|q| (*q - p).length_squared() < radius * radius);
+            assert_eq!(cells.crowded(p), pairwise, "{p}");
+            if pairwise {
+                refused += 1;
+            } else {
+                kept += 1;
+                cells.insert(p);
+                spawned.push(p);
+            }
+        }
+        assert!(
+            kept > 100 && refused > 100,
+            "{kept} kept, {refused} refused"
+        );
+    }
 
     /// Regression (review): a burst from a point emitter without velocity put every
     /// particle of the burst on one spot.

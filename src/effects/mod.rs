@@ -21,6 +21,7 @@ mod stickiness;
 mod temperature;
 
 pub use color_mixing::ColorMixing;
+pub(crate) use emitters::BurstCells;
 pub use emitters::{Drain, Emitter, EmitterShape};
 pub use liquids::Liquid;
 pub(crate) use liquids::{apply_viscosity_per_particle, Materials};

@@ -209,7 +209,7 @@ impl FluidWorld {
             // are still in the order that build left them).
             let radius = lists.radius * (1.0 + lists.skin);
             world.grid.build(&lists.positions, radius);
-            world.neighbors.build_capped(
+            world.neighbors.build_rows(
                 &world.grid,
                 &lists.positions,
                 radius,
@@ -263,7 +263,13 @@ fn load_particles(s: SavedParticles) -> Result<Particles, Error> {
     check_values("particles.density", s.density.iter().copied())?;
     check_values("particles.near_density", s.near_density.iter().copied())?;
     if let Some(t) = &s.temperature {
-        check_values("particles.temperature", t.iter().copied())?;
+        let m = crate::MAX_TEMPERATURE_MAGNITUDE;
+        if !t.iter().all(|v| v.abs() <= m) {
+            return Err(invalid(
+                "particles.temperature",
+                "finite and within the temperature limit (1e9 K)",
+            ));
+        }
     }
     let life: Option<Vec<[f32; 2]>> = s.life.map(|l| {
         l.into_iter()
