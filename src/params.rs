@@ -378,7 +378,9 @@ impl FluidParams {
                 } else {
                     MAX_SUBSTEPS
                 };
-                needed.clamp(self.substeps, MAX_SUBSTEPS)
+                // `max`/`min`, not `clamp`: `clamp` panics for a `substeps` field beyond
+                // the limit (public, and only refused by `validate`).
+                needed.max(self.substeps).min(MAX_SUBSTEPS)
             }
             None => self.substeps,
         }

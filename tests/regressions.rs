@@ -514,6 +514,12 @@ fn parameter_helpers_are_total() {
             a.adaptive_substeps = Some(0.5);
             let n = a.substeps_for(x, y);
             assert!((1..=64).contains(&n), "{x} {y}: {n}");
+            // Out-of-range public fields (which `validate` refuses) must not panic either.
+            for substeps in [0, 65, u32::MAX] {
+                a.substeps = substeps;
+                a.adaptive_substeps = Some(x);
+                assert!(a.substeps_for(y, x) <= 64, "{substeps} {x} {y}");
+            }
             let mut q = p.clone();
             q.rest_density = x;
             q.interaction_radius = y;
