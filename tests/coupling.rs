@@ -887,8 +887,10 @@ fn contact_events_begin_and_end_with_contact() {
     scene.step();
     let r = scene.coupling.report();
     assert!(r.contact_began.is_empty() && r.touched.iter().any(|c| c.collider == block));
-    // Taken out: contact ends, once.
+    // Taken out: contact ends, once. A teleport: without `reset_poses` the coupling sweeps
+    // the block from its last pose up through the liquid, which it touches on the way.
     move_collider(&mut scene, block, 0.5, 2.5);
+    scene.coupling.reset_poses();
     scene.step();
     let r = scene.coupling.report();
     assert_eq!(r.contact_ended, [block]);

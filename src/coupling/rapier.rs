@@ -2,10 +2,11 @@
 //! returned to dynamic bodies (Clavet et al. 2005, §6, Algorithm 6).
 
 use std::collections::HashMap;
+use std::f32::consts::{PI, TAU};
 
 use glam::Vec2;
 use parry2d::bounding_volume::{Aabb, BoundingVolume};
-use parry2d::math::Pose;
+use parry2d::math::{Pose, Rotation};
 use parry2d::query::{DefaultQueryDispatcher, Ray};
 use parry2d::shape::{Segment, Shape, TypedShape};
 use rapier2d::dynamics::{RigidBodyHandle, RigidBodySet};
@@ -24,6 +25,18 @@ use crate::world::FluidWorld;
 /// into another where shapes meet (a corner of segments, a body against a floor); repeated
 /// passes converge to the corner, as the container's alternating projections do.
 const PASSES: usize = 4;
+
+/// Largest rotation of one sweep of a turning collider, in radians (22.5°). Over a sweep the
+/// particle's motion relative to the collider is taken as a straight line (the chord of its
+/// arc about the turning point), and the collider's box as the boxes at the sweep's ends; a
+/// frame or substep that turns a collider farther is cut into sweeps of at most this angle,
+/// so a blade turned 170° in a frame, or several turns, sweeps along its arc. The chord
+/// strays from the arc by at most `r·δ²/8 ≈ 0.019·r` at radius `r`.
+const SWEEP_TURN: f32 = PI / 8.0;
+
+/// Most sweeps per substep and piece: beyond `MAX_SWEEPS·SWEEP_TURN` (16 turns) per
+/// substep, the sweeps grow longer than [`SWEEP_TURN`] instead of more numerous.
+const MAX_SWEEPS: u32 = 256;
 
 /// Settings of a [`RapierCoupling`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -155,15 +168,25 @@ pub struct CouplingReport {
     pub contact_ended: Vec<ColliderHandle>,
 }
 
+/// A collider that passed the filters, with its motion over the frame.
+#[derive(Debug, Clone)]
+struct Candidate {
+    handle: ColliderHandle,
+    motion: Motion,
+    /// Its world box over the frame.
+    swept: Aabb,
+    /// The farthest point of its shape from the pivot.
+    radius: f32,
+}
+
 /// One collider taking part in this step.
 #[derive(Debug, Clone)]
 struct Entry {
     handle: ColliderHandle,
     /// The dynamic body that receives the impulses, if any.
     body: Option<RigidBodyHandle>,
-    /// Collider pose at the start and at the end of the frame.
-    start: Pose,
-    end: Pose,
+    /// How the collider moves over the frame.
+    motion: Motion,
     /// The body's world centre of mass (end of frame), for torques.
     com: Vec2,
     impulse: Vec2,
@@ -180,6 +203,169 @@ enum PieceKind {
     Part(u32),
     /// One segment of a polyline or heightfield.
     Segment(Segment),
+}
+
+/// How a collider moves over a frame: from `start` to `end`, with the point `pivot` (its
+/// body's centre of mass) on a straight line while the collider turns by `turn` about it, as
+/// rapier integrates a body (Clavet et al. 2005 interpolate each body between its poses of
+/// the frame; a fast-turning body needs the rotation, not the shortest path between poses).
+#[derive(Debug, Clone, Copy)]
+struct Motion {
+    start: Pose,
+    end: Pose,
+    /// The turning point in the collider's frame (the origin without a moving body).
+    pivot: Vec2,
+    /// The rotation over the frame in radians: the shortest one from `start` to `end`, plus
+    /// the whole turns the body's angular velocity says it made.
+    turn: f32,
+    /// Whether this is the plain interpolation (pivot at the origin, shortest rotation):
+    /// then [`Pose::lerp`], as before the rotation-following sweep.
+    plain: bool,
+}
+
+impl Motion {
+    /// The motion of `collider` over a frame of `dt` seconds that ends at its pose now and
+    /// starts at `last` (its pose at the last step), or where its body's velocity says it
+    /// was (a collider not near the liquid at the last step).
+    fn of(collider: &Collider, bodies: &RigidBodySet, last: Option<Pose>, dt: f32) -> Self {
+        let end = *collider.position();
+        let moving = collider
+            .parent()
+            .and_then(|b| bodies.get(b))
+            .filter(|rb| !rb.is_fixed());
+        let Some(rb) = moving else {
+            let start = last.unwrap_or(end);
+            let turn = start.rotation.angle_between(&end.rotation);
+            return Self::new(start, end, Vec2::ZERO, turn);
+        };
+        let com = rb.center_of_mass();
+        let pivot = end.inverse_transform_point(com);
+        let w = rb.angvel() * dt;
+        let start = last.unwrap_or_else(|| {
+            // Back along rapier's integration: the centre of mass by `v·dt`, the rotation
+            // by `ω·dt` about it.
+            let rotation = end.rotation * Rotation::new(-w);
+            let c0 = com - rb.linvel() * dt;
+            Pose::from_parts(c0 - rotation.transform_vector(pivot), rotation)
+        });
+        let short = start.rotation.angle_between(&end.rotation);
+        Self::new(start, end, pivot, unwrap_turn(short, w))
+    }
+
+    fn new(start: Pose, end: Pose, pivot: Vec2, turn: f32) -> Self {
+        let pivot = if pivot.is_finite() { pivot } else { Vec2::ZERO };
+        let plain = pivot == Vec2::ZERO && turn == start.rotation.angle_between(&end.rotation);
+        Self {
+            start,
+            end,
+            pivot,
+            turn,
+            plain,
+        }
+    }
+
+    /// The pose at fraction `t` of the frame.
+    fn at(&self, t: f32) -> Pose {
+        if self.plain {
+            return self.start.lerp(&self.end, t);
+        }
+        let rotation = self.start.rotation * Rotation::new(self.turn * t);
+        let c = self
+            .start
+            .transform_point(self.pivot)
+            .lerp(self.end.transform_point(self.pivot), t);
+        Pose::from_parts(c - rotation.transform_vector(self.pivot), rotation)
+    }
+
+    /// Whether the collider stays put.
+    fn still(&self) -> bool {
+        self.start == self.end && self.turn == 0.0
+    }
+
+    /// How many sweeps of at most [`SWEEP_TURN`] a fraction `span` of the frame needs.
+    fn sweeps(&self, span: f32) -> u32 {
+        let n = (self.turn.abs() * span / SWEEP_TURN).ceil();
+        if n > 1.0 {
+            (n as u32).min(MAX_SWEEPS)
+        } else {
+            1
+        }
+    }
+
+    /// A bound on how far any point within `radius` of the pivot moves over the frame.
+    fn travel(&self, radius: f32) -> f32 {
+        let c = self.end.transform_point(self.pivot) - self.start.transform_point(self.pivot);
+        if self.turn == 0.0 {
+            c.length()
+        } else {
+            // A point at distance r turned by θ moves 2·r·sin(θ/2) ≤ r·min(θ, 2).
+            c.length() + radius * self.turn.abs().min(2.0)
+        }
+    }
+}
+
+/// The rotation of a body over a frame, from the shortest rotation `short` between its two
+/// poses (in `(−π, π]`) and `w = ω·dt`: `short` plus the most whole turns in the direction
+/// of `ω` that keep it within `|w|`. rapier integrates the rotation linearized, so a body
+/// turns by at most `|ω|·dt` in a frame (`n·atan(ω·dt/n)` over `n` substeps); a kinematic
+/// body given its next pose has `ω·dt = short` and keeps `short`.
+fn unwrap_turn(short: f32, w: f32) -> f32 {
+    // Round-off slack on `w`, so that `w ≈ short` counts no turn.
+    let reach = w * (1.0 + 1e-3) + 1e-6 * w.signum();
+    let turns = if w > 0.0 {
+        ((reach - short) / TAU).floor().max(0.0)
+    } else if w < 0.0 {
+        ((reach - short) / TAU).ceil().min(0.0)
+    } else {
+        0.0
+    };
+    if turns.is_finite() && turns != 0.0 {
+        short + TAU * turns
+    } else {
+        short
+    }
+}
+
+/// The farthest point of `part` (at pose `local` in its collider's frame) from `pivot`.
+fn radius_about(part: &dyn Shape, local: &Pose, pivot: Vec2) -> f32 {
+    let b = part.compute_aabb(local);
+    let far = (b.mins - pivot).abs().max((b.maxs - pivot).abs());
+    far.length()
+}
+
+/// The world box `part` (at pose `local` in its collider's frame) covers over the frame:
+/// the boxes at poses at most [`SWEEP_TURN`] apart, grown by how far the arc between two
+/// of them strays from their chord (`r·δ²/8` for a turn `δ` at radius `r`: a curve of
+/// curvature `δ²·r` in the sweep's time strays at most an eighth of that from its chord).
+/// A translation alone sweeps exactly the box of its two ends.
+fn swept_aabb(part: &dyn Shape, local: &Pose, motion: &Motion) -> Aabb {
+    let end = part.compute_aabb(&(motion.end * *local));
+    let mut b = if motion.start == motion.end {
+        end
+    } else {
+        part.compute_aabb(&(motion.start * *local)).merged(&end)
+    };
+    let turn = motion.turn.abs();
+    if turn == 0.0 || !(b.mins.is_finite() && b.maxs.is_finite()) {
+        return b;
+    }
+    let r = radius_about(part, local, motion.pivot);
+    if !r.is_finite() {
+        return b;
+    }
+    if turn >= TAU {
+        // At least a whole turn: the disc of radius `r` about every point of the pivot's
+        // path.
+        let c0 = motion.start.transform_point(motion.pivot);
+        let c1 = motion.end.transform_point(motion.pivot);
+        return b.merged(&Aabb::new(c0.min(c1), c0.max(c1)).loosened(r));
+    }
+    let n = motion.sweeps(1.0);
+    for k in 1..n {
+        b.merge(&part.compute_aabb(&(motion.at(k as f32 / n as f32) * *local)));
+    }
+    let delta = turn / n as f32;
+    b.loosened(r * delta * delta / 8.0)
 }
 
 /// A convex-or-simple part of a collider, with its pose in the collider's frame and its
@@ -201,6 +387,10 @@ struct State {
     pieces: Vec<Piece>,
     /// Per piece, its world pose at the start and at the end of the current substep.
     poses: Vec<(Pose, Pose)>,
+    /// Per piece, the sweeps its rotation needs in the current substep (1 unless it turns
+    /// by more than [`SWEEP_TURN`]), and the current substep as fractions of the frame.
+    sweeps: Vec<u32>,
+    span: (f32, f32),
     pairs: Vec<(u32, u32)>,
     table: BoundaryTable,
     /// Longest particle motion of this substep before the relaxation, when known.
@@ -251,8 +441,15 @@ struct State {
 /// Use the same gravity in rapier and in [`FluidParams`](crate::FluidParams).
 ///
 /// # Method
-/// A collider moves from its pose at the previous call to its pose now; each substep sees
-/// it interpolated between the two. Every particle near a piece of it is tested with its
+/// A collider moves from its pose at the previous call to its pose now, as rapier moves a
+/// body: its body's centre of mass on a straight line while it turns about it, by the
+/// rotation between the two poses plus the whole turns the body's angular velocity says it
+/// made. A collider that was not near the liquid at the previous call (new, or arriving)
+/// starts where its body's velocity says it was (a collider without a moving body: where it
+/// is). Each substep sees it interpolated along that motion; a substep that turns it by
+/// more than 22.5° is cut into sweeps of at most that angle, and its bounding box covers the
+/// whole arc, so a blade turned 170° in a frame pushes what it passes over instead of
+/// jumping over it. Every particle near a piece of it is tested with its
 /// motion *relative to the piece* over the substep (a ray from the start to the end of the
 /// motion, in the piece's frame), so a fast particle cannot cross a thin shape and a fast
 /// body cannot pass through particles between substeps. On a crossing the particle is put
@@ -264,10 +461,13 @@ struct State {
 /// point, so momentum is conserved and buoyancy comes out of the liquid's own pressure.
 ///
 /// # Cost
-/// Colliders whose swept bounding box misses the liquid's are skipped after one box test
-/// each (or not visited at all with [`step_with_broad_phase`](Self::step_with_broad_phase),
-/// which asks rapier's BVH). For the rest, only particles in the spatial-hash cells under
-/// each piece's box are tested: no loop over all particles × all colliders.
+/// Colliders whose swept bounding box misses the box the liquid can reach this frame (its
+/// particles', its emitters' jets and where the bodies moving through it can push it) are
+/// skipped after one box test each (or not visited at all with
+/// [`step_with_broad_phase`](Self::step_with_broad_phase), which asks rapier's BVH). For
+/// the rest, only particles in the spatial-hash cells under each piece's box are tested:
+/// no loop over all particles × all colliders. Only a collider turning more than 22.5° in
+/// a substep (or a frame, for its box) costs more: one ray cast per sweep.
 ///
 /// # Limits
 /// Curves (segments, polylines, heightfields) have no inside: a particle spawned on the
@@ -275,8 +475,11 @@ struct State {
 #[derive(Debug, Default)]
 pub struct RapierCoupling {
     state: State,
+    /// The poses at the last step of the colliders that were near the liquid then.
     last_pose: HashMap<ColliderHandle, Pose>,
     seen: Vec<(ColliderHandle, Pose)>,
+    /// This step's colliders that passed the filters, with their motions.
+    cands: Vec<Candidate>,
     candidates_buf: Vec<ColliderHandle>,
     report: CouplingReport,
     /// The colliders touched in the last step, for the contact events.
@@ -321,7 +524,9 @@ impl RapierCoupling {
     }
 
     /// Forgets every collider's previous pose, so the next step does not sweep colliders
-    /// from where they were (call it after teleporting bodies).
+    /// from where they were (call it after teleporting bodies or moving colliders that have
+    /// none; a collider not near the liquid at the last step is not swept from there
+    /// anyway).
     pub fn reset_poses(&mut self) {
         self.last_pose.clear();
     }
@@ -344,13 +549,23 @@ impl RapierCoupling {
         colliders: &ColliderSet,
     ) -> Result<&CouplingReport, Error> {
         let fluid_box = liquid_box(fluid, frame_dt);
-        self.prepare(fluid, bodies, colliders.iter(), fluid_box, frame_dt);
+        self.begin(fluid);
+        self.gather(bodies, colliders.iter(), fluid_box.is_some(), frame_dt);
+        if let Some(b) = fluid_box {
+            let reach = self.reach(&b);
+            self.select(colliders, bodies, &reach);
+        }
         self.run(fluid, frame_dt, bodies, colliders)
     }
 
     /// [`step`](Self::step), asking rapier's broad phase (its BVH, as updated by the last
     /// `PhysicsPipeline::step`) for the colliders near the liquid instead of visiting all.
-    /// Worth it with many colliders far from the liquid.
+    /// Worth it with many colliders far from the liquid. The result is bitwise that of
+    /// [`step`](Self::step): the BVH is asked for the liquid's box grown by `h`, and the
+    /// colliders of bodies that move farther than `h/2` in the frame, and those near the
+    /// liquid at the last step, are added to its answer, so every collider whose swept box
+    /// meets the liquid's is visited (a body crossing the liquid in one frame, one leaving
+    /// it fast). It costs one velocity test per moving body.
     ///
     /// # Errors
     /// As [`step`](Self::step).
@@ -363,24 +578,60 @@ impl RapierCoupling {
         broad_phase: &BroadPhaseBvh,
     ) -> Result<&CouplingReport, Error> {
         let fluid_box = liquid_box(fluid, frame_dt);
-        let mut handles = std::mem::take(&mut self.candidates_buf);
-        handles.clear();
+        self.begin(fluid);
         if let Some(b) = fluid_box {
+            // The BVH holds each collider's box at one pose of the frame; a collider whose
+            // motion stays within `margin / 2` of it is found by the grown box, the others
+            // are added by velocity, and those with a remembered pose by name.
+            let margin = fluid.params().interaction_radius;
+            let mut handles = std::mem::take(&mut self.candidates_buf);
+            handles.clear();
             let query = broad_phase.as_query_pipeline(
                 &DefaultQueryDispatcher,
                 bodies,
                 colliders,
                 QueryFilter::default(),
             );
-            handles.extend(query.intersect_aabb_conservative(b).map(|(h, _)| h));
+            handles.extend(
+                query
+                    .intersect_aabb_conservative(b.loosened(margin))
+                    .map(|(h, _)| h),
+            );
+            handles.extend(self.last_pose.keys().copied());
+            fast_colliders(bodies, colliders, frame_dt, 0.5 * margin, &mut handles);
+            // The BVH's and the map's orders depend on their history; sort for a
+            // deterministic result, in the order of the collider set (as the scan).
+            handles.sort_unstable_by_key(|h| h.into_raw_parts());
+            handles.dedup();
+            let known = handles
+                .iter()
+                .filter_map(|&h| colliders.get(h).map(|c| (h, c)));
+            self.gather(bodies, known, true, frame_dt);
+            // Bodies moving through the liquid widen the region it can reach; ask again for
+            // what lies there.
+            let reach = self.reach(&b);
+            let asked = b.loosened(margin);
+            if !asked.contains(&reach) {
+                let mut more: Vec<ColliderHandle> = query
+                    .intersect_aabb_conservative(reach.loosened(margin))
+                    .map(|(h, _)| h)
+                    .filter(|h| {
+                        handles
+                            .binary_search_by_key(&h.into_raw_parts(), |g| g.into_raw_parts())
+                            .is_err()
+                    })
+                    .collect();
+                more.sort_unstable_by_key(|h| h.into_raw_parts());
+                more.dedup();
+                let more = more
+                    .iter()
+                    .filter_map(|&h| colliders.get(h).map(|c| (h, c)));
+                self.gather(bodies, more, true, frame_dt);
+                self.cands.sort_by_key(|c| c.handle.into_raw_parts());
+            }
+            self.candidates_buf = handles;
+            self.select(colliders, bodies, &reach);
         }
-        // The BVH's order depends on its history; sort for a deterministic result.
-        handles.sort_unstable_by_key(|h| h.into_raw_parts());
-        let iter = handles
-            .iter()
-            .filter_map(|&h| colliders.get(h).map(|c| (h, c)));
-        self.prepare(fluid, bodies, iter, fluid_box, frame_dt);
-        self.candidates_buf = handles;
         self.run(fluid, frame_dt, bodies, colliders)
     }
 
@@ -401,15 +652,8 @@ impl RapierCoupling {
         Ok(&self.report)
     }
 
-    /// Builds this step's entries and pieces from the colliders near the liquid.
-    fn prepare<'c>(
-        &mut self,
-        fluid: &FluidWorld,
-        bodies: &RigidBodySet,
-        colliders: impl Iterator<Item = (ColliderHandle, &'c Collider)>,
-        fluid_box: Option<Aabb>,
-        frame_dt: f32,
-    ) {
+    /// Clears this step's entries, pieces and report.
+    fn begin(&mut self, fluid: &FluidWorld) {
         let state = &mut self.state;
         state.entries.clear();
         state.pieces.clear();
@@ -418,64 +662,116 @@ impl RapierCoupling {
         state.mass = state.params.liquid_density * fluid.params().rest_spacing().powi(2);
         self.report = CouplingReport::default();
         self.seen.clear();
+        self.cands.clear();
+    }
+
+    /// Filters `colliders` (sensors, groups, bad poses and shapes, reported) and, with
+    /// `sweep`, records each one's motion over the frame and its swept box.
+    fn gather<'c>(
+        &mut self,
+        bodies: &RigidBodySet,
+        colliders: impl Iterator<Item = (ColliderHandle, &'c Collider)>,
+        sweep: bool,
+        frame_dt: f32,
+    ) {
+        let groups = self.state.params.groups;
         for (handle, collider) in colliders {
             if collider.is_sensor()
                 || !collider.is_enabled()
-                || !state.params.groups.test_and(collider.collision_groups())
+                || !groups.test_and(collider.collision_groups())
             {
                 continue;
             }
-            let end = *collider.position();
-            if !end.is_finite() {
+            if !collider.position().is_finite() {
                 self.report.skipped.push(SkippedCollider {
                     handle,
                     reason: SkipReason::NonFinitePose,
                 });
                 continue;
             }
-            if is_degenerate(collider.shape()) {
+            let shape = collider.shape();
+            if is_degenerate(shape) {
                 self.report.skipped.push(SkippedCollider {
                     handle,
                     reason: SkipReason::DegenerateShape,
                 });
                 continue;
             }
-            self.seen.push((handle, end));
-            let Some(fluid_box) = fluid_box else { continue };
-            // A collider seen for the first time (new, or near the liquid for the first
-            // time on the broad-phase path) is swept from where its body's velocity says
-            // it was, so a fast body entering the liquid cannot skip the sweep.
-            let start = self.last_pose.get(&handle).copied().unwrap_or_else(|| {
-                collider
-                    .parent()
-                    .and_then(|b| bodies.get(b))
-                    .map_or(end, |rb| {
-                        let v = rb.velocity_at_point(end.translation);
-                        let angle = end.rotation.angle() - rb.angvel() * frame_dt;
-                        Pose::new(end.translation - v * frame_dt, angle)
-                    })
-            });
-            let shape = collider.shape();
-            let swept = shape.compute_aabb(&start).merged(&shape.compute_aabb(&end));
-            if !swept.intersects(&fluid_box) {
+            if !sweep {
                 continue;
             }
+            let last = self.last_pose.get(&handle).copied();
+            let motion = Motion::of(collider, bodies, last, frame_dt);
+            if !(motion.start.is_finite() && motion.turn.is_finite()) {
+                // A body with a NaN or infinite velocity.
+                self.report.skipped.push(SkippedCollider {
+                    handle,
+                    reason: SkipReason::NonFinitePose,
+                });
+                continue;
+            }
+            self.cands.push(Candidate {
+                handle,
+                swept: swept_aabb(shape, &Pose::IDENTITY, &motion),
+                // Only moving colliders widen the liquid's reach (see `reach`).
+                radius: if motion.still() {
+                    0.0
+                } else {
+                    radius_about(shape, &Pose::IDENTITY, motion.pivot)
+                },
+                motion,
+            });
+        }
+    }
+
+    /// The box the liquid can reach this frame: its own box, and where the bodies moving
+    /// through it can push it (their swept boxes, within twice their travel of the liquid).
+    fn reach(&self, fluid_box: &Aabb) -> Aabb {
+        let mut reach = *fluid_box;
+        for c in &self.cands {
+            if c.motion.still() || !c.swept.intersects(fluid_box) {
+                continue;
+            }
+            let travel = c.motion.travel(c.radius);
+            if !travel.is_finite() {
+                continue;
+            }
+            let near = fluid_box.loosened(2.0 * travel);
+            let pushed = Aabb::new(c.swept.mins.max(near.mins), c.swept.maxs.min(near.maxs));
+            if pushed.mins.x <= pushed.maxs.x && pushed.mins.y <= pushed.maxs.y {
+                reach.merge(&pushed);
+            }
+        }
+        reach
+    }
+
+    /// Builds this step's entries and pieces from the gathered colliders whose swept box
+    /// meets `reach`, and remembers their poses for the next step.
+    fn select(&mut self, colliders: &ColliderSet, bodies: &RigidBodySet, reach: &Aabb) {
+        let state = &mut self.state;
+        for c in &self.cands {
+            if !c.swept.intersects(reach) {
+                continue;
+            }
+            let Some(collider) = colliders.get(c.handle) else {
+                continue;
+            };
+            self.seen.push((c.handle, c.motion.end));
             let body = collider
                 .parent()
                 .and_then(|b| bodies.get(b).map(|rb| (b, rb)))
                 .filter(|(_, rb)| rb.is_dynamic() && rb.is_enabled());
             let entry = state.entries.len() as u32;
             let before = state.pieces.len();
-            add_pieces(&mut state.pieces, entry, shape, start, end, &fluid_box);
+            add_pieces(&mut state.pieces, entry, collider.shape(), &c.motion, reach);
             if state.pieces.len() == before {
                 continue;
             }
             state.entries.push(Entry {
-                handle,
+                handle: c.handle,
                 body: body.map(|(b, _)| b),
-                start,
-                end,
-                com: body.map_or(end.translation, |(_, rb)| rb.center_of_mass()),
+                motion: c.motion,
+                com: body.map_or(c.motion.end.translation, |(_, rb)| rb.center_of_mass()),
                 impulse: Vec2::ZERO,
                 torque: 0.0,
                 contacts: 0,
@@ -558,43 +854,102 @@ impl RapierCoupling {
 }
 
 /// The box the liquid can reach this frame: its particles' bounds, grown by the fastest
-/// particle's travel and one radius. `None` without particles.
+/// particle's travel, gravity, the relaxation and one radius; and, for every emitter that
+/// spawns this frame, the path of its new particles (their spots, moved by the emitter's
+/// velocity over the frame, grown the same way), so a jet or a first emission into an
+/// empty world meets the colliders in its way. `None` without particles or emission.
 fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<Aabb> {
     let p = fluid.particles();
-    if p.is_empty() {
-        return None;
-    }
-    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
-    for &x in p.positions() {
-        lo = lo.min(x);
-        hi = hi.max(x);
-    }
+    let params = fluid.params();
+    let t = frame_dt.abs().min(1.0);
     let v2 = p
         .velocities()
         .iter()
         .map(|v| v.length_squared())
         .fold(0.0f32, f32::max);
-    // Emitters spawn this frame: their spots belong to the liquid too.
-    for e in fluid.emitters().iter().filter(|e| e.enabled) {
+    // Emitters spawn this frame (before the substeps, with their velocity).
+    let spacing = params.rest_spacing();
+    let mut paths: Option<Aabb> = None;
+    let mut jet = 0.0f32;
+    for e in fluid.emitters() {
+        if !e.enabled || e.rate.is_nan() || e.rate <= 0.0 || e.validate().is_err() {
+            continue;
+        }
+        let count = (e.carry + e.rate * frame_dt).max(0.0).floor();
+        if count < 1.0 {
+            continue;
+        }
         let (a, b) = match e.shape {
-            EmitterShape::Point(p) => (p, p),
+            // A burst lines up behind the point, against the velocity.
+            EmitterShape::Point(p) => {
+                let dir = e.velocity.try_normalize().unwrap_or(Vec2::NEG_Y);
+                (p, p - dir * (spacing * (count - 1.0)))
+            }
             EmitterShape::Segment(a, b) => (a, b),
         };
-        if a.is_finite() && b.is_finite() {
-            lo = lo.min(a.min(b));
-            hi = hi.max(a.max(b));
+        let spots = Aabb::new(a.min(b), a.max(b));
+        let moved = e.velocity * t;
+        let path = spots.merged(&Aabb::new(spots.mins + moved, spots.maxs + moved));
+        paths = Some(paths.map_or(path, |q| q.merged(&path)));
+        jet = jet.max(e.velocity.length());
+    }
+    let speed = v2.sqrt().max(jet);
+    // How far a particle can get this frame besides its own velocity: gravity, and the
+    // relaxation's largest displacement in every substep.
+    let substeps = fluid
+        .substeps_for(frame_dt)
+        .max(params.substeps_for(frame_dt, speed)) as f32;
+    let relax = MAX_DISPLACEMENT * params.interaction_radius * substeps;
+    let spread = 0.5 * params.gravity.length() * t * t + relax + params.interaction_radius;
+    let liquid = (!p.is_empty()).then(|| {
+        let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+        for &x in p.positions() {
+            lo = lo.min(x);
+            hi = hi.max(x);
+        }
+        Aabb::new(lo, hi).loosened(v2.sqrt() * t + spread)
+    });
+    let b = match (liquid, paths.map(|q| q.loosened(spread))) {
+        (Some(l), Some(q)) => l.merged(&q),
+        (l, q) => l.or(q)?,
+    };
+    (b.mins.is_finite() && b.maxs.is_finite()).then_some(b)
+}
+
+/// Adds to `out` the colliders of the bodies whose motion over a frame of `dt` may take
+/// them farther than `margin` from where rapier's BVH holds them: `|v|·dt + r·min(|ω|·dt,
+/// 2)` for a collider reaching `r` from its body's centre of mass.
+fn fast_colliders(
+    bodies: &RigidBodySet,
+    colliders: &ColliderSet,
+    dt: f32,
+    margin: f32,
+    out: &mut Vec<ColliderHandle>,
+) {
+    for (_, rb) in bodies.iter() {
+        if rb.is_fixed() || !rb.is_enabled() {
+            continue;
+        }
+        let shift = rb.linvel().length() * dt;
+        let turn = (rb.angvel() * dt).abs().min(2.0);
+        if shift == 0.0 && turn == 0.0 {
+            continue;
+        }
+        let com = rb.center_of_mass();
+        for &h in rb.colliders() {
+            // NaN compares false: a body with a NaN velocity is visited (and skipped).
+            let near = shift <= margin
+                && (turn == 0.0
+                    || colliders.get(h).is_some_and(|c| {
+                        let b = c.compute_aabb();
+                        let far = (b.mins - com).abs().max((b.maxs - com).abs());
+                        shift + far.length() * turn <= margin
+                    }));
+            if !near {
+                out.push(h);
+            }
         }
     }
-    // How far a particle can get this frame: its speed, gravity, and the relaxation's
-    // largest displacement in every substep.
-    let params = fluid.params();
-    let t = frame_dt.abs().min(1.0);
-    let substeps = fluid.substeps_for(frame_dt) as f32;
-    let relax = MAX_DISPLACEMENT * params.interaction_radius * substeps;
-    let margin =
-        v2.sqrt() * t + 0.5 * params.gravity.length() * t * t + relax + params.interaction_radius;
-    let b = Aabb::new(lo, hi).loosened(margin);
-    (b.mins.is_finite() && b.maxs.is_finite()).then_some(b)
 }
 
 /// Whether a shape is too degenerate to collide with (and might give NaN in queries).
@@ -624,24 +979,19 @@ fn is_degenerate(shape: &dyn Shape) -> bool {
     !(b.mins.is_finite() && b.maxs.is_finite())
 }
 
-/// Adds the pieces of `shape` (of collider `entry`) whose swept box meets `fluid_box`.
+/// Adds the pieces of `shape` (of collider `entry`) whose swept box meets `reach` (the box
+/// the liquid can reach this frame), with that box clipped to `reach`.
 fn add_pieces(
     pieces: &mut Vec<Piece>,
     entry: u32,
     shape: &dyn Shape,
-    start: Pose,
-    end: Pose,
-    fluid_box: &Aabb,
+    motion: &Motion,
+    reach: &Aabb,
 ) {
     let mut push = |kind: PieceKind, part: &dyn Shape, local: Pose, solid: bool| {
-        let swept = part
-            .compute_aabb(&(start * local))
-            .merged(&part.compute_aabb(&(end * local)));
-        // Half-spaces and other unbounded shapes: only the part over the liquid matters.
-        let aabb = Aabb::new(
-            swept.mins.max(fluid_box.mins),
-            swept.maxs.min(fluid_box.maxs),
-        );
+        let swept = swept_aabb(part, &local, motion);
+        // Half-spaces and other unbounded shapes: only the part the liquid reaches matters.
+        let aabb = Aabb::new(swept.mins.max(reach.mins), swept.maxs.min(reach.maxs));
         if aabb.mins.x <= aabb.maxs.x && aabb.mins.y <= aabb.maxs.y {
             pieces.push(Piece {
                 entry,
@@ -704,12 +1054,13 @@ impl State {
             (index + 1) as f32 / count as f32,
         );
         self.poses.clear();
+        self.sweeps.clear();
+        self.span = (t0, t1);
         for piece in &self.pieces {
-            let e = &self.entries[piece.entry as usize];
-            self.poses.push((
-                e.start.lerp(&e.end, t0) * piece.local,
-                e.start.lerp(&e.end, t1) * piece.local,
-            ));
+            let m = &self.entries[piece.entry as usize].motion;
+            self.poses
+                .push((m.at(t0) * piece.local, m.at(t1) * piece.local));
+            self.sweeps.push(m.sweeps(t1 - t0));
         }
     }
 }
@@ -852,9 +1203,19 @@ impl Obstacles for Hook<'_> {
                         _ => shape.as_segment(),
                     };
                     let (p0, p1) = &state.poses[k as usize];
-                    let Some((mut new_x, mut contact)) =
+                    let sweeps = state.sweeps[k as usize];
+                    let hit = if sweeps <= 1 {
                         resolve(shape, segment, piece.solid, p0, p1, prev, x, skin, mu)
-                    else {
+                    } else {
+                        let turning = Turning {
+                            motion: &state.entries[piece.entry as usize].motion,
+                            local: &piece.local,
+                            span: state.span,
+                            sweeps,
+                        };
+                        turning.resolve(shape, segment, piece.solid, (p0, p1), prev, x, skin, mu)
+                    };
+                    let Some((mut new_x, mut contact)) = hit else {
                         continue;
                     };
                     if pass == PASSES {
@@ -958,14 +1319,59 @@ fn piece_shape<'a>(
     }
 }
 
-/// Resolves one particle against one piece moving from pose `p0` to `p1` over the substep,
-/// for the particle's motion `prev → x`. Returns the corrected position and the contact
-/// point (world), or `None` when the particle is clear.
+/// A piece turning by more than [`SWEEP_TURN`] in the substep: its motion, cut into
+/// `sweeps` sweeps of equal angle.
+struct Turning<'a> {
+    motion: &'a Motion,
+    /// The piece's pose in its collider's frame.
+    local: &'a Pose,
+    /// The substep, as fractions of the frame.
+    span: (f32, f32),
+    sweeps: u32,
+}
+
+impl Turning<'_> {
+    /// [`resolve`], sweep by sweep along the piece's rotation: the particle's motion
+    /// `prev → x` is cut in the same fractions. A particle hit in a sweep is put outside
+    /// the piece there and carried with it to the end of the substep (`poses.1`); one clear
+    /// in every sweep gets the end-of-substep tests of [`resolve`] (extraction, touching).
+    #[allow(clippy::too_many_arguments)]
+    fn resolve(
+        &self,
+        shape: &dyn Shape,
+        segment: Option<&Segment>,
+        solid: bool,
+        poses: (&Pose, &Pose),
+        prev: Vec2,
+        x: Vec2,
+        skin: f32,
+        mu: f32,
+    ) -> Option<(Vec2, Vec2)> {
+        let (p0, p1) = poses;
+        let (t0, t1) = self.span;
+        let n = self.sweeps;
+        let (mut q0, mut a) = (*p0, prev);
+        for j in 1..n {
+            let f = j as f32 / n as f32;
+            let q1 = self.motion.at(t0 + (t1 - t0) * f) * *self.local;
+            let b = prev.lerp(x, f);
+            if let Some((new_b, contact)) = sweep(shape, segment, &q0, &q1, a, b, skin, mu) {
+                let carry = |w: Vec2| p1.transform_point(q1.inverse_transform_point(w));
+                return Some((carry(new_b), carry(contact)));
+            }
+            (q0, a) = (q1, b);
+        }
+        resolve(shape, segment, solid, &q0, p1, a, x, skin, mu)
+    }
+}
+
+/// The sweep test of [`resolve`]: where the motion `prev → x` relative to the piece moving
+/// from `p0` to `p1` crosses its surface, the corrected position and the contact point
+/// (world, at `p1`); `None` without a crossing.
 #[allow(clippy::too_many_arguments)]
-fn resolve(
+fn sweep(
     shape: &dyn Shape,
     segment: Option<&Segment>,
-    solid: bool,
     p0: &Pose,
     p1: &Pose,
     prev: Vec2,
@@ -973,7 +1379,6 @@ fn resolve(
     skin: f32,
     mu: f32,
 ) -> Option<(Vec2, Vec2)> {
-    // Work in the piece's frame: `l0 → l1` is the motion relative to the piece.
     let l0 = p0.inverse_transform_point(prev);
     let l1 = p1.inverse_transform_point(x);
     let d = l1 - l0;
@@ -999,13 +1404,38 @@ fn resolve(
     } else {
         None
     };
-    if let Some((toi, n)) = crossing {
-        let c = l0 + d * toi;
-        let rest = l1 - c;
-        let slide = rest - rest.dot(n) * n;
-        let out = c + n * skin + slide - mu * tangential(n);
-        return Some((p1.transform_point(out), p1.transform_point(c)));
+    let (toi, n) = crossing?;
+    let c = l0 + d * toi;
+    let rest = l1 - c;
+    let slide = rest - rest.dot(n) * n;
+    let out = c + n * skin + slide - mu * tangential(n);
+    Some((p1.transform_point(out), p1.transform_point(c)))
+}
+
+/// Resolves one particle against one piece moving from pose `p0` to `p1` over the substep,
+/// for the particle's motion `prev → x`. Returns the corrected position and the contact
+/// point (world), or `None` when the particle is clear.
+#[allow(clippy::too_many_arguments)]
+fn resolve(
+    shape: &dyn Shape,
+    segment: Option<&Segment>,
+    solid: bool,
+    p0: &Pose,
+    p1: &Pose,
+    prev: Vec2,
+    x: Vec2,
+    skin: f32,
+    mu: f32,
+) -> Option<(Vec2, Vec2)> {
+    if let Some(hit) = sweep(shape, segment, p0, p1, prev, x, skin, mu) {
+        return Some(hit);
     }
+    // Work in the piece's frame: `l0 → l1` is the motion relative to the piece.
+    let l0 = p0.inverse_transform_point(prev);
+    let l1 = p1.inverse_transform_point(x);
+    let d = l1 - l0;
+    let tiny = skin * 1e-3;
+    let tangential = |n: Vec2| d - d.dot(n) * n;
     let proj = shape.project_local_point(l1, false);
     let to_surface = proj.point - l1;
     let dist = to_surface.length();
@@ -1068,4 +1498,50 @@ fn segment_crossing(seg: &Segment, l0: Vec2, l1: Vec2, skin: f32) -> Option<(f32
         return None;
     }
     Some((t, if s0 > 0.0 { n } else { -n }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The whole turns come from the angular velocity; `w ≈ short` adds none.
+    #[test]
+    fn turns_unwrap_by_angular_velocity() {
+        let short = -1.82f32;
+        assert!((unwrap_turn(short, 8.17) - (short + TAU)).abs() < 1e-5);
+        assert_eq!(unwrap_turn(0.5, 0.5), 0.5);
+        assert_eq!(unwrap_turn(-0.5, -0.5), -0.5);
+        assert_eq!(unwrap_turn(0.3, 0.0), 0.3);
+        assert_eq!(unwrap_turn(0.3, f32::NAN), 0.3);
+        assert!((unwrap_turn(0.077, 8.17) - (0.077 + TAU)).abs() < 1e-5);
+        assert!((unwrap_turn(1.0, -20.0) - (1.0 - 3.0 * TAU)).abs() < 1e-4);
+    }
+
+    /// A motion whose poses coincide stays put, with no NaN; one about an off-origin pivot
+    /// ends at its end pose and keeps the pivot on the line between its two positions.
+    #[test]
+    fn motion_interpolates_about_its_pivot() {
+        let p = Pose::new(Vec2::new(1.0, 2.0), 0.3);
+        let still = Motion::new(p, p, Vec2::new(0.5, 0.0), 0.0);
+        for t in [0.0, 0.5, 1.0] {
+            let q = still.at(t);
+            assert!(q.is_finite() && (q.translation - p.translation).length() < 1e-6);
+        }
+        let end = Pose::new(Vec2::new(1.0, 2.0), 0.3 + 3.0);
+        let pivot = Vec2::new(0.4, 0.0);
+        let m = Motion::new(p, end, pivot, 3.0);
+        let q = m.at(1.0);
+        assert!((q.translation - end.translation).length() < 1e-5);
+        let c0 = p.transform_point(pivot);
+        let c1 = end.transform_point(pivot);
+        let mid = m.at(0.5).transform_point(pivot);
+        assert!((mid - c0.lerp(c1, 0.5)).length() < 1e-5);
+        // Its swept box covers the arc: the pose at a quarter turn sits inside it.
+        let blade = parry2d::shape::Cuboid::new(Vec2::new(0.3, 0.01));
+        let b = swept_aabb(&blade, &Pose::IDENTITY, &m);
+        for k in 0..=32 {
+            let a = blade.compute_aabb(&m.at(k as f32 / 32.0));
+            assert!(b.contains(&a), "{k}");
+        }
+    }
 }

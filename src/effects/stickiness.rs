@@ -65,10 +65,43 @@ impl Stickiness {
             Vec2::ZERO
         }
     }
+
+    /// Shortens a stickiness `pull` so that, for every surface given as `(d, n)` (the
+    /// particle's distance `d` from it and its unit normal `n` toward the particle's side), the
+    /// particle ends at least `d/2` from it: a surface the pull approaches by `−n·pull > d/2`
+    /// scales the pull by `(d/2)/(−n·pull)` (never a division by zero: the divisor is
+    /// positive). A particle on or behind a surface (`d ≤ 0`) is not pulled toward it at all.
+    /// One surface alone never shortens its own pull ([`Stickiness::pull`] is capped at
+    /// `d/2`), so the pull is unchanged unless several surfaces meet at an angle.
+    pub(crate) fn limit_to_surfaces(
+        pull: Vec2,
+        surfaces: impl IntoIterator<Item = (f32, Vec2)>,
+    ) -> Vec2 {
+        let mut scale = 1.0f32;
+        for (d, n) in surfaces {
+            let approach = -n.dot(pull);
+            // Round-off slack: a wall's own capped pull approaches it by `d/2` within an ulp.
+            let room = 0.5 * d.max(0.0) * (1.0 + 1e-6);
+            if approach > room {
+                scale = scale.min(room / approach);
+            }
+        }
+        if scale < 1.0 {
+            pull * scale
+        } else {
+            pull
+        }
+    }
 }
 
 /// Pulls particles near the container walls toward them ([`Stickiness`]). A gather over
 /// particles: each moves only itself.
+///
+/// The pulls of all walls within reach add up; the sum is then shortened (see
+/// `Stickiness::limit_to_surfaces`) so that no wall's distance drops below half of what it was, so the
+/// pass never takes a particle out of the container: in an obtuse corner or a polygon
+/// container the pull toward one wall also approaches its neighbour, which that wall's own
+/// cap (`d/2`) does not bound.
 pub fn stick_to_container(pos: &mut [Vec2], container: &Container, stick: &Stickiness, dt: f32) {
     let planes = container.planes();
     if planes.is_empty() {
@@ -78,6 +111,12 @@ pub fn stick_to_container(pos: &mut [Vec2], container: &Container, stick: &Stick
         let mut pull = Vec2::ZERO;
         for wall in planes {
             pull += stick.pull(wall.distance(*x), wall.normal, dt);
+        }
+        if pull != Vec2::ZERO {
+            pull = Stickiness::limit_to_surfaces(
+                pull,
+                planes.iter().map(|w| (w.distance(*x), w.normal)),
+            );
         }
         *x += pull;
     });

@@ -1,0 +1,925 @@
+//! Issue 22 ("Break it on purpose"), the coupling's classes: fast bodies passing through
+//! the liquid (3), first-frame emitters tunnelling (4), the broad-phase path differing from
+//! the full scan (5), stickiness pushing particles out of their container (6); and a
+//! property test over random rapier scenes.
+#![cfg(feature = "rapier")]
+
+use std::f32::consts::{PI, TAU};
+
+use proptest::prelude::*;
+use rapier2d::prelude::*;
+use sph2d::coupling::{CouplingParams, RapierCoupling};
+use sph2d::effects::{Emitter, EmitterShape, Stickiness};
+use sph2d::glam::Vec2;
+use sph2d::{Container, FluidParams, FluidWorld, HalfPlane};
+
+const DT: f32 = 1.0 / 60.0;
+
+/// A rapier world, a liquid and the coupling, stepped in the documented order.
+struct Scene {
+    physics: PhysicsWorld,
+    fluid: FluidWorld,
+    coupling: RapierCoupling,
+}
+
+impl Scene {
+    fn new(fluid: FluidWorld) -> Self {
+        let mut physics = PhysicsWorld::new();
+        physics.integration_parameters.dt = DT;
+        // rapier caps linear speeds at 400 m/s by default; these bodies go faster.
+        physics
+            .integration_parameters
+            .normalized_max_linear_velocity = f32::MAX;
+        physics.gravity = fluid.params().gravity;
+        Self {
+            physics,
+            fluid,
+            coupling: RapierCoupling::new(CouplingParams::default()).unwrap(),
+        }
+    }
+
+    /// One frame: bodies first, then the liquid against their new poses, by the full scan
+    /// or (`broad`) through rapier's broad phase.
+    fn step_with(&mut self, broad: bool) {
+        self.physics.step();
+        let p = &mut self.physics;
+        if broad {
+            self.coupling
+                .step_with_broad_phase(
+                    &mut self.fluid,
+                    DT,
+                    &mut p.bodies,
+                    &p.colliders,
+                    &p.broad_phase,
+                )
+                .unwrap();
+        } else {
+            self.coupling
+                .step(&mut self.fluid, DT, &mut p.bodies, &p.colliders)
+                .unwrap();
+        }
+        let pos = self.fluid.particles().positions();
+        assert!(pos.iter().all(|x| x.is_finite()), "non-finite position");
+    }
+
+    fn step(&mut self) {
+        self.step_with(false);
+    }
+
+    fn fixed(&mut self, collider: ColliderBuilder) -> ColliderHandle {
+        self.physics.colliders.insert(collider)
+    }
+
+    fn body(&mut self, body: RigidBodyBuilder, collider: ColliderBuilder) -> RigidBodyHandle {
+        let b = self.physics.bodies.insert(body);
+        let p = &mut self.physics;
+        p.colliders.insert_with_parent(collider, b, &mut p.bodies);
+        b
+    }
+
+    /// How deep the deepest particle is inside any solid collider (0 when none is).
+    fn max_penetration(&self) -> f32 {
+        let mut worst = 0.0f32;
+        for (_, c) in self.physics.colliders.iter() {
+            let s = c.shape();
+            if c.is_sensor() || s.as_polyline().is_some() || s.as_segment().is_some() {
+                continue;
+            }
+            for &x in self.fluid.particles().positions() {
+                let proj = s.project_point(c.position(), x, false);
+                if proj.is_inside {
+                    worst = worst.max((proj.point - x).length());
+                }
+            }
+        }
+        worst
+    }
+}
+
+fn h() -> f32 {
+    FluidParams::default().interaction_radius
+}
+
+/// A weightless liquid in an unbounded world with a block `min..max` of it at rest.
+fn weightless_block(min: Vec2, max: Vec2) -> FluidWorld {
+    let p = FluidParams {
+        gravity: Vec2::ZERO,
+        ..FluidParams::default()
+    };
+    let s = p.rest_spacing();
+    let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+    fluid.particles_mut().spawn_block(min, max, s).unwrap();
+    fluid
+}
+
+/// The paddle shapes: a thin box (0.05·h thick), a thin capsule and a segment (a curve),
+/// each 1 m tall.
+fn paddles() -> Vec<(&'static str, ColliderBuilder)> {
+    let t = 0.05 * h();
+    vec![
+        ("thin cuboid", ColliderBuilder::cuboid(0.5 * t, 0.5)),
+        ("capsule", ColliderBuilder::capsule_y(0.5, 0.5 * t)),
+        (
+            "segment",
+            ColliderBuilder::segment(Vec2::new(0.0, -0.5), Vec2::new(0.0, 0.5)),
+        ),
+    ]
+}
+
+/// A kinematic paddle from `x = 0.2` moves `speed·DT` along +x in one frame through a block
+/// of liquid `x ∈ [0.5, 1.5]`: returns how many particles it swept over, and how many of
+/// those it left behind it (passed through).
+fn paddle_left_behind(paddle: ColliderBuilder, speed: f32) -> (usize, usize) {
+    let mut scene = Scene::new(weightless_block(Vec2::new(0.5, 0.0), Vec2::new(1.5, 0.4)));
+    let start = Vec2::new(0.2, 0.2);
+    let b = scene.body(
+        RigidBodyBuilder::kinematic_position_based().translation(start),
+        paddle,
+    );
+    scene.step(); // at rest: the coupling learns the pose
+    let end = start + Vec2::new(speed * DT, 0.0);
+    scene.physics.bodies[b].set_next_kinematic_translation(end);
+    let before = scene.fluid.particles().positions().to_vec();
+    scene.step();
+    let reached = scene.physics.bodies[b].translation();
+    assert!(
+        (reached - end).length() < 1e-3,
+        "paddle at {reached}, not {end}"
+    );
+    let swept = before.iter().filter(|p| p.x < end.x).count();
+    let behind = scene
+        .fluid
+        .particles()
+        .positions()
+        .iter()
+        .filter(|p| p.x < end.x && (p.y - start.y).abs() < 0.45)
+        .count();
+    (swept, behind)
+}
+
+/// Issue 22, class 3 (fast bodies pass through the liquid): a paddle at 50, 200 and
+/// 1000 m/s — a thin box, a capsule, a segment — pushes every particle it sweeps over
+/// ahead of it; none is left behind it.
+#[test]
+fn fast_paddle_leaves_no_particle_behind() {
+    let mut failures = Vec::new();
+    for (name, paddle) in paddles() {
+        for speed in [50.0f32, 200.0, 1000.0] {
+            let (swept, behind) = paddle_left_behind(paddle.clone(), speed);
+            eprintln!("{name} at {speed} m/s: swept {swept}, left behind {behind}");
+            assert!(swept > 100, "{name} at {speed}: swept only {swept}");
+            if behind > 0 {
+                failures.push(format!("{name} at {speed} m/s: {behind} of {swept}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "left behind: {failures:?}");
+}
+
+/// Issue 22, class 3: a big ball thrown at 200 and 1000 m/s through a block leaves no
+/// particle inside it.
+#[test]
+fn fast_ball_leaves_no_particle_inside() {
+    for speed in [50.0f32, 200.0, 1000.0] {
+        let mut scene = Scene::new(weightless_block(Vec2::new(0.5, 0.0), Vec2::new(1.5, 0.4)));
+        let start = Vec2::new(0.0, 0.2);
+        let b = scene.body(
+            RigidBodyBuilder::kinematic_position_based().translation(start),
+            ColliderBuilder::ball(0.3),
+        );
+        scene.step();
+        // Stop in the middle of the block (50 m/s) or beyond it.
+        let end = start + Vec2::new((speed * DT).min(1.0), 0.0);
+        scene.physics.bodies[b].set_next_kinematic_translation(end);
+        scene.step();
+        let depth = scene.max_penetration();
+        assert!(depth < 0.05 * h(), "{speed} m/s: a particle {depth} m deep");
+    }
+}
+
+/// A one-sided blade of length `0.5` m from a pivot at the origin (its body's centre of
+/// mass is the pivot), at rest for a frame, then turned by `turn` radians in one frame
+/// through a cluster of liquid at polar angles 3°–70°, radii 0.1–0.45 m. Returns how many
+/// particles within its reach there are, and how many of those are behind the blade at the
+/// end (passed through: ahead of it means at a polar angle in `(0, π)` from the blade).
+fn blade_left_behind(blade: ColliderBuilder, turn: f32, velocity_based: bool) -> (usize, usize) {
+    let mut scene = Scene::new(weightless_block(
+        Vec2::new(0.1, 0.02),
+        Vec2::new(0.42, 0.35),
+    ));
+    // rapier integrates rotations linearized (`atan(ω·dt/n)` per substep) and caps them
+    // at 45° a frame unless allowed: many substeps and fast rotation allowed for the spins.
+    let n = 32;
+    scene.physics.integration_parameters.num_solver_iterations = n;
+    let body = if velocity_based {
+        RigidBodyBuilder::kinematic_velocity_based().allow_fast_rotation(true)
+    } else {
+        RigidBodyBuilder::kinematic_position_based()
+    };
+    let b = scene.body(
+        body.additional_mass_properties(MassProperties::new(Vec2::ZERO, 1.0, 1.0)),
+        blade.density(0.0),
+    );
+    scene.step();
+    let com = scene.physics.bodies[b].center_of_mass();
+    assert!(
+        com.length() < 1e-6,
+        "the pivot is not the centre of mass: {com}"
+    );
+    if velocity_based {
+        let n = n as f32;
+        scene.physics.bodies[b].set_angvel(n / DT * (turn / n).tan(), true);
+    } else {
+        scene.physics.bodies[b].set_next_kinematic_rotation(Rotation::new(turn));
+    }
+    scene.step();
+    let angle = scene.physics.bodies[b].rotation().angle();
+    assert!(
+        ((angle - turn).rem_euclid(TAU) + 1e-2).rem_euclid(TAU) < 2e-2,
+        "blade at {angle}, expected {turn}"
+    );
+    let reach = scene
+        .fluid
+        .particles()
+        .positions()
+        .iter()
+        .filter(|p| p.length() > 0.05 && p.length() < 0.45);
+    let (mut n, mut behind) = (0, 0);
+    for p in reach {
+        n += 1;
+        let psi = (p.y.atan2(p.x) - angle).rem_euclid(TAU);
+        if psi > PI {
+            behind += 1;
+        }
+    }
+    (n, behind)
+}
+
+fn blades() -> Vec<(&'static str, ColliderBuilder)> {
+    let t = 0.05 * h();
+    vec![
+        (
+            "thin cuboid",
+            ColliderBuilder::cuboid(0.25, 0.5 * t).translation(Vec2::new(0.25, 0.0)),
+        ),
+        (
+            "capsule",
+            ColliderBuilder::capsule_x(0.25, 0.5 * t).translation(Vec2::new(0.25, 0.0)),
+        ),
+        (
+            "segment",
+            ColliderBuilder::segment(Vec2::ZERO, Vec2::new(0.5, 0.0)),
+        ),
+    ]
+}
+
+/// Issue 22, class 3: a blade turned 90°, 150° and 170° in one frame (a kinematic body
+/// given its next rotation) pushes the particles it sweeps over ahead of it.
+#[test]
+fn blade_turned_up_to_170_degrees_in_a_frame_leaves_no_particle_behind() {
+    let mut failures = Vec::new();
+    for (name, blade) in blades() {
+        for degrees in [90.0f32, 150.0, 170.0] {
+            let (n, behind) = blade_left_behind(blade.clone(), degrees.to_radians(), false);
+            eprintln!("{name} turned {degrees}°: {behind} of {n} behind");
+            assert!(n > 20, "{name}: only {n} particles in reach");
+            if behind > 0 {
+                failures.push(format!("{name} {degrees}°: {behind} of {n}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "left behind: {failures:?}");
+}
+
+/// Issue 22, class 3: a blade spun by its angular velocity through several turns in one
+/// frame (1.3, 2.4 and 3.2 turns; rapier with 32 substeps and fast rotation allowed) leaves
+/// no particle behind it: the sweep follows the rotation, not the shortest arc between the
+/// frame's two poses.
+#[test]
+fn blade_spun_several_turns_in_a_frame_leaves_no_particle_behind() {
+    let mut failures = Vec::new();
+    for (name, blade) in blades() {
+        for turns in [1.3f32, 2.4, 3.2] {
+            let (n, behind) = blade_left_behind(blade.clone(), turns * TAU, true);
+            eprintln!("{name} spun {turns} turns: {behind} of {n} behind");
+            if behind > 0 {
+                failures.push(format!("{name} {turns} turns: {behind} of {n}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "left behind: {failures:?}");
+}
+
+/// Issue 22, class 3: a thick paddle on an arm, off its body's centre of mass (a paddle
+/// wheel's blade from 0.2 to 0.5 m off the pivot, 0.08 m thick), swung 90°, 150° and 170° in
+/// one frame through a block of liquid: the part of its path it swept over is empty after
+/// the frame (its particles were pushed ahead, none left behind), and none is inside it.
+#[test]
+fn paddle_on_an_arm_swung_up_to_170_degrees_leaves_no_particle_behind() {
+    let mut failures = Vec::new();
+    for degrees in [90.0f32, 150.0, 170.0] {
+        let mut scene = Scene::new(weightless_block(Vec2::new(-0.6, -0.6), Vec2::new(0.6, 0.6)));
+        let b = scene.body(
+            RigidBodyBuilder::kinematic_position_based()
+                .additional_mass_properties(MassProperties::new(Vec2::ZERO, 1.0, 1.0)),
+            ColliderBuilder::cuboid(0.15, 0.04)
+                .translation(Vec2::new(0.35, 0.0))
+                .density(0.0),
+        );
+        // Clear the paddle's spot.
+        let (shape, pose) = {
+            let c = scene.physics.colliders.iter().next().unwrap().1;
+            (c.shape().clone_dyn(), *c.position())
+        };
+        scene
+            .fluid
+            .particles_mut()
+            .remove_where(|_, x, _| shape.distance_to_point(&pose, x, true) < 0.02);
+        scene.step();
+        let theta = degrees.to_radians();
+        scene.physics.bodies[b].set_next_kinematic_rotation(Rotation::new(theta));
+        // The middle of the swept annulus sector, clear of its edges.
+        let in_path = |p: &Vec2| {
+            let (r, a) = (p.length(), p.y.atan2(p.x).rem_euclid(TAU));
+            r > 0.25 && r < 0.45 && a > 15f32.to_radians() && a < theta - 15f32.to_radians()
+        };
+        let before = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|p| in_path(p))
+            .count();
+        scene.step();
+        let after = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|p| in_path(p))
+            .count();
+        let depth = scene.max_penetration();
+        eprintln!(
+            "arm swung {degrees}°: {after} of {before} left in its path, deepest inside {depth} m"
+        );
+        assert!(
+            before > 20,
+            "{degrees}°: only {before} particles in the path"
+        );
+        if after > 0 || depth >= 0.05 * h() {
+            failures.push(format!(
+                "{degrees}°: {after} of {before} left, {depth} m deep"
+            ));
+        }
+    }
+    assert!(failures.is_empty(), "left behind: {failures:?}");
+}
+
+/// Emits into `fluid` for `frames` frames above a thin floor at `y = 0` (`floor`), and
+/// returns the lowest particle's height over all frames.
+fn lowest_over_frames(fluid: FluidWorld, floor: ColliderBuilder, frames: usize) -> f32 {
+    let mut scene = Scene::new(fluid);
+    scene.fixed(floor);
+    let mut lowest = f32::MAX;
+    for _ in 0..frames {
+        scene.step();
+        for p in scene.fluid.particles().positions() {
+            lowest = lowest.min(p.y);
+        }
+    }
+    lowest
+}
+
+/// Issue 22, class 4 (first-frame emitters tunnel): point and segment emitters at 50, 200
+/// and 1000 m/s into an empty world, 0.3 m above a thin box floor (0.05·h), a segment floor
+/// and a polyline floor: no particle gets below the floor, in the first frame or later.
+#[test]
+fn first_frame_emission_into_an_empty_world_does_not_cross_a_thin_floor() {
+    let t = 0.05 * h();
+    let floors = || {
+        vec![
+            (
+                "thin cuboid",
+                ColliderBuilder::cuboid(5.0, 0.5 * t),
+                -0.5 * t,
+            ),
+            (
+                "segment",
+                ColliderBuilder::segment(Vec2::new(-5.0, 0.0), Vec2::new(5.0, 0.0)),
+                0.0,
+            ),
+            (
+                "polyline",
+                ColliderBuilder::polyline(
+                    vec![
+                        Vec2::new(-5.0, 0.0),
+                        Vec2::new(0.0, 0.0),
+                        Vec2::new(5.0, 0.0),
+                    ],
+                    None,
+                ),
+                0.0,
+            ),
+        ]
+    };
+    let mut failures = Vec::new();
+    for speed in [50.0f32, 200.0, 1000.0] {
+        for segment_emitter in [false, true] {
+            for (name, floor, bottom) in floors() {
+                let mut fluid =
+                    FluidWorld::new(FluidParams::default(), Container::unbounded()).unwrap();
+                let shape = if segment_emitter {
+                    EmitterShape::Segment(Vec2::new(-0.2, 0.3), Vec2::new(0.2, 0.3))
+                } else {
+                    EmitterShape::Point(Vec2::new(0.0, 0.3))
+                };
+                let rate = if segment_emitter { 6000.0 } else { 1200.0 };
+                fluid
+                    .add_emitter(Emitter::new(shape, Vec2::new(0.3, -speed), rate).unwrap())
+                    .unwrap();
+                let lowest = lowest_over_frames(fluid, floor, 3);
+                if lowest < bottom {
+                    failures.push(format!(
+                        "{name}, {} emitter at {speed} m/s: lowest {lowest}",
+                        if segment_emitter { "segment" } else { "point" }
+                    ));
+                }
+            }
+        }
+    }
+    assert!(failures.is_empty(), "crossed the floor: {failures:?}");
+}
+
+/// Issue 22, class 4: a fast jet (50, 200, 1000 m/s) from an emitter far from the liquid
+/// there already, at a thin wall beyond the liquid's box: nothing crosses the wall.
+#[test]
+fn fast_jet_does_not_cross_a_thin_wall_beyond_the_liquid_box() {
+    let t = 0.05 * h();
+    let mut failures = Vec::new();
+    for speed in [50.0f32, 200.0, 1000.0] {
+        for (name, wall, face) in [
+            (
+                "thin cuboid",
+                ColliderBuilder::cuboid(0.5 * t, 5.0).translation(Vec2::new(2.0, 0.0)),
+                2.0 + 0.5 * t,
+            ),
+            (
+                "segment",
+                ColliderBuilder::segment(Vec2::new(2.0, -5.0), Vec2::new(2.0, 5.0)),
+                2.0,
+            ),
+        ] {
+            let mut fluid = weightless_block(Vec2::new(-1.4, -0.2), Vec2::new(-1.0, 0.2));
+            fluid
+                .add_emitter(
+                    Emitter::new(
+                        EmitterShape::Segment(Vec2::new(0.0, -0.5), Vec2::new(0.0, 0.5)),
+                        Vec2::new(speed, 0.0),
+                        1200.0,
+                    )
+                    .unwrap(),
+                )
+                .unwrap();
+            let mut scene = Scene::new(fluid);
+            scene.fixed(wall);
+            let (mut crossed, mut emitted) = (0, 0);
+            for _ in 0..3 {
+                scene.step();
+                emitted += scene.fluid.stats().emitted;
+                crossed += scene
+                    .fluid
+                    .particles()
+                    .positions()
+                    .iter()
+                    .filter(|p| p.x > face)
+                    .count();
+            }
+            assert!(emitted >= 40, "{name}: only {emitted} emitted");
+            if crossed > 0 {
+                failures.push(format!("{name} at {speed} m/s: {crossed}"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "crossed the wall: {failures:?}");
+}
+
+/// Runs `scene` (built by `build`) through `frames` frames on both paths, with `drive`
+/// called before each frame, and returns both final states.
+fn both_paths(
+    build: impl Fn() -> (Scene, RigidBodyHandle),
+    drive: impl Fn(&mut Scene, RigidBodyHandle, usize),
+    frames: usize,
+) -> [Vec<Vec2>; 2] {
+    [false, true].map(|broad| {
+        let (mut scene, b) = build();
+        for f in 0..frames {
+            drive(&mut scene, b, f);
+            scene.step_with(broad);
+        }
+        scene.fluid.particles().positions().to_vec()
+    })
+}
+
+/// A pool `x ∈ [0, 2]`, 0.4 m deep, resting in a tank, with 20 far fixed balls.
+fn pool_scene() -> Scene {
+    let p = FluidParams::default();
+    let s = p.rest_spacing();
+    let tank = Container::aabb(Vec2::new(-10.0, 0.0), Vec2::new(12.0, 10.0)).unwrap();
+    let mut fluid = FluidWorld::new(p, tank).unwrap();
+    fluid
+        .particles_mut()
+        .spawn_block(Vec2::new(0.0, 0.0), Vec2::new(2.0, 0.4), s)
+        .unwrap();
+    let mut scene = Scene::new(fluid);
+    for k in 0..20 {
+        scene.fixed(ColliderBuilder::ball(0.1).translation(Vec2::new(50.0 + k as f32, 50.0)));
+    }
+    scene
+}
+
+/// Whether the two runs differ, and whether the body disturbed the liquid at all (so the
+/// comparison means something): some particle moved more than `h` from the run without it.
+fn report(name: &str, runs: &[Vec<Vec2>; 2]) -> bool {
+    let same = runs[0] == runs[1];
+    let moved = runs[0]
+        .iter()
+        .zip(&runs[1])
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0f32, f32::max);
+    eprintln!("{name}: same {same}, largest difference {moved}");
+    same
+}
+
+/// Issue 22, class 5 (the broad-phase path is not the full scan): a kinematic box and ball
+/// crossing the whole pool in one frame, at 300 and 1000 m/s, from far left to far right;
+/// `step_with_broad_phase` gives bitwise the state of the full scan, and the body moved the
+/// liquid.
+#[test]
+fn broad_phase_matches_the_scan_for_a_body_crossing_the_liquid_in_one_frame() {
+    let t = 0.05 * h();
+    let mut failures = Vec::new();
+    for speed in [300.0f32, 1000.0] {
+        for (name, shape) in [
+            ("ball", ColliderBuilder::ball(0.1)),
+            ("thin cuboid", ColliderBuilder::cuboid(0.5 * t, 0.3)),
+            ("capsule", ColliderBuilder::capsule_x(0.2, 0.05)),
+        ] {
+            let x0 = 1.0 - 0.5 * speed * DT;
+            let build = || {
+                let mut scene = pool_scene();
+                let b = scene.body(
+                    RigidBodyBuilder::kinematic_position_based().translation(Vec2::new(x0, 0.2)),
+                    shape.clone(),
+                );
+                (scene, b)
+            };
+            let drive = |scene: &mut Scene, b: RigidBodyHandle, f: usize| {
+                let x = if f < 3 { x0 } else { x0 + speed * DT };
+                scene.physics.bodies[b].set_next_kinematic_translation(Vec2::new(x, 0.2));
+            };
+            let runs = both_paths(build, drive, 6);
+            let still = {
+                let mut scene = pool_scene();
+                for _ in 0..6 {
+                    scene.step();
+                }
+                scene.fluid.particles().positions().to_vec()
+            };
+            let disturbed = runs[0]
+                .iter()
+                .zip(&still)
+                .any(|(a, b)| (*a - *b).length() > h());
+            assert!(
+                disturbed,
+                "{name} at {speed}: the scan did not see the body"
+            );
+            if !report(&format!("{name} at {speed} m/s"), &runs) {
+                failures.push(format!("{name} at {speed} m/s"));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "paths differ: {failures:?}");
+}
+
+/// Issue 22, class 5: a body inside the pool that leaves it at 100 and 400 m/s (a kinematic
+/// box, a dynamic ball thrown upward); `step_with_broad_phase` gives bitwise the state of
+/// the full scan.
+#[test]
+fn broad_phase_matches_the_scan_for_a_body_leaving_the_pool_fast() {
+    let mut failures = Vec::new();
+    for speed in [100.0f32, 400.0] {
+        for dynamic in [false, true] {
+            let build = || {
+                let mut scene = pool_scene();
+                let body = if dynamic {
+                    RigidBodyBuilder::dynamic()
+                } else {
+                    RigidBodyBuilder::kinematic_velocity_based()
+                };
+                let b = scene.body(
+                    body.translation(Vec2::new(1.0, 0.2)),
+                    ColliderBuilder::cuboid(0.15, 0.1).density(500.0),
+                );
+                (scene, b)
+            };
+            let drive = |scene: &mut Scene, b: RigidBodyHandle, f: usize| {
+                if f == 3 {
+                    scene.physics.bodies[b].set_linvel(Vec2::new(20.0, speed), true);
+                }
+            };
+            let runs = both_paths(build, drive, 8);
+            let name = format!(
+                "{} at {speed} m/s",
+                if dynamic { "dynamic" } else { "kinematic" }
+            );
+            if !report(&name, &runs) {
+                failures.push(name);
+            }
+        }
+    }
+    assert!(failures.is_empty(), "paths differ: {failures:?}");
+}
+
+/// Issue 22, class 5: the README's claim, on a busy scene: boxes and balls dropped into a
+/// pool, a spinning paddle and a fast kinematic ball, 40 frames; both paths give bitwise the
+/// same liquid.
+#[test]
+fn broad_phase_matches_the_scan_on_a_busy_scene() {
+    let build = || {
+        let mut scene = pool_scene();
+        for k in 0..4 {
+            scene.body(
+                RigidBodyBuilder::dynamic()
+                    .translation(Vec2::new(0.3 + 0.45 * k as f32, 0.8))
+                    .rotation(0.3 * k as f32),
+                ColliderBuilder::cuboid(0.1, 0.06).density(400.0 + 200.0 * k as f32),
+            );
+        }
+        scene.body(
+            RigidBodyBuilder::kinematic_velocity_based()
+                .translation(Vec2::new(1.0, 0.25))
+                .angvel(40.0),
+            ColliderBuilder::cuboid(0.3, 0.01),
+        );
+        let b = scene.body(
+            RigidBodyBuilder::kinematic_velocity_based()
+                .translation(Vec2::new(-4.0, 0.2))
+                .linvel(Vec2::new(150.0, 0.0)),
+            ColliderBuilder::ball(0.08),
+        );
+        (scene, b)
+    };
+    let runs = both_paths(build, |_, _, _| {}, 40);
+    assert!(report("busy scene", &runs), "paths differ");
+}
+
+/// Half-planes of a regular polygon of `n` sides around `centre` with inradius `r`.
+fn polygon_container(n: usize, centre: Vec2, r: f32) -> Container {
+    let mut c = Container::unbounded();
+    for k in 0..n {
+        let a = TAU * k as f32 / n as f32;
+        let out = Vec2::new(a.cos(), a.sin());
+        c = c.with_half_plane(HalfPlane::new(centre + out * r, -out).unwrap());
+    }
+    c
+}
+
+/// The deepest any particle is outside `container`'s walls (0 when all are inside).
+fn max_escape(fluid: &FluidWorld) -> f32 {
+    let walls = fluid.container().planes();
+    fluid
+        .particles()
+        .positions()
+        .iter()
+        .flat_map(|p| walls.iter().map(move |w| -w.distance(*p)))
+        .fold(0.0f32, f32::max)
+}
+
+/// Issue 22, class 6 (stickiness pushes particles out of the container): strong stickiness
+/// (2·10⁴ to 10⁹ 1/s²) in polygon containers (hexagon, octagon, 12-gon: all corners obtuse)
+/// and a 150° corner of two walls; after every frame no particle is outside a wall.
+#[test]
+fn strong_stickiness_keeps_particles_inside_obtuse_corners_and_polygons() {
+    let mut failures = Vec::new();
+    let hh = h();
+    for strength in [2e4f32, 1e6, 1e9] {
+        let mut containers: Vec<(String, Container)> = [6usize, 8, 12]
+            .iter()
+            .map(|&n| (format!("{n}-gon"), polygon_container(n, Vec2::ZERO, 0.3)))
+            .collect();
+        let corner = Container::unbounded()
+            .with_half_plane(HalfPlane::new(Vec2::new(0.0, -0.3), Vec2::Y).unwrap())
+            .with_half_plane(
+                HalfPlane::new(
+                    Vec2::new(0.0, -0.3),
+                    Vec2::new(-(15f32.to_radians().sin()), 15f32.to_radians().cos()),
+                )
+                .unwrap(),
+            );
+        containers.push(("150° corner".into(), corner));
+        for (name, container) in containers {
+            let mut p = FluidParams::default();
+            p.effects.stickiness = Some(Stickiness {
+                strength,
+                distance: 0.5 * hh,
+            });
+            let s = p.rest_spacing();
+            let mut fluid = FluidWorld::new(p, container).unwrap();
+            fluid
+                .particles_mut()
+                .spawn_block(Vec2::splat(-0.28), Vec2::splat(0.28), s)
+                .unwrap();
+            // Keep only those inside, clear of the walls by a skin.
+            let walls = fluid.container().clone();
+            fluid
+                .particles_mut()
+                .remove_where(|_, x, _| !walls.contains(x, -1e-3));
+            let mut worst = 0.0f32;
+            for _ in 0..30 {
+                fluid.step(DT).unwrap();
+                worst = worst.max(max_escape(&fluid));
+            }
+            eprintln!(
+                "{name}, strength {strength}: deepest outside {:.2e} h",
+                worst / hh
+            );
+            if worst > 1e-4 * hh {
+                failures.push(format!("{name} at {strength}: {} h", worst / hh));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "outside the container: {failures:?}");
+}
+
+/// Issue 22, class 6, for rapier bodies: strong coupling stickiness in a hexagonal
+/// container made of a closed polyline (obtuse corners of two segments): no particle leaks
+/// out through a corner.
+#[test]
+fn strong_body_stickiness_keeps_particles_inside_a_polyline_polygon() {
+    let hh = h();
+    for strength in [2e4f32, 1e6, 1e9] {
+        let p = FluidParams::default();
+        let s = p.rest_spacing();
+        let mut fluid = FluidWorld::new(p, Container::unbounded()).unwrap();
+        fluid
+            .particles_mut()
+            .spawn_block(Vec2::splat(-0.2), Vec2::new(0.2, 0.0), s)
+            .unwrap();
+        let mut scene = Scene::new(fluid);
+        scene
+            .coupling
+            .set_params(CouplingParams {
+                stickiness: Some(Stickiness {
+                    strength,
+                    distance: 0.5 * hh,
+                }),
+                ..Default::default()
+            })
+            .unwrap();
+        let r = 0.3f32; // circumradius
+        let corners: Vec<Vec2> = (0..=6)
+            .map(|k| {
+                let a = TAU * k as f32 / 6.0 + PI / 6.0;
+                Vec2::new(a.cos(), a.sin()) * r
+            })
+            .collect();
+        scene.fixed(ColliderBuilder::polyline(corners, None));
+        let inradius = r * (PI / 6.0).cos();
+        let mut worst = 0.0f32;
+        for _ in 0..60 {
+            scene.step();
+            for &x in scene.fluid.particles().positions() {
+                // Distance outside the hexagon's nearest edge line.
+                for k in 0..6 {
+                    let a = TAU * k as f32 / 6.0;
+                    let n = Vec2::new(a.cos(), a.sin());
+                    worst = worst.max(x.dot(n) - inradius);
+                }
+            }
+        }
+        eprintln!("strength {strength}: deepest outside {:.2e} h", worst / hh);
+        assert!(
+            worst < 1e-4 * hh,
+            "strength {strength}: {} h outside",
+            worst / hh
+        );
+    }
+}
+
+/// A random kinematic body for the property test.
+#[derive(Debug, Clone)]
+struct RandomBody {
+    shape: u8,
+    size: f32,
+    pose: (f32, f32, f32),
+    linvel: (f32, f32),
+    angvel: f32,
+}
+
+fn random_body() -> impl Strategy<Value = RandomBody> {
+    (
+        0u8..5,
+        0.05f32..0.3,
+        (-0.6f32..0.6, -0.1f32..0.5, -PI..PI),
+        (-20.0f32..20.0, -200.0f32..200.0),
+        // Up to 5 turns per second either way.
+        -31.4f32..31.4,
+    )
+        .prop_map(|(shape, size, pose, linvel, angvel)| RandomBody {
+            shape,
+            size,
+            pose,
+            linvel,
+            angvel,
+        })
+}
+
+impl RandomBody {
+    fn collider(&self) -> ColliderBuilder {
+        let (s, t) = (self.size, 0.05 * h());
+        match self.shape {
+            0 => ColliderBuilder::cuboid(s, 0.5 * s),
+            1 => ColliderBuilder::ball(s),
+            2 => ColliderBuilder::capsule_x(s, 0.3 * s),
+            3 => ColliderBuilder::cuboid(2.0 * s, 0.5 * t),
+            _ => ColliderBuilder::segment(Vec2::new(-2.0 * s, 0.0), Vec2::new(2.0 * s, 0.0)),
+        }
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(16),
+        ..ProptestConfig::default()
+    })]
+
+    /// Random rapier scenes (issue 22, classes 3 and 4): a kinematic body of a random shape
+    /// (box, ball, capsule, thin box, segment), pose, velocity up to 200 m/s and angular
+    /// velocity up to 5 turns per second moves through a block of liquid, with thin walls
+    /// — a thin box at `x = 5` and a segment at `x = −5` — beyond its reach. After every
+    /// frame no particle is inside a solid, none is beyond a wall, and none crossed the body
+    /// when it is thin (a thin box or a segment: a particle in the middle half of its length,
+    /// off it on one side before the frame and on the other side after it).
+    #[test]
+    fn no_particle_ends_inside_a_solid_or_beyond_a_thin_wall(body in random_body()) {
+        let t = 0.05 * h();
+        let mut fluid = weightless_block(Vec2::new(-0.5, -0.3), Vec2::new(0.5, 0.3));
+        // Keep particle indices across frames.
+        let params = FluidParams { reorder_interval: 0, ..fluid.params().clone() };
+        fluid.set_params(params).unwrap();
+        let mut scene = Scene::new(fluid);
+        scene.fixed(ColliderBuilder::cuboid(0.5 * t, 50.0).translation(Vec2::new(5.0, 0.0)));
+        scene.fixed(ColliderBuilder::segment(Vec2::new(-5.0, -50.0), Vec2::new(-5.0, 50.0)));
+        let (x, y, a) = body.pose;
+        let b = scene.body(
+            RigidBodyBuilder::kinematic_velocity_based()
+                .translation(Vec2::new(x, y))
+                .rotation(a)
+                .linvel(Vec2::new(body.linvel.0, body.linvel.1))
+                .angvel(body.angvel),
+            body.collider(),
+        );
+        // The block starts clear of the body: remove the particles near or inside it.
+        {
+            let (_, c) = scene.physics.colliders.iter().last().unwrap();
+            let (shape, pose) = (c.shape(), *c.position());
+            scene.fluid.particles_mut().remove_where(|_, x, _| {
+                shape.distance_to_point(&pose, x, true) < 0.5 * h()
+            });
+        }
+        let thin = body.shape >= 3;
+        let half = 2.0 * body.size;
+        let pose = |scene: &Scene| {
+            let c = scene.physics.bodies[b].colliders()[0];
+            *scene.physics.colliders[c].position()
+        };
+        for frame in 0..8 {
+            let (p0, x0) = (pose(&scene), scene.fluid.particles().positions().to_vec());
+            scene.step();
+            if thin {
+                let p1 = pose(&scene);
+                let x1 = scene.fluid.particles().positions();
+                prop_assert_eq!(x0.len(), x1.len());
+                let crossed = x0.iter().zip(x1).filter(|(a, b)| {
+                    let (l0, l1) = (p0.inverse_transform_point(**a), p1.inverse_transform_point(**b));
+                    l0.x.abs() < 0.5 * half
+                        && l1.x.abs() < 0.5 * half
+                        && l0.y.abs() > 0.5 * t
+                        && l1.y.abs() > 0.5 * t
+                        && (l0.y > 0.0) != (l1.y > 0.0)
+                }).count();
+                prop_assert_eq!(crossed, 0, "frame {}: particles crossed the thin body", frame);
+            }
+            let depth = scene.max_penetration();
+            prop_assert!(depth < 0.05 * h(), "frame {}: a particle {} m inside", frame, depth);
+            let beyond = scene
+                .fluid
+                .particles()
+                .positions()
+                .iter()
+                .filter(|p| p.x > 5.0 + 0.5 * t || p.x < -5.0)
+                .count();
+            prop_assert_eq!(beyond, 0, "frame {}: particles beyond a wall", frame);
+        }
+    }
+}
