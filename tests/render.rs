@@ -10,6 +10,10 @@
 use std::path::PathBuf;
 use std::sync::OnceLock;
 
+#[allow(dead_code)]
+#[path = "../examples/shared/golden.rs"]
+mod golden;
+
 use sph2d::glam::Vec2;
 use sph2d::render::{
     self, create_target, read_texture_rgba8, Camera2d, ColorMode, FluidRenderer, RenderConfig,
@@ -458,7 +462,7 @@ fn bad_input_is_an_error_not_a_panic() {
 }
 
 /// Per-channel difference above which a pixel counts as different.
-const PIXEL_TOLERANCE: u8 = 24;
+const PIXEL_TOLERANCE: u8 = golden::PIXEL_TOLERANCE;
 
 fn compare(a: &Image, b: &Image) -> (f64, Image) {
     assert_eq!((a.width, a.height), (b.width, b.height));
@@ -490,42 +494,16 @@ fn out_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target/render-tests")
 }
 
-/// A settled little dam break drawn with speed colours and a rim.
+/// The golden scene (`examples/shared/golden.rs`, shared with the web page's golden mode).
 fn golden_scene(gpu: &Gpu) -> Image {
-    let params = FluidParams::default();
-    let tank = Container::aabb(Vec2::ZERO, Vec2::new(1.0, 1.0)).unwrap();
-    let mut world = FluidWorld::new(params.clone(), tank).unwrap();
-    world
-        .particles_mut()
-        .spawn_block(Vec2::ZERO, Vec2::new(0.3, 0.6), params.rest_spacing())
-        .unwrap();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build()
-        .unwrap();
-    pool.install(|| {
-        for _ in 0..20 {
-            world.step(1.0 / 60.0).unwrap();
-        }
-    });
-    let config = RenderConfig {
-        radius: 0.06,
-        color_mode: ColorMode::Speed {
-            slow: [0.05, 0.2, 0.6, 1.0],
-            fast: [0.8, 0.95, 1.0, 1.0],
-            max_speed: 2.0,
-        },
-        clear: Some([0.0; 4]),
-        ..RenderConfig::default()
-    };
-    let camera = Camera2d::fit(Vec2::ZERO, Vec2::ONE, 1.0, 0.02).unwrap();
-    let size = 128;
-    let mut renderer = FluidRenderer::new(&gpu.device, &gpu.queue, FORMAT, config).unwrap();
-    renderer.resize(size, size);
+    let world = golden::world();
+    let mut renderer =
+        FluidRenderer::new(&gpu.device, &gpu.queue, golden::FORMAT, golden::config()).unwrap();
+    renderer.resize(golden::SIZE, golden::SIZE);
     renderer
-        .prepare(&gpu.queue, world.particles(), &camera)
+        .prepare(&gpu.queue, world.particles(), &golden::camera())
         .unwrap();
-    draw(gpu, &mut renderer, size)
+    draw(gpu, &mut renderer, golden::SIZE)
 }
 
 #[test]
@@ -550,7 +528,7 @@ fn golden_image() {
         gpu.name,
         frac * 100.0
     );
-    if frac > 0.005 {
+    if frac > golden::MAX_DIFFERING {
         actual.save(&out_dir().join("dam_break.actual.png"));
         diff.save(&out_dir().join("dam_break.diff.png"));
         panic!(

@@ -3,7 +3,11 @@
 
 use std::path::PathBuf;
 use std::sync::Arc;
+// `std::time::Instant::now` traps on the web; `web_time` reads `performance.now()` there.
+#[cfg(not(target_arch = "wasm32"))]
 use std::time::Instant;
+#[cfg(target_arch = "wasm32")]
+use web_time::Instant;
 
 use sph2d::glam::Vec2;
 use sph2d::render::{
@@ -34,6 +38,9 @@ pub type Accelerometer = Box<dyn FnMut() -> Option<([f32; 3], u32)>>;
 /// (multiplied by the window's scale factor: about 3 on a phone).
 const UI_SCALE: f32 = 2.0;
 
+/// Called after every frame with the demo's [`Status`].
+pub type FrameHook = Box<dyn FnMut(&Status)>;
+
 /// How the demo runs.
 #[derive(Default)]
 pub struct Options {
@@ -49,9 +56,44 @@ pub struct Options {
     pub accelerometer: Option<Accelerometer>,
     /// Adapt the particle budget to the measured step time (see [`Budget`]).
     pub adaptive_budget: bool,
+    /// Step every frame by a fixed 1/60 s, as captures do, but keep running: the web page's
+    /// test mode, whose state hash after N frames must equal the native one.
+    pub fixed_dt: bool,
+    /// Called after every frame with what the page or a test reports.
+    pub on_frame: Option<FrameHook>,
+    /// Which graphics backends to try: `None` for the platform's choice; on the web
+    /// `Some(Backends::BROWSER_WEBGPU)` or `Some(Backends::GL)` (WebGL2) forces one.
+    pub backends: Option<wgpu::Backends>,
 }
 
+/// What the demo reports after each frame (the web page shows and exports it).
+#[derive(Debug, Clone, Default)]
+#[allow(dead_code)] // The desktop and Android builds read none of it.
+pub struct Status {
+    /// Frames stepped so far.
+    pub frames: u32,
+    /// The liquid's state hash after them ([`sph2d::Particles::state_hash`]).
+    pub hash: u64,
+    /// Particles in the liquid.
+    pub particles: usize,
+    /// Frames per second (smoothed).
+    pub fps: f32,
+    /// Wall-clock time of the last step (bodies, liquid, coupling). Unit: ms.
+    pub step_ms: f64,
+    /// The adapter and its backend, once the graphics are up.
+    pub adapter: String,
+    /// The backend alone (`"BrowserWebGpu"`, `"Gl"`, `"Vulkan"`, …).
+    pub backend: String,
+}
+
+/// The graphics, once created (asynchronously on the web).
+#[cfg(target_arch = "wasm32")]
+type PendingGfx = std::rc::Rc<std::cell::RefCell<Option<Result<Gfx, String>>>>;
+
 struct Gfx {
+    /// The format the renderers draw in: the surface's, or its sRGB view.
+    view_format: wgpu::TextureFormat,
+    backend: wgpu::Backend,
     instance: wgpu::Instance,
     window: Arc<Window>,
     surface: wgpu::Surface<'static>,
@@ -99,6 +141,9 @@ pub struct App {
     frame_time: f32,
     /// Per-particle colours of presets that colour particles themselves.
     colors: Vec<[u8; 4]>,
+    /// The graphics being created on the web (adapters and devices come from promises).
+    #[cfg(target_arch = "wasm32")]
+    pending: Option<(Arc<Window>, PendingGfx)>,
     /// Set when the app stops with an error (or a blank capture).
     pub error: Option<String>,
 }
@@ -145,12 +190,16 @@ impl App {
             last_frame: None,
             frame_time: 1.0 / 60.0,
             colors: Vec::new(),
+            #[cfg(target_arch = "wasm32")]
+            pending: None,
             error: None,
         })
     }
 
     fn fail(&mut self, event_loop: &ActiveEventLoop, message: String) {
-        log(&message);
+        eprintln!("{message}");
+        // The web page shows errors on the page (its logger).
+        log::error!("{message}");
         self.error = Some(message);
         event_loop.exit();
     }
@@ -159,76 +208,100 @@ impl App {
         let attributes = Window::default_attributes()
             .with_title("sph2d — dam break")
             .with_inner_size(LogicalSize::new(960.0, 640.0));
+        // On the web the window is a canvas, added to the page's `#sph2d` element (or the
+        // body).
+        #[cfg(target_arch = "wasm32")]
+        let attributes = {
+            use winit::platform::web::WindowAttributesExtWebSys;
+            attributes.with_append(true)
+        };
         let window = Arc::new(
             event_loop
                 .create_window(attributes)
                 .map_err(|e| e.to_string())?,
         );
-        let instance = wgpu::Instance::new(
-            wgpu::InstanceDescriptor::new_with_display_handle(Box::new(
+        let config = render_config(&self.scene, false);
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let mut desc = wgpu::InstanceDescriptor::new_with_display_handle(Box::new(
                 event_loop.owned_display_handle(),
             ))
-            .with_env(),
-        );
-        let surface = instance
-            .create_surface(window.clone())
-            .map_err(|e| format!("cannot create a surface: {e}"))?;
-        let adapter = pollster::block_on(instance.request_adapter(&wgpu::RequestAdapterOptions {
-            compatible_surface: Some(&surface),
-            ..Default::default()
-        }))
-        .map_err(|e| format!("no GPU adapter for this window: {e}"))?;
-        let info = adapter.get_info();
-        FluidRenderer::check_support(&adapter).map_err(|e| e.to_string())?;
-        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
-            label: Some("sph2d demo"),
-            required_features: wgpu::Features::empty(),
-            // What Android's GLES 3 gives, so the desktop demo proves the same path.
-            required_limits:
-                wgpu::Limits::downlevel_webgl2_defaults().using_resolution(adapter.limits()),
-            ..Default::default()
-        }))
-        .map_err(|e| format!("no device: {e}"))?;
-        let size = window.inner_size();
-        let mut config = surface
-            .get_default_config(&adapter, size.width.max(1), size.height.max(1))
-            .ok_or("the surface is not supported by the adapter")?;
-        // Prefer an sRGB format so the linear colours are encoded correctly.
-        let caps = surface.get_capabilities(&adapter);
-        if let Some(&f) = caps.formats.iter().find(|f| f.is_srgb()) {
-            config.format = f;
+            .with_env();
+            if let Some(b) = self.options.backends {
+                desc.backends = b;
+            }
+            let instance = wgpu::Instance::new(desc);
+            let gfx = pollster::block_on(Gfx::create(instance, window, config))?;
+            self.install(gfx);
         }
-        config.usage |= wgpu::TextureUsages::RENDER_ATTACHMENT;
-        surface.configure(&device, &config);
-        let mut renderer = FluidRenderer::new(
-            &device,
-            &queue,
-            config.format,
-            render_config(&self.scene, false),
-        )
-        .map_err(|e| e.to_string())?;
-        renderer.resize(config.width, config.height);
-        let overlay = TextOverlay::new(&device, config.format);
-        let shapes = ShapeRenderer::new(&device, config.format);
+        #[cfg(target_arch = "wasm32")]
+        {
+            let slot = PendingGfx::default();
+            let (out, win) = (slot.clone(), window.clone());
+            let backends = self.options.backends;
+            wasm_bindgen_futures::spawn_local(async move {
+                let mut desc = wgpu::InstanceDescriptor::new_without_display_handle();
+                desc.backends =
+                    backends.unwrap_or(wgpu::Backends::BROWSER_WEBGPU | wgpu::Backends::GL);
+                // WebGPU where the browser has an adapter for it, WebGL2 otherwise.
+                let instance = wgpu::util::new_instance_with_webgpu_detection(desc).await;
+                let result = Gfx::create(instance, win, config).await;
+                *out.borrow_mut() = Some(result);
+            });
+            self.pending = Some((window, slot));
+        }
+        Ok(())
+    }
+
+    fn install(&mut self, mut gfx: Gfx) {
+        // On the web the canvas gets its size after the window is made, and that resize
+        // may come while the graphics are still being created: take the size now.
+        let size = gfx.window.inner_size();
+        if size.width > 0
+            && size.height > 0
+            && (size.width, size.height) != (gfx.config.width, gfx.config.height)
+        {
+            gfx.config.width = size.width;
+            gfx.config.height = size.height;
+            gfx.renderer.resize(size.width, size.height);
+            gfx.surface.configure(&gfx.device, &gfx.config);
+        }
         log(&format!(
-            "sph2d demo on {} ({:?}), {} particles",
-            info.name,
-            info.backend,
+            "sph2d demo on {}, {} particles",
+            gfx.adapter_name,
             self.scene.world.particles().len()
         ));
-        self.gfx = Some(Gfx {
-            instance,
-            window,
-            surface,
-            device,
-            queue,
-            config,
-            renderer,
-            shapes,
-            overlay,
-            adapter_name: format!("{} ({:?})", info.name, info.backend),
-        });
-        Ok(())
+        self.gfx = Some(gfx);
+    }
+
+    /// Steps `frames` frames of 1/60 s with no window and no input, as the web page's test
+    /// mode ([`Options::fixed_dt`]) does when nobody touches it: the state it must reach.
+    #[allow(dead_code)] // Only the web demo's native hash tool calls it.
+    pub fn run_headless(&mut self, frames: u32) -> Result<Status, sph2d::Error> {
+        for _ in 0..frames {
+            self.scene.update(CAPTURE_DT)?;
+            self.frames += 1;
+        }
+        Ok(self.status())
+    }
+
+    /// The demo's status after the last frame.
+    pub fn status(&self) -> Status {
+        Status {
+            frames: self.frames,
+            hash: self.scene.world.particles().state_hash(),
+            particles: self.scene.world.particles().len(),
+            fps: 1.0 / self.frame_time.max(1e-6),
+            step_ms: self.scene.last_step.as_secs_f64() * 1e3,
+            adapter: self
+                .gfx
+                .as_ref()
+                .map_or(String::new(), |g| g.adapter_name.clone()),
+            backend: self
+                .gfx
+                .as_ref()
+                .map_or(String::new(), |g| format!("{:?}", g.backend)),
+        }
     }
 
     fn camera(&self, size: (u32, u32)) -> Camera2d {
@@ -298,13 +371,15 @@ impl App {
             return;
         }
         let now = Instant::now();
-        let capture = self.options.frames.is_some();
+        let capture = self.options.frames.is_some() || self.options.fixed_dt;
         let dt = match (capture, self.last_frame) {
             (true, _) | (false, None) => CAPTURE_DT,
             (false, Some(t)) => self.lifecycle.frame_dt((now - t).as_secs_f32(), CAPTURE_DT),
         };
+        // The FPS shown is the wall clock's, also when the step's time is fixed.
+        let wall = self.last_frame.map_or(dt, |t| (now - t).as_secs_f32());
         self.last_frame = Some(now);
-        self.frame_time += 0.05 * (dt - self.frame_time);
+        self.frame_time += 0.05 * (wall - self.frame_time);
         if let Some(at) = self.cursor_world() {
             if self.pouring {
                 self.act(event_loop, Action::Pour(at));
@@ -352,6 +427,12 @@ impl App {
         let last = self.options.frames.is_some_and(|n| self.frames >= n);
         if let Err(e) = self.draw(last) {
             return self.fail(event_loop, e);
+        }
+        if self.options.on_frame.is_some() {
+            let status = self.status();
+            if let Some(report) = self.options.on_frame.as_mut() {
+                report(&status);
+            }
         }
         if last {
             event_loop.exit();
@@ -484,7 +565,10 @@ impl App {
         };
         let mut encoder = gfx.device.create_command_encoder(&Default::default());
         if let Some(frame) = &frame {
-            let view = frame.texture.create_view(&Default::default());
+            let view = frame.texture.create_view(&wgpu::TextureViewDescriptor {
+                format: Some(gfx.view_format),
+                ..Default::default()
+            });
             gfx.renderer.render(&mut encoder, &view);
             gfx.shapes.render(&mut encoder, &view);
             gfx.overlay.render(&mut encoder, &view);
@@ -494,7 +578,7 @@ impl App {
                 &gfx.device,
                 "screenshot",
                 size,
-                gfx.config.format,
+                gfx.view_format,
                 wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
             );
             let view = texture.create_view(&Default::default());
@@ -517,7 +601,7 @@ impl App {
             let mut rgba = render::read_texture_rgba8(&gfx.device, &gfx.queue, &texture)
                 .map_err(|e| e.to_string())?;
             if matches!(
-                gfx.config.format,
+                gfx.view_format,
                 wgpu::TextureFormat::Bgra8Unorm | wgpu::TextureFormat::Bgra8UnormSrgb
             ) {
                 for px in rgba.chunks_mut(4) {
@@ -542,6 +626,80 @@ impl App {
             }
         }
         Ok(())
+    }
+}
+
+impl Gfx {
+    /// Adapter, device, surface configuration and renderers for `window`.
+    async fn create(
+        instance: wgpu::Instance,
+        window: Arc<Window>,
+        render: RenderConfig,
+    ) -> Result<Self, String> {
+        let surface = instance
+            .create_surface(window.clone())
+            .map_err(|e| format!("cannot create a surface: {e}"))?;
+        let adapter = instance
+            .request_adapter(&wgpu::RequestAdapterOptions {
+                compatible_surface: Some(&surface),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| format!("no GPU adapter for this window: {e}"))?;
+        let info = adapter.get_info();
+        FluidRenderer::check_support(&adapter).map_err(|e| e.to_string())?;
+        let (device, queue) = adapter
+            .request_device(&wgpu::DeviceDescriptor {
+                label: Some("sph2d demo"),
+                required_features: wgpu::Features::empty(),
+                // What Android's GLES 3 and the web's WebGL2 give, so every platform runs
+                // the same path.
+                required_limits: wgpu::Limits::downlevel_webgl2_defaults()
+                    .using_resolution(adapter.limits()),
+                ..Default::default()
+            })
+            .await
+            .map_err(|e| format!("no device: {e}"))?;
+        let size = window.inner_size();
+        let mut config = surface
+            .get_default_config(&adapter, size.width.max(1), size.height.max(1))
+            .ok_or("the surface is not supported by the adapter")?;
+        // Prefer an sRGB format so the linear colours are encoded correctly.
+        let caps = surface.get_capabilities(&adapter);
+        if let Some(&f) = caps.formats.iter().find(|f| f.is_srgb()) {
+            config.format = f;
+        }
+        // A WebGPU canvas offers only linear formats (`bgra8unorm`): draw through an sRGB
+        // view of it, so the page shows the colours the desktop and WebGL2 show.
+        let view_format = config.format.add_srgb_suffix();
+        if view_format != config.format {
+            config.view_formats.push(view_format);
+        }
+        config.usage |= wgpu::TextureUsages::RENDER_ATTACHMENT;
+        surface.configure(&device, &config);
+        let mut renderer =
+            FluidRenderer::new(&device, &queue, view_format, render).map_err(|e| e.to_string())?;
+        renderer.resize(config.width, config.height);
+        let overlay = TextOverlay::new(&device, view_format);
+        let shapes = ShapeRenderer::new(&device, view_format);
+        Ok(Self {
+            view_format,
+            backend: info.backend,
+            instance,
+            window,
+            surface,
+            device,
+            queue,
+            config,
+            renderer,
+            shapes,
+            overlay,
+            adapter_name: if info.name.is_empty() {
+                format!("{:?}", info.backend)
+            } else {
+                format!("{} ({:?})", info.name, info.backend)
+            },
+        })
     }
 }
 
@@ -687,7 +845,20 @@ impl ApplicationHandler for App {
         }
     }
 
-    fn about_to_wait(&mut self, _event_loop: &ActiveEventLoop) {
+    fn about_to_wait(&mut self, event_loop: &ActiveEventLoop) {
+        #[cfg(target_arch = "wasm32")]
+        if let Some((window, slot)) = self.pending.take() {
+            let ready = slot.borrow_mut().take();
+            match ready {
+                Some(Ok(gfx)) => self.install(gfx),
+                Some(Err(e)) => return self.fail(event_loop, e),
+                None => {
+                    window.request_redraw();
+                    self.pending = Some((window, slot));
+                }
+            }
+        }
+        let _ = event_loop;
         if let Some(gfx) = &self.gfx {
             gfx.window.request_redraw();
         }

@@ -3,7 +3,12 @@
 //! rotating paddle. Shared by the desktop demo and the Android app (which drives
 //! [`Action::SetGravityDirection`] from the accelerometer).
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
+// `std::time::Instant::now` traps on the web; `web_time` reads `performance.now()` there.
+#[cfg(not(target_arch = "wasm32"))]
+use std::time::Instant;
+#[cfg(target_arch = "wasm32")]
+use web_time::Instant;
 
 use rapier2d::prelude::{
     ColliderBuilder, Group, InteractionGroups, InteractionTestMode, PhysicsWorld, RigidBodyBuilder,
