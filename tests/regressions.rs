@@ -1,4 +1,19 @@
-//! One test per fixed bug, named after it.
+//! One test per fixed bug, named after it; and the index of where each class of the
+//! break-it campaign (issue 22) is pinned.
+//!
+//! | class | what broke | pinned by |
+//! |---|---|---|
+//! | 1 | accepted input turned into NaN after an `Ok` step | here: `hand_made_half_planes_are_refused_by_the_world`, `walls_beyond_the_state_limit_are_refused`, `a_container_far_from_the_liquid_never_gives_nan`, `temperatures_beyond_the_limit_are_refused`, `discs_beyond_the_state_limit_are_refused` |
+//! | 2 | public helpers panicked | here: `grid_and_neighbour_helpers_never_panic`, `parameter_helpers_are_total`, `particle_colors_with_an_empty_liquid_list` |
+//! | 3 | fast and turning bodies passed through the liquid | `tests/tunnelling.rs`: `fast_paddle_leaves_no_particle_behind`, `fast_ball_leaves_no_particle_inside`, `blade_turned_up_to_170_degrees_in_a_frame_leaves_no_particle_behind`, `blade_spun_several_turns_in_a_frame_leaves_no_particle_behind`, `paddle_on_an_arm_swung_up_to_170_degrees_leaves_no_particle_behind`, and the property test `no_particle_ends_inside_a_solid_or_beyond_a_thin_wall` |
+//! | 4 | first-frame emitters tunnelled | `tests/tunnelling.rs`: `first_frame_emission_into_an_empty_world_does_not_cross_a_thin_floor`, `fast_jet_does_not_cross_a_thin_wall_beyond_the_liquid_box` |
+//! | 5 | the broad-phase path was not the full scan | `tests/tunnelling.rs`: `broad_phase_matches_the_scan_for_a_body_crossing_the_liquid_in_one_frame`, `broad_phase_matches_the_scan_for_a_body_leaving_the_pool_fast`, `broad_phase_matches_the_scan_on_a_busy_scene` |
+//! | 6 | stickiness pushed particles out of the container | `tests/tunnelling.rs`: `strong_stickiness_keeps_particles_inside_obtuse_corners_and_polygons` (and the guard `strong_body_stickiness_keeps_particles_inside_a_polyline_polygon`) |
+//! | 7 | a zero-width `spawn_block` did not return | here: `zero_width_blocks_return_at_once` |
+//! | 8 | an emitter at its maximum rate was quadratic in its burst | here: `an_emitter_at_the_maximum_rate_spawns_its_whole_burst`; the unit test `burst_cells_match_the_pairwise_check` (`src/effects/emitters.rs`); the `emitter-burst` bench |
+//!
+//! Fixed bugs found elsewhere (fuzzing, reviews) follow the same rule: a test here, named
+//! after what it pins.
 
 mod common;
 
