@@ -18,7 +18,7 @@ use sph2d::glam::Vec2;
 use sph2d::render::{
     self, create_target, read_texture_rgba8, Camera2d, ColorMode, FluidRenderer, RenderConfig,
 };
-use sph2d::{Container, Error, FluidParams, FluidWorld, Particles};
+use sph2d::{Error, FluidParams, Particles};
 
 const FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 

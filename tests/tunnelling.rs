@@ -188,7 +188,8 @@ fn fast_ball_leaves_no_particle_inside() {
             ColliderBuilder::ball(0.3),
         );
         scene.step();
-        // Stop in the middle of the block (50 m/s) or beyond it.
+        // Move `speed·DT`, at most 1 m: into the middle of the block (50 m/s: 0.83 m), or
+        // 1 m, its centre at `x = 1` inside the block (200 and 1000 m/s, capped).
         let end = start + Vec2::new((speed * DT).min(1.0), 0.0);
         scene.physics.bodies[b].set_next_kinematic_translation(end);
         scene.step();
@@ -200,9 +201,16 @@ fn fast_ball_leaves_no_particle_inside() {
 /// A one-sided blade of length `0.5` m from a pivot at the origin (its body's centre of
 /// mass is the pivot), at rest for a frame, then turned by `turn` radians in one frame
 /// through a cluster of liquid at polar angles 3°–70°, radii 0.1–0.45 m. Returns how many
-/// particles within its reach there are, and how many of those are behind the blade at the
-/// end (passed through: ahead of it means at a polar angle in `(0, π)` from the blade).
-fn blade_left_behind(blade: ColliderBuilder, turn: f32, velocity_based: bool) -> (usize, usize) {
+/// particles within its reach there are, how many of those are behind the blade at the end
+/// (passed through: ahead of it means at a polar angle in `(0, π)` from the blade for a
+/// turn counterclockwise, in `(π, 2π)` for one clockwise), and how many particles are left
+/// in the cluster's sector (polar angles 3°–70°, radii 0.1–0.42 m), which every turn of
+/// the blade sweeps over.
+fn blade_left_behind(
+    blade: ColliderBuilder,
+    turn: f32,
+    velocity_based: bool,
+) -> (usize, usize, usize) {
     let mut scene = Scene::new(weightless_block(
         Vec2::new(0.1, 0.02),
         Vec2::new(0.42, 0.35),
@@ -211,6 +219,13 @@ fn blade_left_behind(blade: ColliderBuilder, turn: f32, velocity_based: bool) ->
     // at 45° a frame unless allowed: many substeps and fast rotation allowed for the spins.
     let n = 32;
     scene.physics.integration_parameters.num_solver_iterations = n;
+    scene
+        .coupling
+        .set_params(CouplingParams {
+            rapier_substeps: n as u32,
+            ..Default::default()
+        })
+        .unwrap();
     let body = if velocity_based {
         RigidBodyBuilder::kinematic_velocity_based().allow_fast_rotation(true)
     } else {
@@ -248,11 +263,21 @@ fn blade_left_behind(blade: ColliderBuilder, turn: f32, velocity_based: bool) ->
     for p in reach {
         n += 1;
         let psi = (p.y.atan2(p.x) - angle).rem_euclid(TAU);
-        if psi > PI {
+        if (psi > PI) == (turn > 0.0) {
             behind += 1;
         }
     }
-    (n, behind)
+    let left = scene
+        .fluid
+        .particles()
+        .positions()
+        .iter()
+        .filter(|p| {
+            let a = p.y.atan2(p.x).to_degrees();
+            p.length() > 0.1 && p.length() < 0.42 && a > 3.0 && a < 70.0
+        })
+        .count();
+    (n, behind, left)
 }
 
 fn blades() -> Vec<(&'static str, ColliderBuilder)> {
@@ -280,7 +305,7 @@ fn blade_turned_up_to_170_degrees_in_a_frame_leaves_no_particle_behind() {
     let mut failures = Vec::new();
     for (name, blade) in blades() {
         for degrees in [90.0f32, 150.0, 170.0] {
-            let (n, behind) = blade_left_behind(blade.clone(), degrees.to_radians(), false);
+            let (n, behind, _) = blade_left_behind(blade.clone(), degrees.to_radians(), false);
             eprintln!("{name} turned {degrees}°: {behind} of {n} behind");
             assert!(n > 20, "{name}: only {n} particles in reach");
             if behind > 0 {
@@ -291,23 +316,117 @@ fn blade_turned_up_to_170_degrees_in_a_frame_leaves_no_particle_behind() {
     assert!(failures.is_empty(), "left behind: {failures:?}");
 }
 
-/// Issue 22, class 3: a blade spun by its angular velocity through several turns in one
-/// frame (1.3, 2.4 and 3.2 turns; rapier with 32 substeps and fast rotation allowed) leaves
-/// no particle behind it: the sweep follows the rotation, not the shortest arc between the
-/// frame's two poses.
+/// Issue 22, class 3: a blade spun clockwise by its angular velocity through several turns
+/// in one frame (1.3, 2.4 and 3.2 turns; rapier with 32 substeps, the coupling told so by
+/// `rapier_substeps`, fast rotation allowed) leaves no particle behind it, and none in the
+/// cluster's sector, which it sweeps over in every turn. The shortest arc between the
+/// frame's two poses (108°, 144° and 72° clockwise from 0) never
+/// reaches the cluster at 3°–70°: a coupling sweeping only that arc leaves the whole
+/// cluster in place, and one that sweeps too few turns leaves it where a turn passed
+/// through it (the last turn pushes everything it meets out of the sector).
 #[test]
 fn blade_spun_several_turns_in_a_frame_leaves_no_particle_behind() {
     let mut failures = Vec::new();
     for (name, blade) in blades() {
         for turns in [1.3f32, 2.4, 3.2] {
-            let (n, behind) = blade_left_behind(blade.clone(), turns * TAU, true);
-            eprintln!("{name} spun {turns} turns: {behind} of {n} behind");
-            if behind > 0 {
-                failures.push(format!("{name} {turns} turns: {behind} of {n}"));
+            let (n, behind, left) = blade_left_behind(blade.clone(), -turns * TAU, true);
+            eprintln!(
+                "{name} spun {turns} turns: {behind} of {n} behind, {left} left in the sector"
+            );
+            assert!(n > 20, "{name}: only {n} particles in reach");
+            if behind > 0 || left > 0 {
+                failures.push(format!(
+                    "{name} {turns} turns: {behind} of {n}, {left} left"
+                ));
             }
         }
     }
     assert!(failures.is_empty(), "left behind: {failures:?}");
+}
+
+/// A segment blade of 0.5 m from its pivot (the centre of mass, a kinematic body with fast
+/// rotation allowed), at rest for a frame in rapier with its default 4 substeps, then spun
+/// at `ω·dt = w` for a frame, the coupling told `rapier_substeps = substeps`. The liquid is
+/// a weightless cluster (radii 0.05–0.48 m) in the sector rapier's blade does not pass over:
+/// from 4° past `4·atan(w/4)` to 355°. Returns rapier's real turn over the frame, the
+/// cluster's particles, and how many particle–blade contacts the coupling found in the
+/// frame (none unless it swept the blade over the cluster), with the fastest particle's
+/// speed after the frame.
+fn spin_past_a_cluster(w: f32, substeps: u32) -> (f32, usize, usize, f32) {
+    let real_expected = 4.0 * (w / 4.0).atan();
+    let mut scene = Scene::new(weightless_block(Vec2::splat(-0.45), Vec2::splat(0.45)));
+    scene
+        .coupling
+        .set_params(CouplingParams {
+            rapier_substeps: substeps,
+            ..Default::default()
+        })
+        .unwrap();
+    let b = scene.body(
+        RigidBodyBuilder::kinematic_velocity_based()
+            .allow_fast_rotation(true)
+            .additional_mass_properties(MassProperties::new(Vec2::ZERO, 1.0, 1.0)),
+        ColliderBuilder::segment(Vec2::ZERO, Vec2::new(0.5, 0.0)).density(0.0),
+    );
+    let (from, to) = (real_expected + 4f32.to_radians(), 355f32.to_radians());
+    scene.fluid.particles_mut().remove_where(|_, p, _| {
+        let a = p.y.atan2(p.x).rem_euclid(TAU);
+        !(p.length() > 0.05 && p.length() < 0.48 && a > from && a < to)
+    });
+    scene.step();
+    scene.physics.bodies[b].set_angvel(w / DT, true);
+    scene.step();
+    // rapier's real turn: each of its substeps turns less than π/2, so the frame less than
+    // 2π, and the end pose tells it.
+    let real = scene.physics.bodies[b].rotation().angle().rem_euclid(TAU);
+    let fastest = scene
+        .fluid
+        .particles()
+        .velocities()
+        .iter()
+        .map(|v| v.length())
+        .fold(0.0f32, f32::max);
+    let contacts = scene.coupling.report().contacts;
+    (real, scene.fluid.particles().len(), contacts, fastest)
+}
+
+/// Finding 1 of the review of rotation-following sweeps: rapier (default 4 substeps, fast
+/// rotation allowed) turns a body spinning at `ω·dt = 12`, `20` and `40` by only
+/// `4·atan(ω·dt/4)` = 5.00, 5.49 and 5.88 rad in a frame, less than a whole turn; the
+/// coupling (default `rapier_substeps = 4`) must sweep that turn, not the `ω·dt` one
+/// (11.28, 18.06 and 37.30 rad, whole turns that did not happen). The blade never meets a
+/// cluster of liquid in the sector it did not pass over: no contact. The control: told
+/// `rapier_substeps = 1024`, the coupling assumes about `ω·dt` (the old behaviour), sweeps
+/// the blade over the cluster, finds contacts and flings particles.
+#[test]
+fn fast_spin_with_default_rapier_substeps_sweeps_only_the_real_turn() {
+    let mut failures = Vec::new();
+    for w in [12.0f32, 20.0, 40.0] {
+        let real_expected = 4.0 * (w / 4.0).atan();
+        let (real, n, contacts, fastest) = spin_past_a_cluster(w, 4);
+        let (_, _, control, flung) = spin_past_a_cluster(w, 1024);
+        eprintln!(
+            "ω·dt = {w}: rapier turned {real:.3} rad (4·atan(ω·dt/4) = {real_expected:.3}); \
+             {n} particles, {contacts} contacts, fastest {fastest} m/s \
+             (assuming ω·dt: {control} contacts, fastest {flung} m/s)"
+        );
+        assert!(
+            (real - real_expected).abs() < 1e-3,
+            "ω·dt = {w}: rapier turned {real}, expected {real_expected}"
+        );
+        assert!(n > 5, "ω·dt = {w}: only {n} particles in the sector");
+        assert!(
+            control > 0,
+            "ω·dt = {w}: the control did not sweep the cluster"
+        );
+        if contacts > 0 {
+            failures.push(format!("ω·dt = {w}: {contacts} contacts"));
+        }
+    }
+    assert!(
+        failures.is_empty(),
+        "swept where the blade did not go: {failures:?}"
+    );
 }
 
 /// Issue 22, class 3: a thick paddle on an arm, off its body's centre of mass (a paddle
@@ -537,16 +656,42 @@ fn pool_scene() -> Scene {
     scene
 }
 
-/// Whether the two runs differ, and whether the body disturbed the liquid at all (so the
-/// comparison means something): some particle moved more than `h` from the run without it.
-fn report(name: &str, runs: &[Vec<Vec2>; 2]) -> bool {
+/// The pool of [`pool_scene`] after `frames` frames with no body, by the full scan.
+fn still_pool(frames: usize) -> Vec<Vec2> {
+    let mut scene = pool_scene();
+    for _ in 0..frames {
+        scene.step();
+    }
+    scene.fluid.particles().positions().to_vec()
+}
+
+/// Whether the two runs are bitwise the same; and asserts that the body disturbed the
+/// liquid (so the comparison means something): some particle of the full scan's run ends
+/// more than `disturbed` from every particle of `baseline`, a run without the body's
+/// motion (nearest particle, not same index: the liquid reorders its particles by cell).
+fn report(name: &str, runs: &[Vec<Vec2>; 2], baseline: &[Vec2], disturbed: f32) -> bool {
     let same = runs[0] == runs[1];
-    let moved = runs[0]
+    let differ = runs[0]
         .iter()
         .zip(&runs[1])
         .map(|(a, b)| (*a - *b).length())
         .fold(0.0f32, f32::max);
-    eprintln!("{name}: same {same}, largest difference {moved}");
+    let moved = runs[0]
+        .iter()
+        .map(|a| {
+            baseline
+                .iter()
+                .map(|b| (*a - *b).length())
+                .fold(f32::INFINITY, f32::min)
+        })
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "{name}: same {same}, largest difference {differ}, body moved the liquid by up to {moved}"
+    );
+    assert!(
+        moved > disturbed,
+        "{name}: the body moved no particle more than {disturbed} ({moved})"
+    );
     same
 }
 
@@ -578,22 +723,8 @@ fn broad_phase_matches_the_scan_for_a_body_crossing_the_liquid_in_one_frame() {
                 scene.physics.bodies[b].set_next_kinematic_translation(Vec2::new(x, 0.2));
             };
             let runs = both_paths(build, drive, 6);
-            let still = {
-                let mut scene = pool_scene();
-                for _ in 0..6 {
-                    scene.step();
-                }
-                scene.fluid.particles().positions().to_vec()
-            };
-            let disturbed = runs[0]
-                .iter()
-                .zip(&still)
-                .any(|(a, b)| (*a - *b).length() > h());
-            assert!(
-                disturbed,
-                "{name} at {speed}: the scan did not see the body"
-            );
-            if !report(&format!("{name} at {speed} m/s"), &runs) {
+            let still = still_pool(6);
+            if !report(&format!("{name} at {speed} m/s"), &runs, &still, h()) {
                 failures.push(format!("{name} at {speed} m/s"));
             }
         }
@@ -602,8 +733,9 @@ fn broad_phase_matches_the_scan_for_a_body_crossing_the_liquid_in_one_frame() {
 }
 
 /// Issue 22, class 5: a body inside the pool that leaves it at 100 and 400 m/s (a kinematic
-/// box, a dynamic ball thrown upward); `step_with_broad_phase` gives bitwise the state of
-/// the full scan.
+/// box, a dynamic box thrown upward); `step_with_broad_phase` gives bitwise the state of
+/// the full scan, and the throw moved the liquid (some particle ends more than `h` from
+/// where it is when the body stays).
 #[test]
 fn broad_phase_matches_the_scan_for_a_body_leaving_the_pool_fast() {
     let mut failures = Vec::new();
@@ -628,11 +760,12 @@ fn broad_phase_matches_the_scan_for_a_body_leaving_the_pool_fast() {
                 }
             };
             let runs = both_paths(build, drive, 8);
+            let stays = both_paths(build, |_, _, _| {}, 8);
             let name = format!(
                 "{} at {speed} m/s",
                 if dynamic { "dynamic" } else { "kinematic" }
             );
-            if !report(&name, &runs) {
+            if !report(&name, &runs, &stays[0], h()) {
                 failures.push(name);
             }
         }
@@ -642,7 +775,8 @@ fn broad_phase_matches_the_scan_for_a_body_leaving_the_pool_fast() {
 
 /// Issue 22, class 5: the README's claim, on a busy scene: boxes and balls dropped into a
 /// pool, a spinning paddle and a fast kinematic ball, 40 frames; both paths give bitwise the
-/// same liquid.
+/// same liquid, and the bodies moved it (some particle ends more than `h` from where it is
+/// in the pool without them).
 #[test]
 fn broad_phase_matches_the_scan_on_a_busy_scene() {
     let build = || {
@@ -670,7 +804,10 @@ fn broad_phase_matches_the_scan_on_a_busy_scene() {
         (scene, b)
     };
     let runs = both_paths(build, |_, _, _| {}, 40);
-    assert!(report("busy scene", &runs), "paths differ");
+    assert!(
+        report("busy scene", &runs, &still_pool(40), h()),
+        "paths differ"
+    );
 }
 
 /// Half-planes of a regular polygon of `n` sides around `centre` with inradius `r`.
@@ -753,7 +890,9 @@ fn strong_stickiness_keeps_particles_inside_obtuse_corners_and_polygons() {
 
 /// Issue 22, class 6, for rapier bodies: strong coupling stickiness in a hexagonal
 /// container made of a closed polyline (obtuse corners of two segments): no particle leaks
-/// out through a corner.
+/// out through a corner. A guard: the rotation-following sweeps, the emitters' and bodies'
+/// reach and the broad phase's second query do not touch this fixed polyline's path, and
+/// it passed before them too; it pins that they did not break it.
 #[test]
 fn strong_body_stickiness_keeps_particles_inside_a_polyline_polygon() {
     let hh = h();

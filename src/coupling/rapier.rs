@@ -36,7 +36,16 @@ const SWEEP_TURN: f32 = PI / 8.0;
 
 /// Most sweeps per substep and piece: beyond `MAX_SWEEPS·SWEEP_TURN` (16 turns) per
 /// substep, the sweeps grow longer than [`SWEEP_TURN`] instead of more numerous.
+///
+/// A frame's turn is within `π` of rapier's `n·atan(ω·dt/n)` (see [`unwrap_turn`]), below
+/// `n·π/2 + π` for `n` substeps of rapier ([`CouplingParams::rapier_substeps`] plus the
+/// body's `additional_solver_iterations`), so a frame needs at most `4·n + 8` sweeps
+/// (24 with rapier's defaults, `n = 4`), and a substep that is a fraction `s` of the frame
+/// at most `⌈(4·n + 8)·s⌉`; this cap only binds beyond `n = 62`.
 const MAX_SWEEPS: u32 = 256;
+
+/// Largest [`CouplingParams::rapier_substeps`].
+const MAX_RAPIER_SUBSTEPS: u32 = 1024;
 
 /// Settings of a [`RapierCoupling`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -72,6 +81,17 @@ pub struct CouplingParams {
     /// of a surface are pulled toward it, and the body feels the opposite impulse. `None`
     /// (the default): no pass.
     pub stickiness: Option<Stickiness>,
+    /// How many substeps rapier integrates a body's rotation in: set it to your
+    /// `IntegrationParameters::num_solver_iterations`. rapier turns a body by
+    /// `atan(ω·dt/n)` in each of its `n` substeps (linearised), so by `n·atan(ω·dt/n)` in a
+    /// frame, less than `ω·dt`; the coupling estimates a body's turn over the frame so, and
+    /// takes, of the rotations that lead from the body's last pose to its pose now (the
+    /// shortest plus whole turns), the one nearest that estimate. A body's own
+    /// `additional_solver_iterations` are added to it. A wrong value misjudges the whole
+    /// turns of a body spinning faster than about `n·π/2` per frame (a fast-rotation body);
+    /// slower bodies, and kinematic bodies given their next pose, are unaffected. Range
+    /// `1..=1024`. Default: `4` (rapier's default).
+    pub rapier_substeps: u32,
 }
 
 impl Default for CouplingParams {
@@ -84,6 +104,7 @@ impl Default for CouplingParams {
             two_way: true,
             boundary_density: true,
             stickiness: None,
+            rapier_substeps: 4,
         }
     }
 }
@@ -121,6 +142,13 @@ impl CouplingParams {
         if let Some(s) = &self.stickiness {
             s.validate()?;
         }
+        if !(1..=MAX_RAPIER_SUBSTEPS).contains(&self.rapier_substeps) {
+            return Err(Error::InvalidParameter {
+                name: "rapier_substeps",
+                value: self.rapier_substeps as f64,
+                expected: "rapier's num_solver_iterations, in 1..=1024 (default 4)",
+            });
+        }
         Ok(())
     }
 }
@@ -146,7 +174,9 @@ pub struct SkippedCollider {
 /// What the last [`RapierCoupling::step`] did.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct CouplingReport {
-    /// Colliders near the liquid (their swept bounding box meets the liquid's).
+    /// Colliders near the liquid: those whose box swept over the frame meets the box the
+    /// liquid can reach this frame (its particles', its emitters' jets this frame, and where
+    /// the bodies moving through it can push it), and that have a piece there.
     pub colliders: usize,
     /// Collision pieces built from them (a polyline or heightfield gives one per segment
     /// near the liquid, a compound one per part).
@@ -155,7 +185,8 @@ pub struct CouplingReport {
     pub candidates: usize,
     /// Particle–piece pairs that moved a particle, summed over substeps.
     pub contacts: usize,
-    /// Colliders left out (NaN pose, degenerate shape); they are skipped, never a panic.
+    /// Colliders left out (NaN pose or velocity, degenerate shape), in the order of the
+    /// collider set (by handle); they are skipped, never a panic.
     pub skipped: Vec<SkippedCollider>,
     /// Total impulse given to dynamic bodies this step. Unit: kg·m/s.
     pub impulse: Vec2,
@@ -216,7 +247,7 @@ struct Motion {
     /// The turning point in the collider's frame (the origin without a moving body).
     pivot: Vec2,
     /// The rotation over the frame in radians: the shortest one from `start` to `end`, plus
-    /// the whole turns the body's angular velocity says it made.
+    /// the whole turns nearest rapier's turn `n·atan(ω·dt/n)` (see [`unwrap_turn`]).
     turn: f32,
     /// Whether this is the plain interpolation (pivot at the origin, shortest rotation):
     /// then [`Pose::lerp`], as before the rotation-following sweep.
@@ -227,7 +258,13 @@ impl Motion {
     /// The motion of `collider` over a frame of `dt` seconds that ends at its pose now and
     /// starts at `last` (its pose at the last step), or where its body's velocity says it
     /// was (a collider not near the liquid at the last step).
-    fn of(collider: &Collider, bodies: &RigidBodySet, last: Option<Pose>, dt: f32) -> Self {
+    fn of(
+        collider: &Collider,
+        bodies: &RigidBodySet,
+        last: Option<Pose>,
+        dt: f32,
+        substeps: u32,
+    ) -> Self {
         let end = *collider.position();
         let moving = collider
             .parent()
@@ -240,10 +277,12 @@ impl Motion {
         };
         let com = rb.center_of_mass();
         let pivot = end.inverse_transform_point(com);
-        let w = rb.angvel() * dt;
+        let n = substeps
+            .saturating_add(rb.additional_solver_iterations().min(u32::MAX as usize) as u32);
+        let w = rapier_turn(rb.angvel() * dt, n);
         let start = last.unwrap_or_else(|| {
             // Back along rapier's integration: the centre of mass by `v·dt`, the rotation
-            // by `ω·dt` about it.
+            // by rapier's turn over the frame, `n·atan(ω·dt/n)`, about it.
             let rotation = end.rotation * Rotation::new(-w);
             let c0 = com - rb.linvel() * dt;
             Pose::from_parts(c0 - rotation.transform_vector(pivot), rotation)
@@ -264,8 +303,11 @@ impl Motion {
         }
     }
 
-    /// The pose at fraction `t` of the frame.
+    /// The pose at fraction `t` of the frame (`end` exactly at `t = 1`).
     fn at(&self, t: f32) -> Pose {
+        if t == 1.0 {
+            return self.end;
+        }
         if self.plain {
             return self.start.lerp(&self.end, t);
         }
@@ -304,25 +346,30 @@ impl Motion {
     }
 }
 
+/// rapier's turn of a body over a frame of `n` substeps for `w = ω·dt`: each substep
+/// turns it by `atan(ω·dt/n)` (its rotation is integrated linearised, then normalised), so
+/// the frame by `n·atan(w/n)`, less than `n·π/2` whatever `ω`. `0` for `w = 0`, NaN for a
+/// NaN `w`.
+fn rapier_turn(w: f32, n: u32) -> f32 {
+    let n = n.max(1) as f32;
+    n * (w / n).atan()
+}
+
 /// The rotation of a body over a frame, from the shortest rotation `short` between its two
-/// poses (in `(−π, π]`) and `w = ω·dt`: `short` plus the most whole turns in the direction
-/// of `ω` that keep it within `|w|`. rapier integrates the rotation linearized, so a body
-/// turns by at most `|ω|·dt` in a frame (`n·atan(ω·dt/n)` over `n` substeps); a kinematic
-/// body given its next pose has `ω·dt = short` and keeps `short`.
-fn unwrap_turn(short: f32, w: f32) -> f32 {
-    // Round-off slack on `w`, so that `w ≈ short` counts no turn.
-    let reach = w * (1.0 + 1e-3) + 1e-6 * w.signum();
-    let turns = if w > 0.0 {
-        ((reach - short) / TAU).floor().max(0.0)
-    } else if w < 0.0 {
-        ((reach - short) / TAU).ceil().min(0.0)
-    } else {
-        0.0
-    };
-    if turns.is_finite() && turns != 0.0 {
-        short + TAU * turns
-    } else {
+/// poses (in `[−π, π]`) and rapier's estimated turn `estimate` ([`rapier_turn`]): of the
+/// rotations `short + 2πk` that lead from one pose to the other, the one nearest
+/// `estimate` (a tie, `estimate − short` an odd multiple of `π`, rounds away from `short`). A kinematic body given its next pose has
+/// `|estimate| ≤ |short| ≤ π` and keeps `short`. NaN for a non-finite `estimate` (the
+/// collider is then skipped as [`SkipReason::NonFinitePose`]).
+fn unwrap_turn(short: f32, estimate: f32) -> f32 {
+    if !estimate.is_finite() {
+        return f32::NAN;
+    }
+    let k = ((estimate - short) / TAU).round();
+    if k == 0.0 {
         short
+    } else {
+        short + TAU * k
     }
 }
 
@@ -388,9 +435,13 @@ struct State {
     /// Per piece, its world pose at the start and at the end of the current substep.
     poses: Vec<(Pose, Pose)>,
     /// Per piece, the sweeps its rotation needs in the current substep (1 unless it turns
-    /// by more than [`SWEEP_TURN`]), and the current substep as fractions of the frame.
-    sweeps: Vec<u32>,
-    span: (f32, f32),
+    /// by more than [`SWEEP_TURN`]), and where its poses between sweeps start in
+    /// `sweep_poses`.
+    sweeps: Vec<(u32, u32)>,
+    /// The world poses of the pieces turning in several sweeps, at the inner sweep
+    /// boundaries of the current substep (`sweeps − 1` per piece), computed once per
+    /// substep rather than per particle and pass.
+    sweep_poses: Vec<Pose>,
     pairs: Vec<(u32, u32)>,
     table: BoundaryTable,
     /// Longest particle motion of this substep before the relaxation, when known.
@@ -398,6 +449,8 @@ struct State {
     /// Scratch of the stickiness pass.
     pulls: Vec<(usize, Vec2)>,
     params: CouplingParams,
+    /// The liquid's interaction radius this step.
+    h: f32,
     mass: f32,
     candidates: usize,
     contacts: usize,
@@ -443,10 +496,13 @@ struct State {
 /// # Method
 /// A collider moves from its pose at the previous call to its pose now, as rapier moves a
 /// body: its body's centre of mass on a straight line while it turns about it, by the
-/// rotation between the two poses plus the whole turns the body's angular velocity says it
-/// made. A collider that was not near the liquid at the previous call (new, or arriving)
-/// starts where its body's velocity says it was (a collider without a moving body: where it
-/// is). Each substep sees it interpolated along that motion; a substep that turns it by
+/// rotation between the two poses plus the whole turns nearest rapier's own turn over the
+/// frame, `n·atan(ω·dt/n)` for `n` =
+/// [`rapier_substeps`](CouplingParams::rapier_substeps). A collider that was not near the liquid at the previous call (new, or arriving)
+/// starts where its body's velocity says it was, turned back by that same estimate (a
+/// collider without a moving body: where it is; a teleported one that was near the
+/// liquid: swept from its old pose unless [`reset_poses`](RapierCoupling::reset_poses)
+/// is called). Each substep sees it interpolated along that motion; a substep that turns it by
 /// more than 22.5° is cut into sweeps of at most that angle, and its bounding box covers the
 /// whole arc, so a blade turned 170° in a frame pushes what it passes over instead of
 /// jumping over it. Every particle near a piece of it is tested with its
@@ -467,7 +523,13 @@ struct State {
 /// [`step_with_broad_phase`](Self::step_with_broad_phase), which asks rapier's BVH). For
 /// the rest, only particles in the spatial-hash cells under each piece's box are tested:
 /// no loop over all particles × all colliders. Only a collider turning more than 22.5° in
-/// a substep (or a frame, for its box) costs more: one ray cast per sweep.
+/// a substep (or a frame, for its box) costs more: its poses at the sweeps' ends are
+/// computed once per piece and substep, and each particle–piece pair costs one ray cast
+/// per sweep and pass (at most `PASSES + 1 = 5` passes). A frame has at most `4·n + 8`
+/// sweeps for a body that rapier integrates in `n` substeps
+/// ([`rapier_substeps`](CouplingParams::rapier_substeps); 24 with rapier's defaults, i.e.
+/// at most 6 a substep over 4 liquid substeps), and never more than 256 in a substep, so a
+/// substep costs at most `pairs × 5 × sweeps` ray casts.
 ///
 /// # Limits
 /// Curves (segments, polylines, heightfields) have no inside: a particle spawned on the
@@ -551,8 +613,8 @@ impl RapierCoupling {
         let fluid_box = liquid_box(fluid, frame_dt);
         self.begin(fluid);
         self.gather(bodies, colliders.iter(), fluid_box.is_some(), frame_dt);
-        if let Some(b) = fluid_box {
-            let reach = self.reach(&b);
+        if let Some((b, spread)) = fluid_box {
+            let reach = self.reach(&b, spread);
             self.select(colliders, bodies, &reach);
         }
         self.run(fluid, frame_dt, bodies, colliders)
@@ -560,12 +622,20 @@ impl RapierCoupling {
 
     /// [`step`](Self::step), asking rapier's broad phase (its BVH, as updated by the last
     /// `PhysicsPipeline::step`) for the colliders near the liquid instead of visiting all.
-    /// Worth it with many colliders far from the liquid. The result is bitwise that of
-    /// [`step`](Self::step): the BVH is asked for the liquid's box grown by `h`, and the
-    /// colliders of bodies that move farther than `h/2` in the frame, and those near the
-    /// liquid at the last step, are added to its answer, so every collider whose swept box
-    /// meets the liquid's is visited (a body crossing the liquid in one frame, one leaving
-    /// it fast). It costs one velocity test per moving body.
+    /// Worth it with many colliders far from the liquid. The particles' positions and
+    /// velocities, the impulses applied to the bodies and the [`CouplingReport`] (compared
+    /// with `==`; `skipped` in the collider set's order on both paths) are bitwise those of
+    /// [`step`](Self::step), with one exception: without particles or emission this frame,
+    /// `step` still reports the skipped colliders of the whole set, this one none. The BVH
+    /// is asked for the liquid's box grown by `h`, and the colliders of bodies that move
+    /// farther than `h/2` in the frame (by `|v|·dt + r·min(|ω|·dt, 2)` for a collider
+    /// reaching `r` from its body's centre of mass), and those near the liquid at the last
+    /// step, are added to its answer; then, when the bodies moving through the liquid
+    /// widen the box it can reach (see [`CouplingReport::colliders`]), the BVH is asked a
+    /// second time for that box grown by `h`. So every collider whose swept box meets the
+    /// reach box is visited (a body crossing the liquid in one frame, one leaving it fast,
+    /// a fixed wall in the way of a pushed particle). It costs one velocity test per moving
+    /// body, and one box per collider of a turning one.
     ///
     /// # Errors
     /// As [`step`](Self::step).
@@ -579,7 +649,7 @@ impl RapierCoupling {
     ) -> Result<&CouplingReport, Error> {
         let fluid_box = liquid_box(fluid, frame_dt);
         self.begin(fluid);
-        if let Some(b) = fluid_box {
+        if let Some((b, spread)) = fluid_box {
             // The BVH holds each collider's box at one pose of the frame; a collider whose
             // motion stays within `margin / 2` of it is found by the grown box, the others
             // are added by velocity, and those with a remembered pose by name.
@@ -609,7 +679,7 @@ impl RapierCoupling {
             self.gather(bodies, known, true, frame_dt);
             // Bodies moving through the liquid widen the region it can reach; ask again for
             // what lies there.
-            let reach = self.reach(&b);
+            let reach = self.reach(&b, spread);
             let asked = b.loosened(margin);
             if !asked.contains(&reach) {
                 let mut more: Vec<ColliderHandle> = query
@@ -642,6 +712,10 @@ impl RapierCoupling {
         bodies: &mut RigidBodySet,
         colliders: &ColliderSet,
     ) -> Result<&CouplingReport, Error> {
+        // Both paths report the skipped colliders in the collider set's order.
+        self.report
+            .skipped
+            .sort_by_key(|c| c.handle.into_raw_parts());
         let mut hook = Hook {
             state: &mut self.state,
             colliders,
@@ -660,6 +734,7 @@ impl RapierCoupling {
         state.candidates = 0;
         state.contacts = 0;
         state.mass = state.params.liquid_density * fluid.params().rest_spacing().powi(2);
+        state.h = fluid.params().interaction_radius;
         self.report = CouplingReport::default();
         self.seen.clear();
         self.cands.clear();
@@ -675,6 +750,7 @@ impl RapierCoupling {
         frame_dt: f32,
     ) {
         let groups = self.state.params.groups;
+        let substeps = self.state.params.rapier_substeps;
         for (handle, collider) in colliders {
             if collider.is_sensor()
                 || !collider.is_enabled()
@@ -701,7 +777,7 @@ impl RapierCoupling {
                 continue;
             }
             let last = self.last_pose.get(&handle).copied();
-            let motion = Motion::of(collider, bodies, last, frame_dt);
+            let motion = Motion::of(collider, bodies, last, frame_dt, substeps);
             if !(motion.start.is_finite() && motion.turn.is_finite()) {
                 // A body with a NaN or infinite velocity.
                 self.report.skipped.push(SkippedCollider {
@@ -725,8 +801,11 @@ impl RapierCoupling {
     }
 
     /// The box the liquid can reach this frame: its own box, and where the bodies moving
-    /// through it can push it (their swept boxes, within twice their travel of the liquid).
-    fn reach(&self, fluid_box: &Aabb) -> Aabb {
+    /// through it can push it (their swept boxes, within twice their travel of the liquid),
+    /// grown as the liquid's own box is (`spread`: gravity, the relaxation and `h`, see
+    /// [`liquid_box`]) and by the skin, since a pushed particle moves on from there.
+    fn reach(&self, fluid_box: &Aabb, spread: f32) -> Aabb {
+        let margin = spread + self.state.params.skin * self.state.h;
         let mut reach = *fluid_box;
         for c in &self.cands {
             if c.motion.still() || !c.swept.intersects(fluid_box) {
@@ -739,7 +818,7 @@ impl RapierCoupling {
             let near = fluid_box.loosened(2.0 * travel);
             let pushed = Aabb::new(c.swept.mins.max(near.mins), c.swept.maxs.min(near.maxs));
             if pushed.mins.x <= pushed.maxs.x && pushed.mins.y <= pushed.maxs.y {
-                reach.merge(&pushed);
+                reach.merge(&pushed.loosened(margin));
             }
         }
         reach
@@ -857,8 +936,10 @@ impl RapierCoupling {
 /// particle's travel, gravity, the relaxation and one radius; and, for every emitter that
 /// spawns this frame, the path of its new particles (their spots, moved by the emitter's
 /// velocity over the frame, grown the same way), so a jet or a first emission into an
-/// empty world meets the colliders in its way. `None` without particles or emission.
-fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<Aabb> {
+/// empty world meets the colliders in its way. `None` without particles or emission. With
+/// the box, the margin it was grown by besides the particles' own travel (gravity, the
+/// relaxation, one radius).
+fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<(Aabb, f32)> {
     let p = fluid.particles();
     let params = fluid.params();
     let t = frame_dt.abs().min(1.0);
@@ -913,7 +994,7 @@ fn liquid_box(fluid: &FluidWorld, frame_dt: f32) -> Option<Aabb> {
         (Some(l), Some(q)) => l.merged(&q),
         (l, q) => l.or(q)?,
     };
-    (b.mins.is_finite() && b.maxs.is_finite()).then_some(b)
+    (b.mins.is_finite() && b.maxs.is_finite()).then_some((b, spread))
 }
 
 /// Adds to `out` the colliders of the bodies whose motion over a frame of `dt` may take
@@ -1055,12 +1136,18 @@ impl State {
         );
         self.poses.clear();
         self.sweeps.clear();
-        self.span = (t0, t1);
+        self.sweep_poses.clear();
         for piece in &self.pieces {
             let m = &self.entries[piece.entry as usize].motion;
             self.poses
                 .push((m.at(t0) * piece.local, m.at(t1) * piece.local));
-            self.sweeps.push(m.sweeps(t1 - t0));
+            let n = m.sweeps(t1 - t0);
+            self.sweeps.push((n, self.sweep_poses.len() as u32));
+            for j in 1..n {
+                let f = j as f32 / n as f32;
+                self.sweep_poses
+                    .push(m.at(t0 + (t1 - t0) * f) * piece.local);
+            }
         }
     }
 }
@@ -1203,15 +1290,13 @@ impl Obstacles for Hook<'_> {
                         _ => shape.as_segment(),
                     };
                     let (p0, p1) = &state.poses[k as usize];
-                    let sweeps = state.sweeps[k as usize];
+                    let (sweeps, first) = state.sweeps[k as usize];
                     let hit = if sweeps <= 1 {
                         resolve(shape, segment, piece.solid, p0, p1, prev, x, skin, mu)
                     } else {
+                        let first = first as usize;
                         let turning = Turning {
-                            motion: &state.entries[piece.entry as usize].motion,
-                            local: &piece.local,
-                            span: state.span,
-                            sweeps,
+                            inner: &state.sweep_poses[first..first + sweeps as usize - 1],
                         };
                         turning.resolve(shape, segment, piece.solid, (p0, p1), prev, x, skin, mu)
                     };
@@ -1319,15 +1404,10 @@ fn piece_shape<'a>(
     }
 }
 
-/// A piece turning by more than [`SWEEP_TURN`] in the substep: its motion, cut into
-/// `sweeps` sweeps of equal angle.
+/// A piece turning by more than [`SWEEP_TURN`] in the substep: its motion cut into
+/// sweeps of equal angle, by its world poses at the inner sweep boundaries.
 struct Turning<'a> {
-    motion: &'a Motion,
-    /// The piece's pose in its collider's frame.
-    local: &'a Pose,
-    /// The substep, as fractions of the frame.
-    span: (f32, f32),
-    sweeps: u32,
+    inner: &'a [Pose],
 }
 
 impl Turning<'_> {
@@ -1348,12 +1428,10 @@ impl Turning<'_> {
         mu: f32,
     ) -> Option<(Vec2, Vec2)> {
         let (p0, p1) = poses;
-        let (t0, t1) = self.span;
-        let n = self.sweeps;
+        let n = self.inner.len() as u32 + 1;
         let (mut q0, mut a) = (*p0, prev);
-        for j in 1..n {
+        for (j, &q1) in (1..n).zip(self.inner) {
             let f = j as f32 / n as f32;
-            let q1 = self.motion.at(t0 + (t1 - t0) * f) * *self.local;
             let b = prev.lerp(x, f);
             if let Some((new_b, contact)) = sweep(shape, segment, &q0, &q1, a, b, skin, mu) {
                 let carry = |w: Vec2| p1.transform_point(q1.inverse_transform_point(w));
@@ -1504,17 +1582,115 @@ fn segment_crossing(seg: &Segment, l0: Vec2, l1: Vec2, skin: f32) -> Option<(f32
 mod tests {
     use super::*;
 
-    /// The whole turns come from the angular velocity; `w ≈ short` adds none.
+    /// The whole turns are those nearest rapier's turn `n·atan(ω·dt/n)`: none for a body
+    /// turning less than half a turn away from its shortest rotation, and never the
+    /// `ω·dt / 2π` turns of the angular velocity alone (rapier turns a body less).
     #[test]
-    fn turns_unwrap_by_angular_velocity() {
+    fn turns_unwrap_to_rapier_estimate() {
+        assert_eq!(rapier_turn(0.0, 4), 0.0);
+        assert!(rapier_turn(f32::NAN, 4).is_nan());
+        assert!((rapier_turn(12.0, 4) - 4.0 * 3.0f32.atan()).abs() < 1e-6);
+        // With 4 substeps a frame turns a body by less than a whole turn (to round-off).
+        assert!(rapier_turn(1e9, 4) <= TAU && rapier_turn(-1e9, 4) >= -TAU);
         let short = -1.82f32;
-        assert!((unwrap_turn(short, 8.17) - (short + TAU)).abs() < 1e-5);
+        assert!((unwrap_turn(short, short + TAU + 3.0) - (short + TAU)).abs() < 1e-5);
+        assert!((unwrap_turn(short, short + TAU - 3.0) - (short + TAU)).abs() < 1e-5);
         assert_eq!(unwrap_turn(0.5, 0.5), 0.5);
         assert_eq!(unwrap_turn(-0.5, -0.5), -0.5);
         assert_eq!(unwrap_turn(0.3, 0.0), 0.3);
-        assert_eq!(unwrap_turn(0.3, f32::NAN), 0.3);
-        assert!((unwrap_turn(0.077, 8.17) - (0.077 + TAU)).abs() < 1e-5);
+        assert!(unwrap_turn(0.3, f32::NAN).is_nan());
+        // A kinematic body turned 170° by its next pose: `ω·dt = short`, estimate below it.
+        let k = 170f32.to_radians();
+        assert_eq!(unwrap_turn(k, rapier_turn(k, 4)), k);
+        assert_eq!(unwrap_turn(-k, rapier_turn(-k, 4)), -k);
+        // ω·dt = 12 with 4 substeps: rapier turns the body 5.00 rad, not 12 − 2π·… .
+        let real = rapier_turn(12.0, 4);
+        let short = (real + PI).rem_euclid(TAU) - PI;
+        assert!((unwrap_turn(short, real) - real).abs() < 1e-5);
         assert!((unwrap_turn(1.0, -20.0) - (1.0 - 3.0 * TAU)).abs() < 1e-4);
+    }
+
+    /// rapier (default 4 substeps, fast rotation allowed) turns a body spinning at
+    /// `ω·dt = 12`, `20`, `40` by `4·atan(ω·dt/4)` (5.00, 5.49, 5.88 rad) in a frame: the
+    /// motion the coupling builds from the body's two poses has that turn, and so does the
+    /// one it builds for a collider new to the liquid, which starts at the body's last pose.
+    #[test]
+    fn motion_turn_matches_rapier_for_fast_spins() {
+        use rapier2d::prelude::{ColliderBuilder, PhysicsWorld, RigidBodyBuilder};
+        for w in [12.0f32, 20.0, 40.0, -12.0, -40.0] {
+            let mut physics = PhysicsWorld::new();
+            assert_eq!(physics.integration_parameters.num_solver_iterations, 4);
+            let dt = physics.integration_parameters.dt;
+            let b = physics.insert_body(
+                RigidBodyBuilder::kinematic_velocity_based().allow_fast_rotation(true),
+            );
+            let c = physics.insert_collider(
+                ColliderBuilder::segment(Vec2::ZERO, Vec2::new(0.5, 0.0)),
+                Some(b),
+            );
+            physics.step();
+            let last = *physics.colliders[c].position();
+            physics.bodies[b].set_angvel(w / dt, true);
+            physics.step();
+            let collider = &physics.colliders[c];
+            // Each substep turns the body by less than π/2 in the direction of ω, so the
+            // frame by less than 2π: the poses tell the real turn.
+            let short = last.rotation.angle_between(&collider.position().rotation);
+            let real = if w > 0.0 {
+                short.rem_euclid(TAU)
+            } else {
+                -(-short).rem_euclid(TAU)
+            };
+            assert!((real - 4.0 * (w / 4.0).atan()).abs() < 1e-3, "{w}: {real}");
+            let m = Motion::of(collider, &physics.bodies, Some(last), dt, 4);
+            let fresh = Motion::of(collider, &physics.bodies, None, dt, 4);
+            // The rule before: the most whole turns within `ω·dt`.
+            let before = short + TAU * ((w * 1.001 - short) / TAU).floor().max(0.0);
+            eprintln!(
+                "ω·dt = {w}: rapier turned {real}, the coupling assumes {} (before: {})",
+                m.turn,
+                if w > 0.0 { before } else { f32::NAN }
+            );
+            assert!((m.turn - real).abs() < 1e-4, "{w}: {} vs {real}", m.turn);
+            assert!(
+                (fresh.turn - real).abs() < 1e-4,
+                "{w}: {} vs {real}",
+                fresh.turn
+            );
+            let back = fresh.start.rotation.angle_between(&last.rotation);
+            assert!(back.abs() < 1e-4, "{w}: the new collider starts {back} off");
+        }
+    }
+
+    /// `rapier_substeps` must be in `1..=1024`; the default is rapier's default.
+    #[test]
+    fn rapier_substeps_is_validated() {
+        let d = CouplingParams::default();
+        assert_eq!(
+            d.rapier_substeps as usize,
+            rapier2d::dynamics::IntegrationParameters::default().num_solver_iterations
+        );
+        for (n, ok) in [(0, false), (1, true), (1024, true), (1025, false)] {
+            let p = CouplingParams {
+                rapier_substeps: n,
+                ..d
+            };
+            assert_eq!(p.validate().is_ok(), ok, "{n}");
+        }
+    }
+
+    /// `at(1)` is the end pose exactly, on the plain and the pivoting path.
+    #[test]
+    fn motion_ends_exactly_at_its_end_pose() {
+        let p = Pose::new(Vec2::new(1.0, 2.0), 0.3);
+        let end = Pose::new(Vec2::new(1.7, -2.1), 2.9);
+        for (pivot, turn) in [
+            (Vec2::ZERO, p.rotation.angle_between(&end.rotation)),
+            (Vec2::new(0.4, 0.1), 2.6 + TAU),
+        ] {
+            let m = Motion::new(p, end, pivot, turn);
+            assert_eq!(m.at(1.0), end);
+        }
     }
 
     /// A motion whose poses coincide stays put, with no NaN; one about an off-origin pivot
