@@ -5,7 +5,9 @@
 //   - two screenshots a second apart show liquid (coverage above a threshold) and differ;
 //   - after N fixed 1/60 s frames its state hash equals the native one (argument 1);
 //   - the renderer's golden scene, drawn by the page, is within the render tests'
-//     tolerance of tests/golden/dam_break.png.
+//     tolerance of tests/golden/dam_break.png;
+// and, as "none", in a browser with WebGL and WebGPU switched off (--disable-3d-apis),
+// that the page says on the page, in words, that it needs one of them.
 //
 //   node --experimental-websocket web/test.mjs <native hash> [frames] [particles] [backends]
 //
@@ -26,7 +28,7 @@ if (!/^0x[0-9a-f]{16}$/.test(expectedHash ?? "")) {
 }
 const FRAMES = Number(framesArg ?? 120);
 const PARTICLES = Number(particlesArg ?? 3000);
-const BACKENDS = (backendsArg ?? "webgl2,webgpu").split(",");
+const BACKENDS = (backendsArg ?? "webgl2,webgpu,none").split(",");
 const ROOT = "target/web";
 const OUT = "target/web-test";
 const CHROMIUM = process.env.CHROMIUM ?? "chromium";
@@ -109,6 +111,7 @@ function launch(backend, profile) {
     "--no-first-run",
     "--disable-gpu-sandbox",
   ];
+  if (backend === "none") args.push("--disable-3d-apis");
   if (backend === "webgpu") {
     // SwiftShader's Vulkan for Dawn; without `--use-vulkan` the canvas is not composited
     // into headless screenshots.
@@ -255,6 +258,25 @@ async function runBackend(backend, port) {
     await send("Log.enable");
     await send("Page.enable");
     await send("Emulation.setDeviceMetricsOverride", { width: 1000, height: 760, deviceScaleFactor: 1, mobile: false });
+    if (backend === "none") {
+      // No GPU API at all: the page must say so, on the page.
+      await send("Page.navigate", { url: `http://127.0.0.1:${port}/` });
+      const start = Date.now();
+      for (;;) {
+        const r = await send("Runtime.evaluate", {
+          expression: "(() => { const e = document.getElementById('message'); return e ? JSON.stringify({ cls: e.className, text: e.textContent, status: window.sph2dStatus ? window.sph2dStatus() : null }) : 'null'; })()",
+          returnByValue: true,
+        });
+        const m = typeof r.result?.value === "string" ? JSON.parse(r.result.value) : null;
+        if (m?.status?.error) {
+          if (m.cls !== "error" || !m.text.includes("needs WebGPU or WebGL2")) throw new Error(`no clear message on the page: ${JSON.stringify(m)}`);
+          if (m.status.backend) throw new Error(`a backend came up: ${m.status.backend}`);
+          return { backend, message: m.text.slice(0, 120) };
+        }
+        if (Date.now() - start > 60000) throw new Error(`no error after 60 s: ${JSON.stringify(m)}`);
+        await sleep(250);
+      }
+    }
     const page = `http://127.0.0.1:${port}/?backend=${backend}&fixed=1&hash_at=${FRAMES}&particles=${PARTICLES}`;
     await send("Page.navigate", { url: page });
     const status = async () => {

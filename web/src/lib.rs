@@ -58,7 +58,18 @@ mod page {
     }
 
     /// Shows `message` on the page (the `#message` element) and keeps it for the status.
+    /// An error before the graphics came up says what the page needs.
     fn show_error(message: &str) {
+        let no_graphics = STATUS.with(|s| s.borrow().status.backend.is_empty());
+        let message = if no_graphics {
+            format!(
+                "The sph2d demo needs WebGPU or WebGL2, and this browser gave it neither \
+                 (is hardware acceleration off?). Details: {message}"
+            )
+        } else {
+            message.to_string()
+        };
+        let message = message.as_str();
         STATUS.with(|s| s.borrow_mut().error = Some(message.to_string()));
         let element = web_sys::window()
             .and_then(|w| w.document())
