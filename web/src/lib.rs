@@ -60,7 +60,10 @@ mod page {
     /// Shows `message` on the page (the `#message` element) and keeps it for the status.
     /// An error before the graphics came up says what the page needs.
     fn show_error(message: &str) {
-        let no_graphics = STATUS.with(|s| s.borrow().status.backend.is_empty());
+        // `try_borrow`: this also runs in the panic hook, which may fire while the status
+        // is borrowed.
+        let no_graphics =
+            STATUS.with(|s| s.try_borrow().is_ok_and(|s| s.status.backend.is_empty()));
         let message = if no_graphics {
             format!(
                 "The sph2d demo needs WebGPU or WebGL2, and this browser gave it neither \
@@ -70,7 +73,11 @@ mod page {
             message.to_string()
         };
         let message = message.as_str();
-        STATUS.with(|s| s.borrow_mut().error = Some(message.to_string()));
+        STATUS.with(|s| {
+            if let Ok(mut s) = s.try_borrow_mut() {
+                s.error = Some(message.to_string());
+            }
+        });
         let element = web_sys::window()
             .and_then(|w| w.document())
             .and_then(|d| d.get_element_by_id("message"));
