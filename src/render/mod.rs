@@ -53,7 +53,7 @@ mod text;
 pub mod uniforms;
 
 pub use camera::Camera2d;
-pub use capture::read_texture_rgba8;
+pub use capture::{read_texture_rgba8, Readback};
 pub use config::{ColorMode, RenderConfig};
 pub use gpu::create_target;
 pub use shapes::{ShapeRenderer, ShapeUniforms, SHAPES_WGSL};

@@ -257,34 +257,17 @@ mod page {
             wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
         );
         let view = texture.create_view(&Default::default());
-        // 128 pixels × 4 bytes is a multiple of the 256-byte row alignment.
-        let row = golden::SIZE * 4;
-        let buffer = device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("sph2d golden readback"),
-            size: row as u64 * golden::SIZE as u64,
-            usage: wgpu::BufferUsages::COPY_DST | wgpu::BufferUsages::MAP_READ,
-            mapped_at_creation: false,
-        });
         let mut encoder = device.create_command_encoder(&Default::default());
         renderer.render(&mut encoder, &view);
-        encoder.copy_texture_to_buffer(
-            texture.as_image_copy(),
-            wgpu::TexelCopyBufferInfo {
-                buffer: &buffer,
-                layout: wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(row),
-                    rows_per_image: Some(golden::SIZE),
-                },
-            },
-            texture.size(),
-        );
         queue.submit([encoder.finish()]);
+        let readback =
+            sph2d::render::Readback::start(&device, &queue, &texture).map_err(|e| e.to_string())?;
         // WebGPU maps the buffer on the browser's schedule; WebGL2 (wgpu-core) when polled.
         // Poll, then yield to the browser for a few milliseconds, until the callback ran.
         let mapped: Rc<Cell<Option<bool>>> = Rc::default();
         let done = mapped.clone();
-        buffer
+        readback
+            .buffer()
             .slice(..)
             .map_async(wgpu::MapMode::Read, move |r| done.set(Some(r.is_ok())));
         for _ in 0..2000 {
@@ -304,11 +287,7 @@ mod page {
         if mapped.get() != Some(true) {
             return Err("the golden image could not be read back".into());
         }
-        let rgba = buffer
-            .slice(..)
-            .get_mapped_range()
-            .map_err(|e| e.to_string())?
-            .to_vec();
+        let rgba = readback.finish().map_err(|e| e.to_string())?;
         Ok(rgba)
     }
 
