@@ -93,6 +93,7 @@ mod error;
 mod exec;
 mod grid;
 mod handles;
+mod kernel;
 mod lanes;
 mod neighbors;
 mod obstacles;

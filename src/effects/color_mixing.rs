@@ -6,6 +6,7 @@ use glam::Vec2;
 
 use crate::error::{check_range, Error};
 use crate::exec;
+use crate::kernel;
 use crate::neighbors::Neighbors;
 
 /// Colour mixing between touching particles: each frame, particle `i`'s colour moves
@@ -96,7 +97,7 @@ impl ColorMixing {
                 if r2 >= h2 {
                     continue;
                 }
-                let w = 1.0 - r2.sqrt() * inv_h;
+                let w = kernel::weight(r2, h2, inv_h);
                 wsum += w;
                 let cj = colors[j];
                 for c in 0..4 {

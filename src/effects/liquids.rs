@@ -5,9 +5,9 @@ use glam::Vec2;
 use super::Temperature;
 use crate::error::{check_color, check_range, Error};
 use crate::exec;
+use crate::kernel::{pair_terms, viscosity_pair};
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
-use crate::step::pair_terms;
 
 /// One liquid of a multi-liquid scene ([`Effects::liquids`](super::Effects::liquids)).
 ///
@@ -201,8 +201,9 @@ pub(crate) fn apply_viscosity_per_particle(
             let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
             let u = (vi - vel[j]).dot(rhat);
             if u > 0.0 {
-                dv -= (a * (sigma * u + beta * u * u)) * rhat;
-                gain += a * (sigma + beta * u);
+                let (m, g) = viscosity_pair(a, u, u, sigma, beta, 0.0);
+                dv -= m * rhat;
+                gain += g;
             }
         }
         // The same stability limiter as the single-liquid stage.

@@ -4,6 +4,7 @@
 use glam::Vec2;
 
 use crate::error::{check_range, Error};
+use crate::kernel::pair_separation;
 use crate::neighbors::Neighbors;
 use crate::step::MAX_DISPLACEMENT;
 
@@ -350,12 +351,7 @@ pub(crate) fn apply_springs(set: &SpringSet, pos: &mut [Vec2], config: &Springs,
         let (i, j) = (i as usize, j as usize);
         let d = pos[j] - pos[i];
         let r2 = d.length_squared();
-        let (r, rhat) = if r2 > h * h * crate::step::COINCIDENT_EPS2 {
-            let r = r2.sqrt();
-            (r, d / r)
-        } else {
-            (0.0, crate::step::coincident_direction(i, j))
-        };
+        let (r, rhat) = pair_separation(d, r2, h * h, i, j);
         let gain = (kdt2 * (1.0 - l / h)).min(0.5);
         let disp = (gain * (l - r) * rhat).clamp_length_max(max_d);
         pos[i] -= 0.5 * disp;

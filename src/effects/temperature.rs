@@ -4,6 +4,7 @@ use glam::Vec2;
 
 use crate::error::{check_range, Error};
 use crate::exec;
+use crate::kernel;
 use crate::neighbors::Neighbors;
 
 /// Heat: per-particle temperature that diffuses between neighbours and lowers the rest
@@ -89,14 +90,7 @@ pub fn diffuse_temperature(
     let n = temps.len();
     let (h2, inv_h) = (h * h, 1.0 / h);
     let c = dt * config.diffusivity;
-    let weight = |i: usize, j: usize| -> f32 {
-        let r2 = (pos[j] - pos[i]).length_squared();
-        if r2 < h2 {
-            1.0 - r2.sqrt() * inv_h
-        } else {
-            0.0
-        }
-    };
+    let weight = |i: usize, j: usize| kernel::weight((pos[j] - pos[i]).length_squared(), h2, inv_h);
     scale.resize(n, 1.0);
     exec::map_into(scale, |i| {
         let sum: f32 = neighbors.of(i).iter().map(|&j| weight(i, j as usize)).sum();

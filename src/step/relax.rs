@@ -1,8 +1,8 @@
 use glam::Vec2;
 
 use super::boundary::{Boundary, BoundarySample, WallSample, WallSamples};
-use super::{pair_terms, PairLanes};
 use crate::exec;
+use crate::kernel::{pair_terms, pressure_pair, PairLanes};
 use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
 use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
@@ -171,19 +171,13 @@ impl<L: Lanes> PairBody<L, 5> for DensityLanes<'_, L::F> {
             k,
             xi: [xs, ys],
         } = *self;
-        let PairLanes {
-            zero,
-            one,
-            h2,
-            inv_h,
-            ..
-        } = k;
+        let PairLanes { zero, one, .. } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj] = unsafe { l.positions(pos, j) };
         let (dx, dy) = (xj - xs, yj - ys);
         let r2 = dx * dx + dy * dy;
-        let inside = r2.lt(h2) & l.first(len);
-        let a = L::F::select(inside, one - r2.sqrt() * inv_h, zero);
+        let inside = k.inside(l, r2, len);
+        let (_, a) = k.distance_weight(inside, r2);
         let a2 = a * a;
         let [rho, near, sum_a, sum_a4, count] = acc;
         Some([
@@ -714,7 +708,7 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
-                let m = a * ((p_i + p_j) + (pn_i + pn_j) * a);
+                let m = pressure_pair(a, p_i + p_j, pn_i + pn_j);
                 -m * rhat
             } else {
                 Vec2::ZERO
@@ -790,25 +784,14 @@ impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
             xi: [xs, ys],
             pressures: [pis, pnis],
         } = *self;
-        let PairLanes {
-            zero,
-            one,
-            h2,
-            inv_h,
-            coincident,
-        } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj, p_j, pn_j] = unsafe { l.packed(packed, j) };
         let (ddx, ddy) = (xj - xs, yj - ys);
         let r2 = ddx * ddx + ddy * ddy;
-        let inside = r2.lt(h2) & l.first(len);
-        if L::F::any(r2.le(coincident) & inside) {
-            return None;
-        }
-        let r = L::F::select(inside, r2, h2).sqrt();
-        let a = L::F::select(inside, one - r * inv_h, zero);
-        let m = a * ((pis + p_j) + (pnis + pn_j) * a);
-        let inv_r = one / r;
+        let inside = k.inside_apart(l, r2, len)?;
+        let (r, a) = k.distance_weight(inside, r2);
+        let m = pressure_pair(a, pis + p_j, pnis + pn_j);
+        let inv_r = k.one / r;
         let [sx, sy] = acc;
         Some([sx - m * (ddx * inv_r), sy - m * (ddy * inv_r)])
     }

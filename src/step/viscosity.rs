@@ -1,7 +1,8 @@
 use glam::Vec2;
 
-use super::{pair_terms, PairLanes, RelaxCoeffs};
+use super::RelaxCoeffs;
 use crate::exec;
+use crate::kernel::{pair_terms, viscosity_pair, PairLanes};
 use crate::lanes::{row_sums, Floats, Lanes, PairBody};
 use crate::neighbors::Neighbors;
 
@@ -93,9 +94,8 @@ impl exec::Kernel for Viscosity<'_> {
                 // Only approaching pairs; `max` instead of a branch the predictor would
                 // miss half the time.
                 let u_raw = (vi - Vec2::new(vjx, vjy)).dot(rhat);
-                let u = u_raw.max(0.0);
-                let g = a * (sigma + beta * u) * (u_raw > 0.0) as u32 as f32;
-                (-(a * (sigma * u + beta * u * u)) * rhat, g)
+                let (m, g) = viscosity_pair(a, u_raw, u_raw.max(0.0), sigma, beta, 0.0);
+                (-m * rhat, g)
             } else {
                 (Vec2::ZERO, 0.0)
             }
@@ -158,34 +158,20 @@ impl<L: Lanes> PairBody<L, 3> for ViscosityLanes<'_, L::F> {
             xi: [xs, ys],
             vi: [vxs, vys],
         } = *self;
-        let PairLanes {
-            zero,
-            one,
-            h2,
-            inv_h,
-            coincident,
-        } = k;
+        let zero = k.zero;
         // SAFETY: the caller's guarantee.
         let [xj, yj, vxj, vyj] = unsafe { l.packed(packed, j) };
         let (dx, dy) = (xj - xs, yj - ys);
         let r2 = dx * dx + dy * dy;
-        let inside = r2.lt(h2) & l.first(len);
-        if L::F::any(r2.le(coincident) & inside) {
-            return None;
-        }
-        let r = L::F::select(inside, r2, h2).sqrt();
-        let inv_r = one / r;
+        let inside = k.inside_apart(l, r2, len)?;
+        let (r, a) = k.distance_weight(inside, r2);
+        let inv_r = k.one / r;
         let (rx, ry) = (dx * inv_r, dy * inv_r);
         let (wx, wy) = (vxs - vxj, vys - vyj);
         let u_raw = wx * rx + wy * ry;
         let u = L::F::select(inside, u_raw.max(zero), zero);
-        let a = L::F::select(inside, one - r * inv_h, zero);
-        let m = a * (sigma * u + beta * u * u);
+        let (m, g) = viscosity_pair(a, u_raw, u, sigma, beta, zero);
         let [sx, sy, sg] = acc;
-        Some([
-            sx - m * rx,
-            sy - m * ry,
-            sg + L::F::select(u_raw.gt(zero), a * (sigma + beta * u), zero),
-        ])
+        Some([sx - m * rx, sy - m * ry, sg + g])
     }
 }
