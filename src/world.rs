@@ -1,6 +1,7 @@
 //! [`FluidWorld`]: the particles, the walls and the solver state, and the step that runs
 //! the stages of Clavet et al. 2005, Algorithm 1, in order.
 
+mod lists;
 mod query;
 mod raycast;
 #[cfg(feature = "serde")]
@@ -26,24 +27,13 @@ use crate::particles::Particles;
 use crate::step;
 use crate::step::{Boundary, WallSamples};
 
+use lists::{list_cap, VerletLists};
+
 /// Smallest accepted frame time. Below it `Δx/Δt` loses the velocity to f32 round-off.
 /// Unit: s.
 pub const MIN_FRAME_DT: f32 = 1e-6;
 /// Largest accepted frame time; split longer pauses into several steps. Unit: s.
 pub const MAX_FRAME_DT: f32 = 1.0;
-
-/// Slack, as a fraction of `h`, taken off the distance a particle may move before the
-/// neighbour lists are rebuilt (`skin·h/2`): the triangle inequality that makes reuse safe
-/// holds for exact distances, and this covers their f32 round-off near `h`. A pair it could
-/// still miss lies at `h` within round-off, where its kernel weight `(1 − r/h)` is zero.
-const LIST_MARGIN: f32 = 1e-5;
-
-/// Entries kept per neighbour-list row with the given skin: [`MAX_NEIGHBORS`](crate::MAX_NEIGHBORS) scaled by
-/// the area of the list radius, so the skin does not make pathological clumps hit the cap
-/// sooner than pairs within `h` alone would.
-fn list_cap(skin: f32) -> usize {
-    (crate::MAX_NEIGHBORS as f32 * (1.0 + skin) * (1.0 + skin)).ceil() as usize
-}
 
 /// A stage of the substep, in execution order.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -194,19 +184,16 @@ pub struct FluidWorld {
     rest_stiffness: step::RestStiffness,
     emitters: Vec<Emitter>,
     drains: Vec<Drain>,
-    /// Scratch of the temperature stage (empty unless it runs) and of the emitters.
-    heat_scratch: (Vec<f32>, Vec<f32>),
-    /// Per-particle pressure laws `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` and `[σ, β]` (several
-    /// liquids, temperature).
-    material_cache: (Vec<[f32; 4]>, Vec<[f32; 2]>),
+    /// Scratch of the temperature stage (empty unless it runs).
+    heat_scratch: HeatScratch,
+    /// Per-particle material laws (empty unless several liquids or temperature need them).
+    material_cache: MaterialCache,
+    /// Scratch of the emitters: this frame's spawn spots.
     spots: Vec<Vec2>,
     stats: StepStats,
-    /// Positions at the last neighbour-list rebuild, and the `(h, skin)` of that build
-    /// (`h = 0` until the first): see [`FluidParams::neighbor_skin`].
-    list_pos: Vec<Vec2>,
-    list_shape: (f32, f32),
-    /// Substeps since the particle arrays were last reordered.
-    since_reorder: u64,
+    /// The neighbour lists' last build and the reorder count (see
+    /// [`FluidParams::neighbor_skin`]).
+    lists: VerletLists,
     /// The spatial queries' hash (see [`FluidWorld::particles_in_aabb`]).
     query: query::QueryIndex,
     /// Scratch of the colour mixing.
@@ -241,13 +228,11 @@ impl FluidWorld {
             boundary: Boundary::new(),
             emitters: Vec::new(),
             drains: Vec::new(),
-            heat_scratch: (Vec::new(), Vec::new()),
-            material_cache: (Vec::new(), Vec::new()),
+            heat_scratch: HeatScratch::default(),
+            material_cache: MaterialCache::default(),
             spots: Vec::new(),
             stats: StepStats::default(),
-            list_pos: Vec::new(),
-            list_shape: (0.0, 0.0),
-            since_reorder: 0,
+            lists: VerletLists::default(),
             query: Default::default(),
             color_scratch: Vec::new(),
             burst: Default::default(),
@@ -345,20 +330,15 @@ impl FluidWorld {
     pub fn heap_bytes(&self) -> usize {
         let p = &self.particles;
         let v2 = std::mem::size_of::<Vec2>();
-        (p.pos.capacity()
-            + p.prev.capacity()
-            + p.vel.capacity()
-            + self.scratch.capacity()
-            + self.list_pos.capacity())
-            * v2
+        (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
+            + self.lists.heap_bytes()
             + (p.density.capacity() + p.near_density.capacity()) * 4
             + self.relax_coeffs.heap_bytes()
             + self.boundary.heap_bytes()
             + self.walls.heap_bytes()
             + p.attribute_bytes()
-            + (self.heat_scratch.0.capacity() + self.heat_scratch.1.capacity()) * 4
-            + self.material_cache.0.capacity() * 16
-            + self.material_cache.1.capacity() * 8
+            + self.heat_scratch.heap_bytes()
+            + self.material_cache.heap_bytes()
             + self.grid.heap_bytes()
             + self.neighbors.heap_bytes()
     }
@@ -443,8 +423,12 @@ impl FluidWorld {
         let substeps = self.substeps_for(frame_dt);
         let dt = frame_dt / substeps as f32;
         for index in 0..substeps {
-            let hook: Option<(&mut dyn Obstacles, u32, u32)> = match obstacles {
-                Some(ref mut o) => Some((&mut **o, index, substeps)),
+            let hook = match obstacles {
+                Some(ref mut o) => Some(ObstacleHook {
+                    obstacles: &mut **o,
+                    index,
+                    count: substeps,
+                }),
                 None => None,
             };
             self.substep(dt, hook);
@@ -494,10 +478,10 @@ impl FluidWorld {
         if e.temperature.is_some() {
             self.particles.temperatures_mut();
         } else {
-            self.heat_scratch = (Vec::new(), Vec::new());
+            self.heat_scratch = HeatScratch::default();
         }
         if !e.per_particle_pressure() {
-            self.material_cache = (Vec::new(), Vec::new());
+            self.material_cache = MaterialCache::default();
         }
         if e.color_mixing.is_none() {
             self.color_scratch = Vec::new();
@@ -597,142 +581,233 @@ impl FluidWorld {
         }
     }
 
-    /// One substep: the stages of Algorithm 1 in order, each timed.
-    fn substep(&mut self, dt: f32, mut obstacles: Option<(&mut dyn Obstacles, u32, u32)>) {
-        let params = &self.params;
-        let h = params.interaction_radius;
-        let stats = &mut self.stats;
-        let particles = &mut self.particles;
-        let (grid, neighbors, scratch) = (&mut self.grid, &mut self.neighbors, &mut self.scratch);
-        let relax_coeffs = &mut self.relax_coeffs;
-        let boundary = &mut self.boundary;
-        let (list_shape, since_reorder) = (&mut self.list_shape, &mut self.since_reorder);
-        scratch.resize(particles.len(), Vec2::ZERO);
+    /// One substep: the stages of Algorithm 1 in the order of [`Stage::ALL`], each timed.
+    fn substep(&mut self, dt: f32, mut hook: Option<ObstacleHook<'_>>) {
+        self.scratch.resize(self.particles.len(), Vec2::ZERO);
+        let reuse = self.lists_still_hold();
+        self.hash(reuse, hook.is_some());
+        if !reuse {
+            self.rebuild_lists();
+        }
+        self.gravity(dt);
+        self.viscosity(dt);
+        self.temperature(dt);
+        self.predict(dt);
+        self.springs(dt);
+        let use_boundary = self.sample_boundary(hook.as_mut());
+        self.relax(dt, use_boundary);
+        if let Some(hook) = hook {
+            self.collide_obstacles(hook, dt, use_boundary);
+        }
+        self.collide_container(dt);
+        self.update_velocities(dt);
+        self.lists.substep_done();
+        self.stats.substeps += 1;
+        self.stats.neighbor_pairs = self.neighbors.pair_count();
+        self.stats.capped_particles = self.neighbors.capped();
+    }
 
-        // Verlet lists (see `FluidParams::neighbor_skin`): reuse the lists while no particle
-        // has moved more than skin·h/2 since they were built.
-        let skin = params.neighbor_skin;
-        let (list_h, list_skin) = *list_shape;
-        let list_pos = &mut self.list_pos;
-        let reuse = timed(stats, Stage::Neighbors, || {
-            // A NaN distance (a position made non-finite by a hook) is not `<=`: rebuild.
-            let allowed = (0.5 * list_skin - LIST_MARGIN).max(0.0) * h;
-            list_h == h
-                && list_skin == skin
-                && list_pos.len() == particles.len()
-                && exec::max_map(list_pos, |i, p| particles.pos[i].distance_squared(*p))
-                    <= allowed * allowed
-        });
+    /// The radius the neighbour lists are built with: `h·(1 + skin)`.
+    fn list_radius(&self) -> f32 {
         // The same skin for every build: switching it by flow speed (no skin when the lists
         // would not last two substeps) measured faster in violent flows but toggles which
         // closing pairs the relaxation sees, and pumped energy into a resting pool.
-        let build_skin = skin;
-        let radius = h * (1.0 + build_skin);
-        if !reuse || obstacles.is_some() {
-            // The obstacles query the hash at the current positions every substep.
-            timed(stats, Stage::Hash, || {
-                grid.build(&particles.pos, radius);
-                let interval = params.reorder_interval as u64;
-                if !reuse && interval > 0 && *since_reorder >= interval {
-                    particles.permute(grid.sorted(), scratch);
-                    grid.renumber_to_sorted();
-                    *since_reorder = 0;
-                }
-            });
+        self.params.interaction_radius * (1.0 + self.params.neighbor_skin)
+    }
+
+    /// Whether the Verlet lists still hold (see [`FluidParams::neighbor_skin`]): no
+    /// particle has moved more than `skin·h/2` since they were built. Timed as
+    /// [`Stage::Neighbors`].
+    fn lists_still_hold(&mut self) -> bool {
+        let (p, lists) = (&self.params, &self.lists);
+        let pos = &self.particles.pos;
+        timed(&mut self.stats, Stage::Neighbors, || {
+            lists.still_hold(pos, p.interaction_radius, p.neighbor_skin)
+        })
+    }
+
+    /// [`Stage::Hash`]: the spatial hash of the current positions, when the lists are
+    /// rebuilt or obstacles query it (they do in every substep), and the periodic reorder
+    /// of the particle arrays by cell in substeps that rebuild the lists.
+    fn hash(&mut self, reuse: bool, obstacles: bool) {
+        if reuse && !obstacles {
+            return;
         }
-        if !reuse {
-            timed(stats, Stage::Neighbors, || {
-                neighbors.build_rows(grid, &particles.pos, radius, list_cap(build_skin));
-                list_pos.clone_from(&particles.pos);
-                *list_shape = (h, build_skin);
-            });
-            stats.neighbor_rebuilds += 1;
-        }
-        *since_reorder = since_reorder.saturating_add(1);
-        if params.gravity != Vec2::ZERO {
-            timed(stats, Stage::Gravity, || {
-                step::apply_gravity(&mut particles.vel, params.gravity, dt)
-            });
-        }
-        let effects = &params.effects;
-        let (pressure_cache, viscosity_cache) = &mut self.material_cache;
-        if effects.liquids.is_some() {
-            timed(stats, Stage::Viscosity, || {
-                let materials = Materials::new(params, particles.kind.as_deref(), None);
-                materials.viscosities(particles.len(), viscosity_cache);
-                effects::apply_viscosity_per_particle(
-                    &particles.pos,
-                    &particles.vel,
-                    scratch,
-                    neighbors,
-                    h,
-                    viscosity_cache,
-                    dt,
-                );
-                std::mem::swap(&mut particles.vel, scratch);
-            });
-        } else if params.viscosity_linear > 0.0 || params.viscosity_quadratic > 0.0 {
-            timed(stats, Stage::Viscosity, || {
-                step::apply_viscosity(
-                    &particles.pos,
-                    &particles.vel,
-                    scratch,
-                    neighbors,
-                    relax_coeffs,
-                    h,
-                    params.viscosity_linear,
-                    params.viscosity_quadratic,
-                    dt,
-                );
-                std::mem::swap(&mut particles.vel, scratch);
-            });
-        }
-        if let (Some(heat), Some(temps)) = (&effects.temperature, &mut particles.temperature) {
-            let (a, b) = &mut self.heat_scratch;
-            timed(stats, Stage::Temperature, || {
-                effects::diffuse_temperature(temps, &particles.pos, neighbors, h, heat, dt, a, b)
-            });
-        }
-        timed(stats, Stage::Predict, || {
-            step::predict_positions(&mut particles.pos, &mut particles.prev, &particles.vel, dt)
+        let radius = self.list_radius();
+        let interval = self.params.reorder_interval;
+        let (grid, particles, lists) = (&mut self.grid, &mut self.particles, &mut self.lists);
+        let scratch = &mut self.scratch;
+        timed(&mut self.stats, Stage::Hash, || {
+            grid.build(&particles.pos, radius);
+            if !reuse && lists.reorder_due(interval) {
+                particles.permute(grid.sorted(), scratch);
+                grid.renumber_to_sorted();
+                lists.reordered();
+            }
         });
-        if let (Some(config), Some(set)) = (&effects.springs, &mut particles.springs) {
-            timed(stats, Stage::Springs, || {
-                let kinds = particles.kind.as_deref();
-                effects::adjust_springs(set, &particles.pos, kinds, neighbors, config, h, dt);
-                effects::apply_springs(set, &mut particles.pos, config, h, dt);
+    }
+
+    /// [`Stage::Neighbors`]: the CSR lists from the hash, and their record.
+    fn rebuild_lists(&mut self) {
+        let (h, skin) = (self.params.interaction_radius, self.params.neighbor_skin);
+        let radius = self.list_radius();
+        let (grid, neighbors, lists) = (&self.grid, &mut self.neighbors, &mut self.lists);
+        let pos = &self.particles.pos;
+        timed(&mut self.stats, Stage::Neighbors, || {
+            neighbors.build_rows(grid, pos, radius, list_cap(skin));
+            lists.rebuilt(pos, h, skin);
+        });
+        self.stats.neighbor_rebuilds += 1;
+    }
+
+    /// [`Stage::Gravity`] (Algorithm 1, line 2).
+    fn gravity(&mut self, dt: f32) {
+        let g = self.params.gravity;
+        if g != Vec2::ZERO {
+            let vel = &mut self.particles.vel;
+            timed(&mut self.stats, Stage::Gravity, || {
+                step::apply_gravity(vel, g, dt)
             });
         }
-        let mut use_boundary = false;
-        if let (Some((hook, index, count)), Relaxation::Jacobi) = (
-            obstacles.as_mut().filter(|o| o.0.wants_boundary()),
-            params.relaxation,
-        ) {
-            timed(stats, Stage::Obstacles, || {
-                boundary.begin(particles.len());
-                hook.boundary(BoundaryView {
-                    positions: &particles.pos,
-                    previous: &particles.prev,
-                    grid,
-                    params,
-                    index: *index,
-                    count: *count,
-                    boundary,
-                });
-                boundary.follow(&particles.pos, h, self.rest_spacing);
-            });
-            use_boundary = true;
+    }
+
+    /// [`Stage::Viscosity`] (Algorithm 5): per particle when several liquids give each its
+    /// own `σ, β`, else uniform (skipped when both are zero).
+    fn viscosity(&mut self, dt: f32) {
+        let p = &self.params;
+        if p.effects.liquids.is_some() {
+            self.viscosity_per_liquid(dt);
+        } else if p.viscosity_linear > 0.0 || p.viscosity_quadratic > 0.0 {
+            self.viscosity_uniform(dt);
         }
+    }
+
+    fn viscosity_per_liquid(&mut self, dt: f32) {
+        let (params, particles) = (&self.params, &mut self.particles);
+        let (scratch, neighbors) = (&mut self.scratch, &self.neighbors);
+        let cache = &mut self.material_cache.viscosities;
+        timed(&mut self.stats, Stage::Viscosity, || {
+            let materials = Materials::new(params, particles.kind.as_deref(), None);
+            materials.viscosities(particles.len(), cache);
+            effects::apply_viscosity_per_particle(
+                &particles.pos,
+                &particles.vel,
+                scratch,
+                neighbors,
+                params.interaction_radius,
+                cache,
+                dt,
+            );
+            std::mem::swap(&mut particles.vel, scratch);
+        });
+    }
+
+    fn viscosity_uniform(&mut self, dt: f32) {
+        let (params, particles) = (&self.params, &mut self.particles);
+        let (scratch, neighbors) = (&mut self.scratch, &self.neighbors);
+        let coeffs = &mut self.relax_coeffs;
+        timed(&mut self.stats, Stage::Viscosity, || {
+            step::apply_viscosity(
+                &particles.pos,
+                &particles.vel,
+                scratch,
+                neighbors,
+                coeffs,
+                params.interaction_radius,
+                params.viscosity_linear,
+                params.viscosity_quadratic,
+                dt,
+            );
+            std::mem::swap(&mut particles.vel, scratch);
+        });
+    }
+
+    /// [`Stage::Temperature`] (effect `temperature`).
+    fn temperature(&mut self, dt: f32) {
+        let h = self.params.interaction_radius;
+        let particles = &mut self.particles;
+        let (Some(heat), Some(temps)) =
+            (&self.params.effects.temperature, &mut particles.temperature)
+        else {
+            return;
+        };
+        let HeatScratch { scale, out } = &mut self.heat_scratch;
+        let (pos, neighbors) = (&particles.pos, &self.neighbors);
+        timed(&mut self.stats, Stage::Temperature, || {
+            effects::diffuse_temperature(temps, pos, neighbors, h, heat, dt, scale, out)
+        });
+    }
+
+    /// [`Stage::Predict`] (Algorithm 1, lines 6–9).
+    fn predict(&mut self, dt: f32) {
+        let p = &mut self.particles;
+        timed(&mut self.stats, Stage::Predict, || {
+            step::predict_positions(&mut p.pos, &mut p.prev, &p.vel, dt)
+        });
+    }
+
+    /// [`Stage::Springs`] (effect `springs`, Algorithms 3 and 4).
+    fn springs(&mut self, dt: f32) {
+        let h = self.params.interaction_radius;
+        let particles = &mut self.particles;
+        let (Some(config), Some(set)) = (&self.params.effects.springs, &mut particles.springs)
+        else {
+            return;
+        };
+        let neighbors = &self.neighbors;
+        timed(&mut self.stats, Stage::Springs, || {
+            let kinds = particles.kind.as_deref();
+            effects::adjust_springs(set, &particles.pos, kinds, neighbors, config, h, dt);
+            effects::apply_springs(set, &mut particles.pos, config, h, dt);
+        });
+    }
+
+    /// The obstacles' boundary samples for the relaxation (timed as [`Stage::Obstacles`]),
+    /// when a hook wants them and the relaxation is Jacobi. Returns whether it took them.
+    fn sample_boundary(&mut self, hook: Option<&mut ObstacleHook<'_>>) -> bool {
+        let Some(hook) = hook.filter(|o| o.obstacles.wants_boundary()) else {
+            return false;
+        };
+        if self.params.relaxation != Relaxation::Jacobi {
+            return false;
+        }
+        let (params, particles, grid) = (&self.params, &self.particles, &self.grid);
+        let (boundary, spacing) = (&mut self.boundary, self.rest_spacing);
+        timed(&mut self.stats, Stage::Obstacles, || {
+            boundary.begin(particles.len());
+            hook.obstacles.boundary(BoundaryView {
+                positions: &particles.pos,
+                previous: &particles.prev,
+                grid,
+                params,
+                index: hook.index,
+                count: hook.count,
+                boundary,
+            });
+            boundary.follow(&particles.pos, params.interaction_radius, spacing);
+        });
+        true
+    }
+
+    /// [`Stage::Relax`]: double density relaxation (Algorithm 2) with the container walls'
+    /// samples and, if `use_boundary`, the obstacles', in the configured
+    /// [`Relaxation`] mode and with the uniform or per-particle pressure law.
+    fn relax(&mut self, dt: f32, use_boundary: bool) {
+        let params = &self.params;
+        let h = params.interaction_radius;
+        let (particles, neighbors, scratch) =
+            (&mut self.particles, &self.neighbors, &mut self.scratch);
+        let (relax_coeffs, boundary) = (&mut self.relax_coeffs, &mut self.boundary);
         let (walls, container) = (&mut self.walls, &self.container);
-        let (ratio, spacing, uniform_law) =
-            (self.tension_ratio, self.rest_spacing, self.uniform_law);
+        let (ratio, spacing, uniform) = (self.tension_ratio, self.rest_spacing, self.uniform_law);
+        let pressure_cache = &mut self.material_cache.pressure_laws;
         let k_c = self.rest_stiffness.at(dt);
-        timed(stats, Stage::Relax, || {
+        let effects = &params.effects;
+        timed(&mut self.stats, Stage::Relax, || {
             // A substep's relaxation moves a particle by at most MAX_DISPLACEMENT·h.
             let reach = step::MAX_DISPLACEMENT * h;
             walls.build(&particles.pos, container, h, spacing, reach, params.gravity);
             let walls = (!walls.is_empty()).then_some(&*walls);
-            let uniform = uniform_law;
             let per_particle = if effects.per_particle_pressure() {
                 let kinds = particles.kind.as_deref();
                 Materials::new(params, kinds, particles.temperature.as_deref()).pressures(
@@ -772,38 +847,83 @@ impl FluidWorld {
                 Some(laws) => relax!(|i| laws[i]),
             }
         });
-        if let Some((obstacles, index, count)) = obstacles {
-            timed(stats, Stage::Obstacles, || {
-                obstacles.collide(SubstepView {
-                    positions: &mut particles.pos,
-                    previous: &particles.prev,
-                    grid,
-                    params,
-                    dt,
-                    index,
-                    count,
-                    boundary: use_boundary.then_some(&*boundary),
-                })
-            });
-        }
-        timed(stats, Stage::Collide, || {
-            step::collide_container(&mut particles.pos, &particles.prev, &self.container, dt);
-            if let Some(stick) = &effects.stickiness {
-                effects::stick_to_container(&mut particles.pos, &self.container, stick, dt);
+    }
+
+    /// [`Stage::Obstacles`]: the hook's collisions (Algorithm 6), after the relaxation.
+    fn collide_obstacles(&mut self, hook: ObstacleHook<'_>, dt: f32, use_boundary: bool) {
+        let (params, particles, grid) = (&self.params, &mut self.particles, &self.grid);
+        let boundary = &self.boundary;
+        timed(&mut self.stats, Stage::Obstacles, || {
+            hook.obstacles.collide(SubstepView {
+                positions: &mut particles.pos,
+                previous: &particles.prev,
+                grid,
+                params,
+                dt,
+                index: hook.index,
+                count: hook.count,
+                boundary: use_boundary.then_some(boundary),
+            })
+        });
+    }
+
+    /// [`Stage::Collide`]: the container walls, and the stickiness to them (effect
+    /// `stickiness`).
+    fn collide_container(&mut self, dt: f32) {
+        let (pos, prev) = (&mut self.particles.pos, &self.particles.prev);
+        let (container, stick) = (&self.container, &self.params.effects.stickiness);
+        timed(&mut self.stats, Stage::Collide, || {
+            step::collide_container(pos, prev, container, dt);
+            if let Some(stick) = stick {
+                effects::stick_to_container(pos, container, stick, dt);
             }
         });
-        timed(stats, Stage::Velocity, || {
-            step::update_velocities(
-                &mut particles.vel,
-                &particles.pos,
-                &particles.prev,
-                dt,
-                params.max_speed,
-            )
+    }
+
+    /// [`Stage::Velocity`] (Algorithm 1, lines 16–18).
+    fn update_velocities(&mut self, dt: f32) {
+        let p = &mut self.particles;
+        let max_speed = self.params.max_speed;
+        timed(&mut self.stats, Stage::Velocity, || {
+            step::update_velocities(&mut p.vel, &p.pos, &p.prev, dt, max_speed)
         });
-        stats.substeps += 1;
-        stats.neighbor_pairs = neighbors.pair_count();
-        stats.capped_particles = neighbors.capped();
+    }
+}
+
+/// The obstacles of one substep, as [`FluidWorld::step_with`] passes them on: the hook, and
+/// which substep of how many this is.
+struct ObstacleHook<'a> {
+    obstacles: &'a mut dyn Obstacles,
+    index: u32,
+    count: u32,
+}
+
+/// Scratch of the temperature stage: the per-particle limiter scales and the new
+/// temperatures (see [`effects::diffuse_temperature`]).
+#[derive(Debug, Clone, Default)]
+struct HeatScratch {
+    scale: Vec<f32>,
+    out: Vec<f32>,
+}
+
+impl HeatScratch {
+    fn heap_bytes(&self) -> usize {
+        (self.scale.capacity() + self.out.capacity()) * 4
+    }
+}
+
+/// Per-particle material laws, when several liquids or temperature give each particle its
+/// own: the pressure laws `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` (see
+/// [`pressure_law`](crate::pressure_law)) and the viscosities `[σ, β]`.
+#[derive(Debug, Clone, Default)]
+struct MaterialCache {
+    pressure_laws: Vec<[f32; 4]>,
+    viscosities: Vec<[f32; 2]>,
+}
+
+impl MaterialCache {
+    fn heap_bytes(&self) -> usize {
+        self.pressure_laws.capacity() * 16 + self.viscosities.capacity() * 8
     }
 }
 

@@ -114,10 +114,10 @@ impl Serialize for FluidWorld {
             emitters: &self.emitters,
             drains: &self.drains,
             lists: SavedLists {
-                positions: self.list_pos.clone(),
-                radius: self.list_shape.0,
-                skin: self.list_shape.1,
-                since_reorder: self.since_reorder,
+                positions: self.lists.positions.clone(),
+                radius: self.lists.h,
+                skin: self.lists.skin,
+                since_reorder: self.lists.since_reorder,
             },
         }
         .serialize(serializer)
@@ -197,7 +197,7 @@ impl FluidWorld {
         world.particles = particles;
         world.emitters = s.emitters;
         world.drains = s.drains;
-        world.since_reorder = lists.since_reorder;
+        world.lists.since_reorder = lists.since_reorder;
         // Lists built for another radius or skin than the parameters' are not reused by the
         // step (it rebuilds them at the next substep), so they need not be rebuilt here;
         // this also bounds the work a loaded file can ask for.
@@ -215,8 +215,9 @@ impl FluidWorld {
                 radius,
                 super::list_cap(lists.skin),
             );
-            world.list_pos = lists.positions;
-            world.list_shape = (lists.radius, lists.skin);
+            world
+                .lists
+                .rebuilt(&lists.positions, lists.radius, lists.skin);
         }
         Ok(world)
     }
