@@ -1,182 +1,14 @@
-//! Boundary density: what a solid surface near a particle adds to its relaxation, for the
-//! container walls ([`WallSamples`]) and for the bodies of an [`Obstacles`] hook
-//! ([`Boundary`]).
+//! Boundary density: what a solid surface near a particle adds to its relaxation. The
+//! virtual lattice's [`BoundaryTable`] serves the container walls ([`WallSamples`], here)
+//! and the bodies of an [`Obstacles`] hook ([`Boundary`], which lives beside the hook).
 //!
 //! [`Obstacles`]: crate::Obstacles
+//! [`Boundary`]: crate::step::Boundary
 
 use glam::Vec2;
 
 use crate::container::Container;
-
-/// What a solid surface near a particle adds to its relaxation (boundary density): the
-/// kernel sums over virtual particles filling the solid beyond the surface, given by an
-/// [`Obstacles`](crate::Obstacles) hook for [`relax_jacobi_with_boundary`](super::relax_jacobi_with_boundary).
-///
-/// Without it, a particle at a solid surface sees only half a neighbourhood, so its density
-/// and pressure are too low and it transmits less than the liquid's pressure to the solid
-/// (bodies float too low or too high, depending on the time step). Filling the solid with
-/// virtual particles whose pressure mirrors the particle's own (Akinci et al. 2012, for
-/// SPH; here for Clavet's relaxation) restores the full neighbourhood. The virtual
-/// particles push the particle along `normal`.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct BoundarySample {
-    /// `Σ(1−q)²` over the virtual particles (density).
-    pub rho: f32,
-    /// `Σ(1−q)³` (near-density).
-    pub near: f32,
-    /// `Σ(1−q)`, for the stability limiter.
-    pub sum_a: f32,
-    /// `Σ(1−q)⁴`, for the stability limiter.
-    pub sum_a4: f32,
-    /// Number of virtual particles within `h`.
-    pub count: f32,
-    /// `Σ(1−q)·cos θ`, with `θ` the angle between `−normal` and the direction to the
-    /// virtual particle: the pressure push's magnitude per unit pressure.
-    pub push: f32,
-    /// `Σ(1−q)²·cos θ`: the near-pressure push per unit near-pressure.
-    pub near_push: f32,
-    /// Unit normal of the surface, pointing from the solid to the particle.
-    pub normal: Vec2,
-    /// Distance from the surface. Unit: m.
-    pub distance: f32,
-    /// The hook's own label for the solid (for example which body it belongs to).
-    pub tag: u32,
-}
-
-/// The boundary samples of one substep, for the particles near a solid: stored sparsely
-/// (a list plus a per-particle slot index), so a liquid with few particles at solids pays
-/// for those only.
-#[derive(Debug, Clone, Default)]
-pub struct Boundary {
-    pub(super) samples: Vec<(u32, BoundarySample)>,
-    /// Per particle: its slot in `samples`, or `u32::MAX`.
-    pub(super) slot: Vec<u32>,
-    /// Per particle: how far the solids pushed it this substep (zero without a sample).
-    pub(super) push: Vec<Vec2>,
-    /// Per sample: the particle's position when the sample was taken (see
-    /// [`follow`](Self::follow)).
-    pub(super) origin: Vec<Vec2>,
-    /// The virtual lattice's table for the liquid's `h` and rest spacing.
-    pub(super) table: BoundaryTable,
-}
-
-impl Boundary {
-    /// An empty set.
-    pub fn new() -> Self {
-        Self::default()
-    }
-
-    /// Forgets the previous substep's samples and sizes for `n` particles.
-    pub fn begin(&mut self, n: usize) {
-        for &(i, _) in &self.samples {
-            let i = i as usize;
-            if i < self.slot.len() {
-                self.slot[i] = u32::MAX;
-                self.push[i] = Vec2::ZERO;
-            }
-        }
-        self.samples.clear();
-        self.origin.clear();
-        self.slot.resize(n, u32::MAX);
-        self.push.resize(n, Vec2::ZERO);
-    }
-
-    /// Sets particle `i`'s sample (replacing an earlier one this substep).
-    ///
-    /// # Panics
-    /// If `i` is not a particle index.
-    pub fn set(&mut self, i: usize, sample: BoundarySample) {
-        match self.slot[i] {
-            u32::MAX => {
-                self.slot[i] = self.samples.len() as u32;
-                self.samples.push((i as u32, sample));
-            }
-            k => self.samples[k as usize].1 = sample,
-        }
-    }
-
-    /// Particle `i`'s sample, if it has one.
-    #[inline]
-    pub fn get(&self, i: usize) -> Option<&BoundarySample> {
-        match self.slot.get(i) {
-            Some(&k) if k != u32::MAX => Some(&self.samples[k as usize].1),
-            _ => None,
-        }
-    }
-
-    /// Every `(particle, sample)` of this substep.
-    pub fn samples(&self) -> &[(u32, BoundarySample)] {
-        &self.samples
-    }
-
-    /// How far the solids pushed particle `i` in this substep's relaxation. Unit: m.
-    pub fn push(&self, i: usize) -> Vec2 {
-        self.push.get(i).copied().unwrap_or(Vec2::ZERO)
-    }
-
-    /// Whether no particle has a sample.
-    pub fn is_empty(&self) -> bool {
-        self.samples.is_empty()
-    }
-
-    /// Records where each sampled particle is now (the positions the samples were taken
-    /// at), so that the relaxation can follow it: in each iteration a sample is re-read
-    /// from the [`BoundaryTable`] for `h` and `spacing` at the particle's current distance
-    /// along the sample's `normal` (a flat surface). Only samples that are that table's row
-    /// at their distance (what `BoundaryTable::sample` gives, as the rapier coupling uses)
-    /// are followed; a hook's own sums are used as given. [`FluidWorld`] calls this after
-    /// every [`Obstacles::boundary`]. A sample taken once per substep lags behind the
-    /// particle over several iterations, and the stiff incompressibility pressure at a
-    /// body then makes the liquid and the body jitter.
-    ///
-    /// [`FluidWorld`]: crate::FluidWorld
-    /// [`Obstacles::boundary`]: crate::Obstacles::boundary
-    pub fn follow(&mut self, positions: &[Vec2], h: f32, spacing: f32) {
-        if !self.table.is_for(h, spacing) {
-            self.table = BoundaryTable::new(h, spacing);
-        }
-        self.origin.clear();
-        let table = &self.table;
-        // Only a sample that is the table's own row at its distance is followed; a hook's
-        // own sums (or a position that is not finite) are kept as given (a NaN origin).
-        self.origin.extend(self.samples.iter().map(|&(i, b)| {
-            let t = table.sample(b.distance);
-            let tabled = (t.rho - b.rho).abs() <= 1e-4 * t.rho.max(1e-6)
-                && (t.push - b.push).abs() <= 1e-4 * t.push.abs().max(1e-6);
-            match positions.get(i as usize) {
-                Some(&x) if tabled && x.is_finite() => x,
-                _ => Vec2::NAN,
-            }
-        }));
-    }
-
-    /// Sample `k` for its particle at `x` (see [`follow`](Self::follow)).
-    #[inline]
-    pub(super) fn at(&self, k: usize, x: Vec2) -> BoundarySample {
-        let b = self.samples[k].1;
-        let moved = match self.origin.get(k) {
-            Some(o) => (x - *o).dot(b.normal),
-            None => return b,
-        };
-        if moved == 0.0 || !moved.is_finite() || self.table.rows.is_empty() {
-            return b;
-        }
-        let d = b.distance + moved;
-        BoundarySample {
-            normal: b.normal,
-            tag: b.tag,
-            ..self.table.sample(d)
-        }
-    }
-
-    /// Heap bytes held (capacities).
-    pub fn heap_bytes(&self) -> usize {
-        self.samples.capacity() * std::mem::size_of::<(u32, BoundarySample)>()
-            + self.slot.capacity() * 4
-            + (self.push.capacity() + self.origin.capacity()) * std::mem::size_of::<Vec2>()
-            + self.table.rows.capacity() * std::mem::size_of::<BoundarySample>()
-    }
-}
+use crate::obstacles::BoundarySample;
 
 /// Rows of virtual particles per side of the tabulated range.
 const TABLE_SIZE: usize = 64;
@@ -194,7 +26,7 @@ const TABLE_OFFSETS: usize = 8;
 pub struct BoundaryTable {
     h: f32,
     spacing: f32,
-    rows: Vec<BoundarySample>,
+    pub(crate) rows: Vec<BoundarySample>,
 }
 
 impl BoundaryTable {

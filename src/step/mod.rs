@@ -13,7 +13,8 @@ mod relax;
 mod velocity;
 mod viscosity;
 
-pub use boundary::{Boundary, BoundarySample, BoundaryTable, WallSample, WallSamples};
+pub use boundary::{BoundaryTable, WallSample, WallSamples};
+pub use crate::obstacles::{Boundary, BoundarySample};
 pub use collide::collide_container;
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;

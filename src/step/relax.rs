@@ -1,10 +1,11 @@
 use glam::Vec2;
 
-use super::boundary::{Boundary, BoundarySample, WallSample, WallSamples};
+use super::boundary::{WallSample, WallSamples};
 use crate::exec;
 use crate::kernel::{pair_terms, pressure_pair, PairLanes};
 use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
 use crate::neighbors::Neighbors;
+use crate::obstacles::{Boundary, BoundarySample};
 use crate::params::FluidParams;
 use crate::particles::Particles;
 
