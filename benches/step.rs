@@ -101,30 +101,38 @@ fn stages(c: &mut Criterion) {
         pool.install(|| b.iter(|| nb2.build(&grid, &pos, radius).unwrap()))
     });
     group.bench_function("viscosity", |b| {
-        let (mut out, mut scratch) = (vel.clone(), step::RelaxCoeffs::new());
+        let (mut out, mut scratch) = (vel.clone(), step::PairScratch::new());
+        let ctx = step::PairContext {
+            neighbors: &nb,
+            h,
+            dt,
+        };
         pool.install(|| {
             b.iter(|| {
                 step::apply_viscosity(
+                    &ctx,
                     &pos,
                     &vel,
                     &mut out,
-                    &nb,
-                    &mut scratch,
-                    h,
                     params.viscosity_linear,
                     params.viscosity_quadratic,
-                    dt,
+                    &mut scratch,
                 )
             })
         })
     });
     group.bench_function("relax", |b| {
         let mut particles = world.particles().clone();
-        let (mut scratch, mut limit) = (Vec::new(), step::RelaxCoeffs::new());
+        let (mut scratch, mut limit) = (Vec::new(), step::PairScratch::new());
+        let ctx = step::PairContext {
+            neighbors: &nb,
+            h,
+            dt,
+        };
         pool.install(|| {
             b.iter(|| {
                 particles.positions_mut().copy_from_slice(&pos);
-                step::relax_jacobi(&mut particles, &nb, &params, dt, &mut scratch, &mut limit)
+                step::relax_jacobi(&ctx, &mut particles, &params, &mut scratch, &mut limit)
             })
         })
     });

@@ -49,7 +49,7 @@ pub struct HydrostaticReport {
     /// sums off), the particles at the side walls included (1 = exactly linear).
     pub pressure_linearity: f32,
     /// The fitted pressure slope over the hydrostatic one, `4g/(h·Σq(1−q)·n)` (see
-    /// [`RelaxCoeffs::pressures`](crate::step::RelaxCoeffs::pressures)).
+    /// [`PairScratch::pressures`](crate::step::PairScratch::pressures)).
     pub pressure_slope_ratio: f32,
     /// The largest gap between a wall and the liquid, in spacings beyond the half
     /// spacing at which the lattice starts: for every band two spacings wide along the

@@ -169,7 +169,7 @@ pub struct FluidWorld {
     grid: SpatialHash,
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
-    relax_coeffs: step::RelaxCoeffs,
+    pair_scratch: step::PairScratch,
     /// Boundary samples; allocated only when an obstacle hook uses them.
     boundary: Boundary,
     /// The container walls' boundary samples of the substep.
@@ -224,7 +224,7 @@ impl FluidWorld {
             grid: SpatialHash::new(),
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
-            relax_coeffs: step::RelaxCoeffs::new(),
+            pair_scratch: step::PairScratch::new(),
             boundary: Boundary::new(),
             emitters: Vec::new(),
             drains: Vec::new(),
@@ -308,12 +308,12 @@ impl FluidWorld {
     }
 
     /// Each particle's pressure in the last Jacobi relaxation iteration of the last step
-    /// (see [`RelaxCoeffs::pressures`](step::RelaxCoeffs::pressures)): in a liquid at rest it
+    /// (see [`PairScratch::pressures`](step::PairScratch::pressures)): in a liquid at rest it
     /// grows linearly with depth. Indexed like [`particles`](Self::particles) after the
     /// step; empty before the first Jacobi relaxation.
     pub fn pressures(&self) -> &[[f32; 2]] {
         let n = self.particles.len();
-        let p = self.relax_coeffs.pressures();
+        let p = self.pair_scratch.pressures();
         if p.len() == n {
             p
         } else {
@@ -333,7 +333,7 @@ impl FluidWorld {
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
             + self.lists.heap_bytes()
             + (p.density.capacity() + p.near_density.capacity()) * 4
-            + self.relax_coeffs.heap_bytes()
+            + self.pair_scratch.heap_bytes()
             + self.boundary.heap_bytes()
             + self.walls.heap_bytes()
             + p.attribute_bytes()
@@ -683,40 +683,37 @@ impl FluidWorld {
     }
 
     fn viscosity_per_liquid(&mut self, dt: f32) {
+        let ctx = pair_context(&self.neighbors, &self.params, dt);
         let (params, particles) = (&self.params, &mut self.particles);
-        let (scratch, neighbors) = (&mut self.scratch, &self.neighbors);
+        let scratch = &mut self.scratch;
         let cache = &mut self.material_cache.viscosities;
         timed(&mut self.stats, Stage::Viscosity, || {
             let materials = Materials::new(params, particles.kind.as_deref(), None);
             materials.viscosities(particles.len(), cache);
             effects::apply_viscosity_per_particle(
+                &ctx,
                 &particles.pos,
                 &particles.vel,
                 scratch,
-                neighbors,
-                params.interaction_radius,
                 cache,
-                dt,
             );
             std::mem::swap(&mut particles.vel, scratch);
         });
     }
 
     fn viscosity_uniform(&mut self, dt: f32) {
+        let ctx = pair_context(&self.neighbors, &self.params, dt);
         let (params, particles) = (&self.params, &mut self.particles);
-        let (scratch, neighbors) = (&mut self.scratch, &self.neighbors);
-        let coeffs = &mut self.relax_coeffs;
+        let (scratch, pairs) = (&mut self.scratch, &mut self.pair_scratch);
         timed(&mut self.stats, Stage::Viscosity, || {
             step::apply_viscosity(
+                &ctx,
                 &particles.pos,
                 &particles.vel,
                 scratch,
-                neighbors,
-                coeffs,
-                params.interaction_radius,
                 params.viscosity_linear,
                 params.viscosity_quadratic,
-                dt,
+                pairs,
             );
             std::mem::swap(&mut particles.vel, scratch);
         });
@@ -724,7 +721,7 @@ impl FluidWorld {
 
     /// [`Stage::Temperature`] (effect `temperature`).
     fn temperature(&mut self, dt: f32) {
-        let h = self.params.interaction_radius;
+        let ctx = pair_context(&self.neighbors, &self.params, dt);
         let particles = &mut self.particles;
         let (Some(heat), Some(temps)) =
             (&self.params.effects.temperature, &mut particles.temperature)
@@ -732,9 +729,9 @@ impl FluidWorld {
             return;
         };
         let HeatScratch { scale, out } = &mut self.heat_scratch;
-        let (pos, neighbors) = (&particles.pos, &self.neighbors);
+        let pos = &particles.pos;
         timed(&mut self.stats, Stage::Temperature, || {
-            effects::diffuse_temperature(temps, pos, neighbors, h, heat, dt, scale, out)
+            effects::diffuse_temperature(&ctx, temps, pos, heat, scale, out)
         });
     }
 
@@ -748,16 +745,16 @@ impl FluidWorld {
 
     /// [`Stage::Springs`] (effect `springs`, Algorithms 3 and 4).
     fn springs(&mut self, dt: f32) {
-        let h = self.params.interaction_radius;
+        let ctx = pair_context(&self.neighbors, &self.params, dt);
+        let h = ctx.h;
         let particles = &mut self.particles;
         let (Some(config), Some(set)) = (&self.params.effects.springs, &mut particles.springs)
         else {
             return;
         };
-        let neighbors = &self.neighbors;
         timed(&mut self.stats, Stage::Springs, || {
             let kinds = particles.kind.as_deref();
-            effects::adjust_springs(set, &particles.pos, kinds, neighbors, config, h, dt);
+            effects::adjust_springs(&ctx, set, &particles.pos, kinds, config);
             effects::apply_springs(set, &mut particles.pos, config, h, dt);
         });
     }
@@ -793,11 +790,11 @@ impl FluidWorld {
     /// samples and, if `use_boundary`, the obstacles', in the configured
     /// [`Relaxation`] mode and with the uniform or per-particle pressure law.
     fn relax(&mut self, dt: f32, use_boundary: bool) {
+        let ctx = pair_context(&self.neighbors, &self.params, dt);
         let params = &self.params;
         let h = params.interaction_radius;
-        let (particles, neighbors, scratch) =
-            (&mut self.particles, &self.neighbors, &mut self.scratch);
-        let (relax_coeffs, boundary) = (&mut self.relax_coeffs, &mut self.boundary);
+        let (particles, scratch) = (&mut self.particles, &mut self.scratch);
+        let (pair_scratch, boundary) = (&mut self.pair_scratch, &mut self.boundary);
         let (walls, container) = (&mut self.walls, &self.container);
         let (ratio, spacing, uniform) = (self.tension_ratio, self.rest_spacing, self.uniform_law);
         let pressure_cache = &mut self.material_cache.pressure_laws;
@@ -825,19 +822,18 @@ impl FluidWorld {
                 ($material:expr) => {
                     match params.relaxation {
                         Relaxation::Jacobi => step::relax_jacobi_general(
+                            &ctx,
                             particles,
-                            neighbors,
                             params,
-                            dt,
                             k_c,
                             scratch,
-                            relax_coeffs,
+                            pair_scratch,
                             use_boundary.then_some(&mut *boundary),
                             walls,
                             $material,
                         ),
                         Relaxation::GaussSeidel => step::relax_gauss_seidel_general(
-                            particles, neighbors, params, dt, k_c, walls, $material,
+                            &ctx, particles, params, k_c, walls, $material,
                         ),
                     }
                 };
@@ -924,6 +920,19 @@ struct MaterialCache {
 impl MaterialCache {
     fn heap_bytes(&self) -> usize {
         self.pressure_laws.capacity() * 16 + self.viscosities.capacity() * 8
+    }
+}
+
+/// What a substep's neighbour stages read: the lists, `h` and `dt`.
+fn pair_context<'a>(
+    neighbors: &'a Neighbors,
+    params: &FluidParams,
+    dt: f32,
+) -> step::PairContext<'a> {
+    step::PairContext {
+        neighbors,
+        h: params.interaction_radius,
+        dt,
     }
 }
 

@@ -427,17 +427,12 @@ fn far_stale_list_entry_adds_nothing_to_viscosity() {
     pos[1] = Vec2::new(1e12, 0.0);
     let vel = vec![Vec2::new(1e10, 0.0), Vec2::ZERO];
     let mut out = vec![Vec2::ZERO; 2];
-    let mut scratch = step::RelaxCoeffs::new();
-    step::apply_viscosity(
-        &pos,
-        &vel,
-        &mut out,
-        &lists,
-        &mut scratch,
+    let mut scratch = step::PairScratch::new();
+    let ctx = step::PairContext {
+        neighbors: &lists,
         h,
-        0.5,
-        0.5,
-        0.01,
-    );
+        dt: 0.01,
+    };
+    step::apply_viscosity(&ctx, &pos, &vel, &mut out, 0.5, 0.5, &mut scratch);
     assert_eq!(out, vel, "an entry beyond h changed the velocities");
 }

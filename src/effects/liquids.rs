@@ -6,8 +6,8 @@ use super::Temperature;
 use crate::error::{check_color, check_range, Error};
 use crate::exec;
 use crate::kernel::{pair_terms, viscosity_pair};
-use crate::neighbors::Neighbors;
 use crate::params::FluidParams;
+use crate::step::PairContext;
 
 /// One liquid of a multi-liquid scene ([`Effects::liquids`](super::Effects::liquids)).
 ///
@@ -174,16 +174,14 @@ impl<'a> Materials<'a> {
 /// per-particle `[σ, β]` (from [`Materials::viscosity`]); a pair uses the mean of its two particles'
 /// values, so the pair term stays antisymmetric and momentum is conserved. Scalar loop:
 /// used only with several liquids.
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn apply_viscosity_per_particle(
+    ctx: &PairContext<'_>,
     pos: &[Vec2],
     vel: &[Vec2],
     out: &mut [Vec2],
-    neighbors: &Neighbors,
-    h: f32,
     viscosity: &[[f32; 2]],
-    dt: f32,
 ) {
+    let PairContext { neighbors, h, dt } = *ctx;
     let (h2, inv_h, half_dt) = (h * h, 1.0 / h, 0.5 * dt);
     exec::map_into(out, |i| {
         let (xi, vi) = (pos[i], vel[i]);

@@ -5,7 +5,7 @@ use glam::Vec2;
 
 use crate::error::{check_range, Error};
 use crate::kernel::pair_separation;
-use crate::neighbors::Neighbors;
+use crate::step::PairContext;
 use crate::step::MAX_DISPLACEMENT;
 
 /// Most springs one particle takes part in. An undisturbed lattice gives each particle
@@ -221,14 +221,13 @@ impl SpringSet {
 /// beyond the yield, and removes springs whose rest length exceeds `h`. Sequential, in pair
 /// order: deterministic on any thread count.
 pub(crate) fn adjust_springs(
+    ctx: &PairContext<'_>,
     set: &mut SpringSet,
     pos: &[Vec2],
     kinds: Option<&[u8]>,
-    neighbors: &Neighbors,
     config: &Springs,
-    h: f32,
-    dt: f32,
 ) {
+    let PairContext { neighbors, h, dt } = *ctx;
     let n = pos.len();
     let h2 = h * h;
     let min_rest = config.min_rest_length * h;

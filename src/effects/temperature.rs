@@ -5,7 +5,7 @@ use glam::Vec2;
 use crate::error::{check_range, Error};
 use crate::exec;
 use crate::kernel;
-use crate::neighbors::Neighbors;
+use crate::step::PairContext;
 
 /// Heat: per-particle temperature that diffuses between neighbours and lowers the rest
 /// density of warm liquid, so it rises (convection, a lava lamp). The thesis lists
@@ -76,17 +76,15 @@ impl Temperature {
 /// particle's row. `sᵢⱼ = min(sᵢ, sⱼ)` with `sᵢ = 1/max(1, 2·Δt·κ·Σⱼ(1 − q))` is a
 /// stability limiter (ours): symmetric, so every pair moves heat `i → j` exactly as much
 /// as `j → i` and the total is conserved to round-off. `scale` and `out` are scratch.
-#[allow(clippy::too_many_arguments)]
 pub fn diffuse_temperature(
+    ctx: &PairContext<'_>,
     temps: &mut Vec<f32>,
     pos: &[Vec2],
-    neighbors: &Neighbors,
-    h: f32,
     config: &Temperature,
-    dt: f32,
     scale: &mut Vec<f32>,
     out: &mut Vec<f32>,
 ) {
+    let PairContext { neighbors, h, dt } = *ctx;
     let n = temps.len();
     let (h2, inv_h) = (h * h, 1.0 / h);
     let c = dt * config.diffusivity;

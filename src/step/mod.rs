@@ -13,13 +13,13 @@ mod relax;
 mod velocity;
 mod viscosity;
 
-pub use boundary::{BoundaryTable, WallSample, WallSamples};
 pub use crate::obstacles::{Boundary, BoundarySample};
+pub use boundary::{BoundaryTable, WallSample, WallSamples};
 pub use collide::collide_container;
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;
 pub use relax::{
-    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, RelaxCoeffs,
+    relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, PairScratch,
     BODY_INCOMPRESSIBILITY, BOUNDARY_STIFF_MIRROR, MAX_DISPLACEMENT, WALL_TENSION_FLOOR,
 };
 pub(crate) use relax::{relax_gauss_seidel_general, relax_jacobi_general, RestStiffness};
@@ -27,3 +27,28 @@ pub use velocity::update_velocities;
 pub use viscosity::apply_viscosity;
 
 pub use crate::kernel::{coincident_direction, COINCIDENT_EPS2};
+
+use crate::neighbors::Neighbors;
+
+/// What every neighbour stage reads besides the particles' own arrays: this substep's
+/// neighbour lists, the interaction radius and the substep's length. The positions are not
+/// in it: the relaxation and the springs move them while the lists and `h` stay fixed.
+///
+/// ```
+/// use sph2d::{step::PairContext, Neighbors};
+/// let lists = Neighbors::new();
+/// let ctx = PairContext { neighbors: &lists, h: 0.1, dt: 1.0 / 360.0 };
+/// assert_eq!(ctx.neighbors.len(), 0);
+/// ```
+#[derive(Debug, Clone, Copy)]
+pub struct PairContext<'a> {
+    /// The neighbour lists, built for the particles the stage is given.
+    pub neighbors: &'a Neighbors,
+    /// Interaction radius `h` (the [`FluidParams::interaction_radius`] of the parameters a
+    /// stage is given, if any). Unit: m.
+    ///
+    /// [`FluidParams::interaction_radius`]: crate::FluidParams::interaction_radius
+    pub h: f32,
+    /// The substep. Unit: s.
+    pub dt: f32,
+}

@@ -1,6 +1,7 @@
 use glam::Vec2;
 
 use super::boundary::{WallSample, WallSamples};
+use super::PairContext;
 use crate::exec;
 use crate::kernel::{pair_terms, pressure_pair, PairLanes};
 use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
@@ -26,22 +27,24 @@ pub const MAX_DISPLACEMENT: f32 = 0.2;
 /// still decays by half per iteration.
 const LIMITER_TARGET: f32 = 1.5;
 
-/// Per-particle scratch of the pair passes, reused between calls (it allocates only when the
-/// particle count grows): the Jacobi relaxation's coefficients, and the packed positions and
-/// velocities of [`apply_viscosity`](crate::step::apply_viscosity), which share one buffer
-/// (the passes run one after the other). 24 bytes per particle with the Jacobi relaxation,
-/// 16 with Gauss–Seidel (only the viscosity pass uses it then).
+/// The pair passes' one per-particle scratch, reused between calls (it allocates only when
+/// the particle count grows): the Jacobi relaxation's packed positions and pressures, and
+/// the packed positions and velocities of [`apply_viscosity`](crate::step::apply_viscosity),
+/// which share one buffer (the passes run one after the other); and the relaxation's last
+/// pressures ([`pressures`](Self::pressures)). 24 bytes per particle with the Jacobi
+/// relaxation, 16 with Gauss–Seidel (only the viscosity pass uses it then). It was called
+/// `RelaxCoeffs`.
 #[derive(Debug, Clone, Default)]
-pub struct RelaxCoeffs {
+pub struct PairScratch {
     /// `[x, y, P, Pⁿ]` of each particle in the relaxation, `[x, y, vx, vy]` in the
     /// viscosity pass: what a neighbour reads of it, in one 16-byte load.
     packed: Vec<[f32; 4]>,
     /// Each particle's pressure in the last relaxation iteration, as the displacement used
-    /// it (see [`RelaxCoeffs::pressures`]).
+    /// it (see [`PairScratch::pressures`]).
     pressure: Vec<[f32; 2]>,
 }
 
-impl RelaxCoeffs {
+impl PairScratch {
     /// Empty buffers.
     pub fn new() -> Self {
         Self::default()
@@ -367,21 +370,20 @@ impl RestStiffness {
 /// displacement clamp engages).
 ///
 /// # Panics
-/// If `neighbors` was built for a different number of particles.
+/// If `ctx.neighbors` was built for a different number of particles; in debug builds, if
+/// `ctx.h` is not `params.interaction_radius`.
 pub fn relax_jacobi(
+    ctx: &PairContext<'_>,
     particles: &mut Particles,
-    neighbors: &Neighbors,
     params: &FluidParams,
-    dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut RelaxCoeffs,
+    coeffs: &mut PairScratch,
 ) {
-    let (law, k_c) = params_law(params, dt);
+    let (law, k_c) = params_law(params, ctx.dt);
     relax_jacobi_general(
+        ctx,
         particles,
-        neighbors,
         params,
-        dt,
         k_c,
         scratch,
         coeffs,
@@ -403,15 +405,15 @@ pub fn relax_jacobi(
 /// the caller has called `follow`.
 ///
 /// # Panics
-/// If `boundary` was not [`begun`](Boundary::begin) for this many particles, or `neighbors`
-/// was built for a different number of particles.
+/// If `boundary` was not [`begun`](Boundary::begin) for this many particles, or
+/// `ctx.neighbors` was built for a different number of particles; in debug builds, if
+/// `ctx.h` is not `params.interaction_radius`.
 pub fn relax_jacobi_with_boundary(
+    ctx: &PairContext<'_>,
     particles: &mut Particles,
-    neighbors: &Neighbors,
     params: &FluidParams,
-    dt: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut RelaxCoeffs,
+    coeffs: &mut PairScratch,
     boundary: &mut Boundary,
 ) {
     assert_eq!(
@@ -419,12 +421,11 @@ pub fn relax_jacobi_with_boundary(
         particles.len(),
         "Boundary::begin was not called for this many particles"
     );
-    let (law, k_c) = params_law(params, dt);
+    let (law, k_c) = params_law(params, ctx.dt);
     relax_jacobi_general(
+        ctx,
         particles,
-        neighbors,
         params,
-        dt,
         k_c,
         scratch,
         coeffs,
@@ -452,22 +453,25 @@ fn params_law(params: &FluidParams, dt: f32) -> ([f32; 4], f32) {
 /// ([`RestStiffness::at`]).
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn relax_jacobi_general<M: Fn(usize) -> [f32; 4] + Sync>(
+    ctx: &PairContext<'_>,
     particles: &mut Particles,
-    neighbors: &Neighbors,
     params: &FluidParams,
-    dt: f32,
     k_c: f32,
     scratch: &mut Vec<Vec2>,
-    coeffs: &mut RelaxCoeffs,
+    coeffs: &mut PairScratch,
     boundary: Option<&mut Boundary>,
     walls: Option<&WallSamples>,
     material: M,
 ) {
+    debug_assert_eq!(
+        ctx.h, params.interaction_radius,
+        "PairContext::h is not params' h"
+    );
     let job = Jacobi {
         particles,
-        neighbors,
+        neighbors: ctx.neighbors,
         params,
-        dt,
+        dt: ctx.dt,
         k_c,
         scratch,
         coeffs,
@@ -490,7 +494,7 @@ struct Jacobi<'a> {
     /// The incompressibility stiffness ([`RestStiffness::at`]).
     k_c: f32,
     scratch: &'a mut Vec<Vec2>,
-    coeffs: &'a mut RelaxCoeffs,
+    coeffs: &'a mut PairScratch,
 }
 
 impl Jacobi<'_> {
@@ -818,15 +822,11 @@ impl<A: Send, P, K: exec::Kernel<Out = (A, P)>> exec::Kernel for FirstOf<'_, K> 
 /// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel).
 ///
 /// # Panics
-/// If `neighbors` was built for a different number of particles.
-pub fn relax_gauss_seidel(
-    particles: &mut Particles,
-    neighbors: &Neighbors,
-    params: &FluidParams,
-    dt: f32,
-) {
-    let (law, k_c) = params_law(params, dt);
-    relax_gauss_seidel_general(particles, neighbors, params, dt, k_c, None, |_| law);
+/// If `ctx.neighbors` was built for a different number of particles; in debug builds, if
+/// `ctx.h` is not `params.interaction_radius`.
+pub fn relax_gauss_seidel(ctx: &PairContext<'_>, particles: &mut Particles, params: &FluidParams) {
+    let (law, k_c) = params_law(params, ctx.dt);
+    relax_gauss_seidel_general(ctx, particles, params, k_c, None, |_| law);
 }
 
 /// [`relax_gauss_seidel`] with optional container wall samples (see [`WallSamples`]:
@@ -834,14 +834,18 @@ pub fn relax_gauss_seidel(
 /// halves of the mirrored pair term, since the wall does not take its turn in the sweep) and
 /// per-particle `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` from `material`.
 pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
+    ctx: &PairContext<'_>,
     particles: &mut Particles,
-    neighbors: &Neighbors,
     params: &FluidParams,
-    dt: f32,
     k_c: f32,
     walls: Option<&WallSamples>,
     material: M,
 ) {
+    debug_assert_eq!(
+        ctx.h, params.interaction_radius,
+        "PairContext::h is not params' h"
+    );
+    let PairContext { neighbors, dt, .. } = *ctx;
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
     let dt2 = dt * dt;

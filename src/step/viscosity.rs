@@ -1,6 +1,6 @@
 use glam::Vec2;
 
-use super::RelaxCoeffs;
+use super::{PairContext, PairScratch};
 use crate::exec;
 use crate::kernel::{pair_terms, viscosity_pair, PairLanes};
 use crate::lanes::{row_sums, Floats, Lanes, PairBody};
@@ -20,25 +20,23 @@ use crate::neighbors::Neighbors;
 /// sum. Inactive (and momentum exact) below it, which covers water at the default step up
 /// to relative speeds of several m/s.
 ///
-/// `scratch` is the pair passes' shared per-particle buffer (see [`RelaxCoeffs`]): each
+/// `scratch` is the pair passes' shared per-particle buffer (see [`PairScratch`]): each
 /// particle's position and velocity are copied into it first, so that a neighbour's are one
 /// 16-byte load.
 ///
 /// # Panics
-/// If `vel` or `out` is not as long as `pos`, or `neighbors` was built for a different
+/// If `vel` or `out` is not as long as `pos`, or `ctx.neighbors` was built for a different
 /// number of particles.
-#[allow(clippy::too_many_arguments)]
 pub fn apply_viscosity(
+    ctx: &PairContext<'_>,
     pos: &[Vec2],
     vel: &[Vec2],
     out: &mut [Vec2],
-    neighbors: &Neighbors,
-    scratch: &mut RelaxCoeffs,
-    h: f32,
     sigma: f32,
     beta: f32,
-    dt: f32,
+    scratch: &mut PairScratch,
 ) {
+    let PairContext { neighbors, h, dt } = *ctx;
     assert!(
         neighbors.len() == pos.len() && vel.len() == pos.len() && out.len() == pos.len(),
         "apply_viscosity: the lists and the velocity and output arrays must match the positions"
