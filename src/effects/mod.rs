@@ -43,9 +43,8 @@ pub struct Effects {
     /// [`Particles::kinds`](crate::Particles::kinds)) uses `liquids[k]` for its rest
     /// density, stiffnesses and viscosity. `None`: every particle uses the
     /// [`FluidParams`](crate::FluidParams) values. Default `None`. Several liquids and
-    /// temperature act through the Jacobi relaxation; with
-    /// [`Relaxation::GaussSeidel`](crate::Relaxation::GaussSeidel) every particle uses the
-    /// `FluidParams` rest density and stiffnesses.
+    /// temperature set each particle's pressure law in either
+    /// [`Relaxation`](crate::Relaxation) mode.
     pub liquids: Option<Vec<Liquid>>,
     /// Heat: per-particle temperature that diffuses between neighbours and expands the
     /// liquid (lowers its rest density), so heated liquid rises. Default `None`.
