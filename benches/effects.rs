@@ -5,7 +5,7 @@
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use sph2d::effects::{Effects, Liquid, Springs, Stickiness, Temperature};
+use sph2d::effects::{ColorMixing, Effects, Liquid, Springs, Stickiness, Temperature};
 use sph2d::FluidParams;
 
 mod common;
@@ -49,14 +49,20 @@ fn variants(base: &FluidParams) -> Vec<(&'static str, Effects)> {
             },
         ),
         (
+            "color-mixing",
+            Effects {
+                color_mixing: Some(ColorMixing::default()),
+                ..Effects::default()
+            },
+        ),
+        (
             "all",
             Effects {
                 liquids: Some(vec![water, oil]),
                 temperature: Some(Temperature::default()),
                 springs: Some(Springs::default()),
                 stickiness: Some(Stickiness::default()),
-                // Colour mixing acts on the colour column, which this pool has not.
-                ..Effects::default()
+                color_mixing: Some(ColorMixing::default()),
             },
         ),
     ]
@@ -83,6 +89,16 @@ fn effects(c: &mut Criterion) {
             if w.params().effects.liquids.is_some() {
                 for (i, k) in w.particles_mut().kinds_mut().iter_mut().enumerate() {
                     *k = (i % 2) as u8;
+                }
+            }
+            // Two colours in stripes, for the mixing to blend.
+            if w.params().effects.color_mixing.is_some() {
+                for (i, c) in w.particles_mut().colors_mut().iter_mut().enumerate() {
+                    *c = if (i / 64) % 2 == 0 {
+                        [255, 0, 0, 255]
+                    } else {
+                        [0, 0, 255, 255]
+                    };
                 }
             }
             // Let springs form and temperatures exist before measuring.
