@@ -57,7 +57,7 @@ pub fn coincident_direction(i: usize, j: usize) -> Vec2 {
 /// [`COINCIDENT_EPS2`]); so does a NaN distance, which then gets a finite direction.
 #[inline(always)]
 pub(crate) fn coincides(r2: f32, h2: f32) -> bool {
-    !(r2 > h2 * COINCIDENT_EPS2)
+    r2.is_nan() || r2 <= h2 * COINCIDENT_EPS2
 }
 
 /// For a pair at offset `d = xⱼ − xᵢ` with `|d|² = r2 < h²`: returns `(1 − q, r̂ᵢⱼ)` with

@@ -40,7 +40,7 @@ pub struct SubstepView<'a> {
 
 /// What an [`Obstacles`] hook sees before the relaxation of a substep, to report the solid
 /// surfaces near each particle (boundary density, see
-/// [`BoundarySample`](crate::step::BoundarySample)).
+/// [`BoundarySample`]).
 pub struct BoundaryView<'a> {
     /// Predicted positions (the relaxation starts from these). Unit: m.
     pub positions: &'a [Vec2],
@@ -55,7 +55,7 @@ pub struct BoundaryView<'a> {
     /// Substeps in this frame.
     pub count: u32,
     /// Empty on entry: [`set`](Boundary::set) a
-    /// [`BoundarySample`](crate::step::BoundarySample) for each particle within
+    /// [`BoundarySample`] for each particle within
     /// `h` of a solid.
     pub boundary: &'a mut Boundary,
 }
@@ -85,7 +85,7 @@ pub trait Obstacles {
 
 /// What a solid surface near a particle adds to its relaxation (boundary density): the
 /// kernel sums over virtual particles filling the solid beyond the surface, given by an
-/// [`Obstacles`](crate::Obstacles) hook for [`relax_jacobi_with_boundary`](crate::step::relax_jacobi_with_boundary).
+/// [`Obstacles`] hook for [`relax_jacobi_with_boundary`](crate::step::relax_jacobi_with_boundary).
 ///
 /// Without it, a particle at a solid surface sees only half a neighbourhood, so its density
 /// and pressure are too low and it transmits less than the liquid's pressure to the solid

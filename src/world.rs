@@ -423,14 +423,11 @@ impl FluidWorld {
         let substeps = self.substeps_for(frame_dt);
         let dt = frame_dt / substeps as f32;
         for index in 0..substeps {
-            let hook = match obstacles {
-                Some(ref mut o) => Some(ObstacleHook {
-                    obstacles: &mut **o,
-                    index,
-                    count: substeps,
-                }),
-                None => None,
-            };
+            let hook = obstacles.as_mut().map(|o| ObstacleHook {
+                obstacles: &mut **o,
+                index,
+                count: substeps,
+            });
             self.substep(dt, hook);
         }
         self.mix_colors(frame_dt);
