@@ -6,7 +6,7 @@ use std::collections::{HashMap, HashSet};
 use glam::Vec2;
 use rapier2d::geometry::{ColliderHandle, ColliderSet};
 
-use super::rapier::CouplingReport;
+use super::report::CouplingReport;
 use crate::{FluidWorld, ParticleHandle};
 
 /// One collider the liquid touched in a step (see [`CouplingReport::touched`]).

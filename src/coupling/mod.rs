@@ -10,9 +10,17 @@
 //!   impulses `I = vₙ − μ·vₜ` to particles and bodies, extraction).
 
 mod events;
+mod hook;
+mod motion;
+mod params;
+mod pieces;
 mod rapier;
+mod report;
+mod resolve;
+mod select;
+mod stick;
 
 pub use self::events::{ColliderContact, SensorReport};
-pub use self::rapier::{
-    CouplingParams, CouplingReport, RapierCoupling, SkipReason, SkippedCollider,
-};
+pub use self::params::CouplingParams;
+pub use self::rapier::RapierCoupling;
+pub use self::report::{CouplingReport, SkipReason, SkippedCollider};
