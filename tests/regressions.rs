@@ -1,5 +1,9 @@
-//! One test per fixed bug, named after it; and the index of where each class of the
-//! break-it campaign (issue 22) is pinned.
+//! One test per fixed bug, named after it; and the index of every regression test in the
+//! repository: the ones in this file, and those that live beside the feature they pin
+//! (other files in `tests/`, unit tests in `src/`). A new fix adds its test here, or adds
+//! a line below pointing to where its test lives.
+//!
+//! # Issue 22: the break-it campaign
 //!
 //! | class | what broke | pinned by |
 //! |---|---|---|
@@ -12,8 +16,102 @@
 //! | 7 | a zero-width `spawn_block` did not return | here: `zero_width_blocks_return_at_once` |
 //! | 8 | an emitter at its maximum rate was quadratic in its burst | here: `an_emitter_at_the_maximum_rate_spawns_its_whole_burst`; the unit test `burst_cells_match_the_pairwise_check` (`src/effects/emitters.rs`); the `emitter-burst` bench |
 //!
-//! Fixed bugs found elsewhere (fuzzing, reviews) follow the same rule: a test here, named
-//! after what it pins.
+//! # Every regression test, by class
+//!
+//! `file::test` — the bug it pins (or, for a guard, what it keeps from breaking). Files are
+//! in `tests/`; `src/...` entries are unit tests (`cargo test --lib`).
+//!
+//! ## Bad input that became NaN, overflow or a changed state
+//!
+//! - `regressions.rs::fuzz_d75c748d_huge_coordinates_and_viscosity_gave_nan` — cargo-fuzz crash: a disc near y = 6e34 and a viscosity of 8e34 were accepted and the viscosity impulse overflowed to NaN.
+//! - `regressions.rs::hand_made_half_planes_are_refused_by_the_world` — a hand-made `HalfPlane` with a non-unit normal or a huge offset was accepted and stepped into NaN (issue 22, class 1).
+//! - `regressions.rs::walls_beyond_the_state_limit_are_refused` — `HalfPlane::new` through a huge point gave an infinite offset; `Container::aabb` near 1e37 threw particles there.
+//! - `regressions.rs::a_container_far_from_the_liquid_never_gives_nan` — a far container threw particles far in one substep; a step must be finite or refused, never `Ok` with NaN.
+//! - `regressions.rs::temperatures_beyond_the_limit_are_refused` — temperatures near `f32::MAX` passed the state check and the diffusion overflowed to NaN.
+//! - `regressions.rs::discs_beyond_the_state_limit_are_refused` — `spawn_disc` returned `Ok` with particles beyond the state limit, and the next step failed.
+//! - `hard_cases.rs::far_stale_list_entry_adds_nothing_to_viscosity` — a list entry 1e12 away with a huge relative velocity squared to ∞ in the octet viscosity pass and `0·∞` gave NaN.
+//! - `effects.rs::an_emitter_made_invalid_emits_nothing_and_recovers` — an emitter made invalid through `emitters_mut` turned its carried fraction into NaN and stayed silent for good.
+//! - `hard_cases.rs::a_non_finite_value_injected` and `errors.rs::a_non_finite_particle_is_named_and_the_state_is_untouched` — a NaN written into the state is refused by the step, named, and leaves the state untouched.
+//! - `errors.rs::spawning_rejects_bad_input_and_overflow_before_allocating` — bad spawn arguments are named, and a block of 1e18 particles is `TooManyParticles` before anything is allocated, not an abort.
+//! - `properties.rs::random_invalid_parameters_are_errors`, `properties.rs::random_frame_times_are_checked` — guards: random bad parameters and frame times are errors, never a panic.
+//!
+//! ## Panics and hangs in the public API
+//!
+//! - `regressions.rs::grid_and_neighbour_helpers_never_panic` — `for_each_in_rect` overflowed, `bucket_range` indexed out of bounds, `Neighbors::build` with a grid of other positions indexed past the ends.
+//! - `regressions.rs::parameter_helpers_are_total` — parameter helpers panicked on extreme arguments, among them `substeps_for` with `substeps` above `MAX_SUBSTEPS` (`u32::clamp` with min > max).
+//! - `regressions.rs::particle_colors_with_an_empty_liquid_list` — `Effects::particle_colors` indexed an empty palette.
+//! - `regressions.rs::zero_width_blocks_return_at_once` — a zero-width `spawn_block` with a tiny spacing looped about 2⁶⁴ times.
+//! - `regressions.rs::an_emitter_at_the_maximum_rate_spawns_its_whole_burst` — the crowding check of a burst was quadratic (19.8 s for one frame at the maximum rate).
+//! - `queries.rs::far_rays_end_and_hit` — `ray_cast_surface` looped forever once the hit was about 1 km away, and both casts stopped advancing along rays millions of metres long.
+//! - `queries.rs::bad_query_shapes_find_nothing`, `queries.rs::ray_cast_edge_cases`, `queries.rs::queries_see_positions_changed_after_the_last_query` — guards: NaN, inverted, negative or infinite query shapes and bad rays find nothing (no panic), and a query after positions change (by hand or by a step) sees the new ones.
+//! - `snapshot.rs::bad_saved_data_is_an_error` — corrupt saves (version, column lengths, state beyond the limit, bad walls or parameters, list positions or skin, spring, handle, tag, emitter and drain data) are errors; a load once rebuilt the saved lists at any saved radius, so a crafted file could ask for one giant cell.
+//! - `snapshot.rs::mangled_saved_text_never_panics` — guard: randomly mangled save text is an error, never a panic.
+//! - `render.rs::bad_input_is_an_error_not_a_panic` — a NaN radius, a zero zoom or a colour slice of the wrong length is an `Error`, not a panic.
+//! - `coupling.rs::bad_colliders_are_skipped_and_reported`, `coupling.rs::a_body_removed_mid_simulation_is_tolerated` — non-finite poses and degenerate shapes are skipped and reported; a body removed mid-run is no panic.
+//! - `src/coupling/` unit test `rapier_substeps_is_validated` — an out-of-range `rapier_substeps` is refused.
+//!
+//! ## Neighbour lists, hash and reuse
+//!
+//! - `regressions.rs::nan_from_a_hook_forces_a_list_rebuild` — a NaN written by a hook passed the reuse check (`f32::max` drops NaN): NaN spread, and the repaired particle was missing from the reused lists.
+//! - `src/exec.rs::max_map_keeps_nan_and_the_maximum`, `src/world/lists.rs::a_nan_position_asks_for_a_rebuild` — the same fix at unit level: the reuse maximum keeps a NaN in any chunk.
+//! - `neighbors.rs::reused_lists_hold_every_pair_within_h` — guard: fails if the reuse bound (`skin·h/2`, `LIST_MARGIN`) is loosened, reorders included.
+//! - `neighbors.rs::obstacles_see_a_current_hash_when_lists_are_reused` — a hook must find every particle through the hash in every substep, also while the lists are reused.
+//! - `neighbors.rs::neighbourhoods_denser_than_the_gather_buffer_match_brute_force` — rows over the 512-candidate gather buffer take the direct path; fails if a refill after a direct row is skipped.
+//! - `neighbors.rs::a_clump_at_one_point_is_capped_and_counted` — guard: rows are capped at `MAX_NEIGHBORS` and the capped particles counted.
+//! - `src/grid.rs::renumbering_equals_a_rebuild_of_the_reordered_particles`, `src/grid.rs::floor_matches_f64_floor` — guards of the reorder's renumbering and of the cell coordinate.
+//!
+//! ## Solver stability: the hard cases (`tests/hard_cases.rs`)
+//!
+//! Every case asserts after every step: no NaN, no particle lost or outside the container,
+//! kinetic energy below what the scene can supply. The fixes they forced (commit "Fixes
+//! found by the hard cases") are pinned by:
+//! - `a_sharp_wedge_does_not_leak` — particles leaked through an acute corner of two walls; extraction now alternates between them and falls back to the previous position.
+//! - `very_high_viscosity` — σ = β = 1e4: the case that forced the viscosity stability limiter (explicit impulses overshoot).
+//! - `gauss_seidel_at_high_stiffness` — the case that forced Gauss–Seidel's stability limiter.
+//! - `all_particles_spawned_at_one_point` — a clump at one point must open into a bounded burst and settle: the `MAX_DISPLACEMENT` clamp.
+//! - `one_particle` — a lone particle must end on the floor, less than a tenth of a spacing above it (the contact extracts onto the wall instead of undoing the normal motion, which left particles hovering).
+//! - `two_coincident_particles` — coincident particles separate (deterministic direction, no NaN); also `invariants.rs::coincident_particles_separate_without_nan`.
+//!
+//! The others are guards of the same invariants at extremes: `a_column_200_particles_deep_at_default_settings`, `a_tenth_of_a_second_per_frame`, `very_high_stiffness`, `thrown_at_100_h_per_second_into_a_wall`, `zero_particles`, `far_from_the_origin_positive`, `far_from_the_origin_negative`, `a_drop_from_great_height`, `near_zero_gravity`, `a_sudden_gravity_flip`, `removing_half_the_particles_mid_run`, `spawning_into_an_already_compressed_region`, `pixel_units`, `most_substeps_and_iterations`, `zero_stiffness_is_a_gas_of_points`; and `far_stale_list_entry_adds_nothing_to_viscosity` (listed above).
+//!
+//! ## Rest state and accuracy
+//!
+//! - `density.rs::settled_density` — a settled pool sat at 0.80 ρ₀ before the rest tension and incompressibility pressure; now within 1%.
+//! - `validation.rs::released_block_stays_at_rest_density_at_every_preset` — Clavet's always-repulsive near-pressure made a block spawned at ρ₀ expand; it must not rise.
+//! - `coupling.rs::a_floating_body_at_rest_stays_at_rest` — a body at rest must not drift or gain energy from its contacts.
+//! - `memory.rs::a_settled_world_allocates_nothing_per_step` — guard: no allocation per step once warm.
+//!
+//! ## The rapier coupling
+//!
+//! Issue 22, classes 3 to 6: see the table above (`tests/tunnelling.rs`). Besides:
+//! - `coupling.rs::long_frames_do_not_miss_a_floor_below_the_liquid` — the liquid's box ignored gravity and the relaxation, so with long frames a floor more than `h` below the liquid was skipped and the liquid fell through.
+//! - `tunnelling.rs::fast_spin_with_default_rapier_substeps_sweeps_only_the_real_turn` — the coupling swept `ω·dt` (whole turns) where rapier turned the body only `n·atan(ω·dt/n)`.
+//! - `src/coupling/` unit tests `turns_unwrap_to_rapier_estimate`, `motion_turn_matches_rapier_for_fast_spins`, `motion_ends_exactly_at_its_end_pose` — the same turn at unit level; `Motion::at(1)` is exactly the end pose.
+//! - `coupling.rs::thin_walls_stop_particles_faster_than_h_per_substep`, `coupling.rs::sharp_corner_of_a_segment_container_does_not_leak`, `coupling.rs::every_shape_kind_keeps_liquid_out` — guards: thin shapes and segment corners hold particles moving several `h` per substep.
+//! - `coupling.rs::broad_phase_path_matches_the_full_scan`, `coupling.rs::coupled_steps_are_identical_on_any_thread_count` — guards: the broad-phase path and the thread count change no bit.
+//!
+//! ## Effects
+//!
+//! - `effects.rs::springs_born_at_h_need_plasticity` — springs born at rest length `h` without plasticity were accepted; they are refused.
+//! - `effects.rs::touching_colours_meet_in_the_middle` — colour mixing rounded each frame's change to a whole level, so colours stopped about 30 levels apart.
+//! - `src/effects/emitters.rs::burst_spots_are_a_spacing_apart_even_without_velocity` — a burst from a point emitter without velocity put every particle on one spot.
+//! - `src/effects/emitters.rs::burst_cells_match_the_pairwise_check` — the hashed crowding check (class 8) agrees with the pairwise one.
+//! - `effects.rs::effects_that_are_off_allocate_nothing`, `effects.rs::colours_do_not_mix_without_the_effect_or_at_rate_zero`, `effects.rs::colour_mixing_is_the_same_on_any_thread_count` — guards: an effect that is off costs and changes nothing; mixing is deterministic.
+//!
+//! ## Determinism across threads and instruction sets
+//!
+//! - `determinism.rs::same_hash_on_1_2_and_8_threads`, `determinism.rs::same_hash_without_the_parallel_feature`, `determinism.rs::every_instruction_set_gives_the_committed_hash` — the committed `EXPECTED_HASH` on every thread count and build; CI runs it for aarch64 (QEMU), with glam's `scalar-math` (which did not compile before issue 19's fix) and, through `wasm-check`, for wasm32 with and without SIMD128 (whose row-sum order once differed).
+//! - `determinism.rs::baseline_and_avx2_agree_on_clumps_and_coincident_particles` — the baseline and AVX2 builds agree on clumps, coincident pairs and every row length mod 8.
+//! - `src/lanes.rs::builds_agree_bit_for_bit`, `sums_agree_on_awkward_values`, `first_sets_the_lanes_below_n`, `octets_pad_the_last_with_the_particle`, `row_sums_agree_on_both_builds_at_every_length`; `src/neighbors.rs::avx2_accept_matches_scalar` — the lane ops, masks, padding and row sums of both builds, op by op.
+//!
+//! ## Rendering
+//!
+//! - `render.rs::non_finite_positions_are_not_drawn`, `render.rs::zero_size_target_skips_the_frame` — a NaN or infinite particle and a zero-size target draw nothing instead of failing.
+//! - `shaders.rs::every_entry_point_translates_to_glsl_es_300`, `render.rs::vulkan_and_gl_agree` — guards of the WebGL2 / GLES 3 path: every shader translates to GLSL ES 3.00, and GL draws what Vulkan draws.
+//!
+//! ## The demo's input
+//!
+//! - `demo_input.rs::one_finger_pours_two_fingers_push_at_their_centroid` — a finger that pressed a button must not pour, even when it moves, until it lifts.
 
 mod common;
 
