@@ -2,7 +2,7 @@
 //! bodies floating in it and a rotating paddle.
 //!
 //! ```text
-//! cargo run --release --features render,rapier --example desktop -- [--particles N]
+//! cargo run --release --features debug-render,rapier --example desktop -- [--particles N]
 //!     [--scene 0-5] [--frames N --screenshot out.png]
 //! ```
 //!

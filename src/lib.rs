@@ -30,12 +30,13 @@
 //!
 //! ## Features
 //!
-//! | feature    | default | what it adds |
-//! |------------|---------|--------------|
-//! | `parallel` | yes     | stages run on rayon's thread pool (results identical without it) |
-//! | `render`   | no      | module `render`: the wgpu metaball renderer and its WGSL shaders |
-//! | `rapier`   | no      | module `coupling`: rapier2d colliders as geometry, two-way impulses |
-//! | `serde`    | no      | `FluidWorld` saves and loads with serde, and continues bitwise |
+//! | feature        | default | what it adds |
+//! |----------------|---------|--------------|
+//! | `parallel`     | yes     | stages run on rayon's thread pool (results identical without it) |
+//! | `render`       | no      | module `render`: the wgpu metaball renderer and its WGSL shaders |
+//! | `debug-render` | no      | the demo's overlays in `render` (implies `render`): `ShapeRenderer`, `TextOverlay` |
+//! | `rapier`       | no      | module `coupling`: rapier2d colliders as geometry, two-way impulses |
+//! | `serde`        | no      | `FluidWorld` saves and loads with serde, and continues bitwise |
 //!
 //! Run the step inside your own pool (`pool.install(|| world.step(dt))`) to choose the
 //! thread count.

@@ -567,6 +567,7 @@ fn vulkan_and_gl_agree() {
     }
 }
 
+#[cfg(feature = "debug-render")]
 #[test]
 fn shapes_cover_their_area_in_world_space() {
     let Some(gpu) = gpu() else { return };

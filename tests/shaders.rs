@@ -8,9 +8,9 @@ use std::mem::{align_of, offset_of, size_of};
 use naga::back::glsl;
 use naga::valid::{Capabilities, ValidationFlags, Validator};
 use sph2d::render::uniforms::{CompositeUniforms, SplatUniforms};
-use sph2d::render::{
-    ShapeUniforms, TextUniforms, COMPOSITE_WGSL, SHAPES_WGSL, SPLAT_WGSL, TEXT_WGSL,
-};
+#[cfg(feature = "debug-render")]
+use sph2d::render::{ShapeUniforms, TextUniforms, SHAPES_WGSL, TEXT_WGSL};
+use sph2d::render::{COMPOSITE_WGSL, SPLAT_WGSL};
 
 fn load(name: &str, source: &str) -> (naga::Module, naga::valid::ModuleInfo) {
     let module = naga::front::wgsl::parse_str(source)
@@ -41,7 +41,9 @@ fn every_entry_point_translates_to_glsl_es_300() {
     for (name, source) in [
         ("splat", SPLAT_WGSL),
         ("composite", COMPOSITE_WGSL),
+        #[cfg(feature = "debug-render")]
         ("text", TEXT_WGSL),
+        #[cfg(feature = "debug-render")]
         ("shapes", SHAPES_WGSL),
     ] {
         let (module, info) = load(name, source);
@@ -146,6 +148,7 @@ fn composite_uniforms_match_wgsl() {
     );
 }
 
+#[cfg(feature = "debug-render")]
 #[test]
 fn text_uniforms_match_wgsl() {
     assert_layout::<TextUniforms>(
@@ -160,6 +163,7 @@ fn text_uniforms_match_wgsl() {
     );
 }
 
+#[cfg(feature = "debug-render")]
 #[test]
 fn shape_uniforms_match_wgsl() {
     assert_layout::<ShapeUniforms>(

@@ -98,13 +98,15 @@ pub(crate) fn pipeline(
 }
 
 /// A pipeline drawing over the caller's target with one uniform block at binding 0: what
-/// the text overlay and the shape renderer share.
+/// the text overlay and the shape renderer share (feature `debug-render`).
+#[cfg(feature = "debug-render")]
 pub(crate) struct OverlayPipeline {
     pub pipeline: wgpu::RenderPipeline,
     pub uniforms: wgpu::Buffer,
     pub bind_group: wgpu::BindGroup,
 }
 
+#[cfg(feature = "debug-render")]
 impl OverlayPipeline {
     /// Compiles `wgsl` (entry points `vs_main` and `fs_main`), creates the uniform buffer
     /// from `initial` and a pipeline over targets of `format` fed by `buffer`.

@@ -21,6 +21,10 @@
 //! reused, so the upload is 8 bytes per particle (12 with colours) and nothing else grows
 //! with the scene.
 //!
+//! Feature `debug-render` adds the demo's overlays, drawn over the same target with the same
+//! [`Camera2d`]: `ShapeRenderer` (filled polygons, circles and lines for rigid bodies and
+//! debug geometry) and `TextOverlay` (a bitmap-font text overlay).
+//!
 //! ```no_run
 //! # fn frame(device: &wgpu::Device, queue: &wgpu::Queue, view: &wgpu::TextureView,
 //! #          world: &sph2d::FluidWorld) -> Result<(), sph2d::Error> {
@@ -46,9 +50,12 @@
 mod camera;
 mod capture;
 mod config;
+#[cfg(feature = "debug-render")]
 mod font;
 mod gpu;
+#[cfg(feature = "debug-render")]
 mod shapes;
+#[cfg(feature = "debug-render")]
 mod text;
 pub mod uniforms;
 
@@ -56,7 +63,9 @@ pub use camera::Camera2d;
 pub use capture::{read_texture_rgba8, Readback};
 pub use config::{ColorMode, RenderConfig};
 pub use gpu::create_target;
+#[cfg(feature = "debug-render")]
 pub use shapes::{ShapeRenderer, ShapeUniforms, SHAPES_WGSL};
+#[cfg(feature = "debug-render")]
 pub use text::{TextOverlay, TextUniforms, TEXT_WGSL};
 /// Re-export of the wgpu version the renderer is built on.
 pub use wgpu;
