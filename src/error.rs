@@ -152,8 +152,115 @@ impl fmt::Display for Error {
 
 impl std::error::Error for Error {}
 
-/// Returns `Ok(())` when `value` is finite and `lo < value` (or `lo <= value` with `inclusive`)
-/// and `value <= hi`; otherwise an [`Error::InvalidParameter`].
+/// The valid values of one `f32` parameter: finite, above `min` (or at it, with
+/// `min_inclusive`) and at most `max`, with the `expected` text of the
+/// [`Error::InvalidParameter`] that refuses any other value.
+///
+/// Write one with [`range!`], which derives `expected` from the same bound literals as the
+/// check, so each range is written once and its message cannot drift from it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Range {
+    /// Lower bound.
+    pub min: f32,
+    /// Whether `min` itself is valid.
+    pub min_inclusive: bool,
+    /// Upper bound, always valid itself (`f32::MAX`: any finite value).
+    pub max: f32,
+    /// The accepted range, in words ([`Error::InvalidParameter::expected`]).
+    pub expected: &'static str,
+}
+
+impl Range {
+    /// `[min, max]`.
+    pub const fn closed(min: f32, max: f32, expected: &'static str) -> Self {
+        Self {
+            min,
+            min_inclusive: true,
+            max,
+            expected,
+        }
+    }
+
+    /// `(min, max]`.
+    pub const fn left_open(min: f32, max: f32, expected: &'static str) -> Self {
+        Self {
+            min_inclusive: false,
+            ..Self::closed(min, max, expected)
+        }
+    }
+
+    /// Every finite value above `min`.
+    pub const fn above(min: f32, expected: &'static str) -> Self {
+        Self::left_open(min, f32::MAX, expected)
+    }
+
+    /// Whether `value` is in the range (never when it is NaN or infinite).
+    pub fn contains(&self, value: f32) -> bool {
+        let above = if self.min_inclusive {
+            value >= self.min
+        } else {
+            value > self.min
+        };
+        value.is_finite() && above && value <= self.max
+    }
+
+    /// `Ok(())` when `value` is in the range; otherwise an [`Error::InvalidParameter`] with
+    /// `name`, `value` and this range's `expected` text.
+    pub fn check(&self, name: &'static str, value: f32) -> Result<(), Error> {
+        if self.contains(value) {
+            Ok(())
+        } else {
+            Err(Error::InvalidParameter {
+                name,
+                value: value as f64,
+                expected: self.expected,
+            })
+        }
+    }
+}
+
+/// A [`Range`] whose `expected` text is built from its bounds, at compile time:
+///
+/// - `range!("a stiffness" in closed(0, 1e12))`: `[0, 1e12]`, "a stiffness in [0, 1e12]";
+/// - `range!("a fraction of h" in left_open(0, 1))`: `(0, 1]`, "a fraction of h in (0, 1]";
+/// - `range!("a finite radius" in above(0))`: every finite value `> 0`, "a finite radius > 0".
+///
+/// The bounds are numeric literals (an integer literal is read as `f32`). An optional
+/// trailing note is appended in parentheses: `range!("a fraction" in closed(0, 1), "1: the
+/// most")` expects "a fraction in [0, 1] (1: the most)".
+macro_rules! range {
+    ($what:literal in closed($lo:literal, $hi:literal) $(, $note:literal)?) => {
+        $crate::error::Range::closed(
+            $lo as f32,
+            $hi as f32,
+            concat!(
+                $what, " in [", stringify!($lo), ", ", stringify!($hi), "]"
+                $(, " (", $note, ")")?
+            ),
+        )
+    };
+    ($what:literal in left_open($lo:literal, $hi:literal) $(, $note:literal)?) => {
+        $crate::error::Range::left_open(
+            $lo as f32,
+            $hi as f32,
+            concat!(
+                $what, " in (", stringify!($lo), ", ", stringify!($hi), "]"
+                $(, " (", $note, ")")?
+            ),
+        )
+    };
+    ($what:literal in above($lo:literal) $(, $note:literal)?) => {
+        $crate::error::Range::above(
+            $lo as f32,
+            concat!($what, " > ", stringify!($lo) $(, " (", $note, ")")?),
+        )
+    };
+}
+pub(crate) use range;
+
+/// Returns `Ok(())` when `value` is finite and `lo < value` (or `lo <= value` with
+/// `lo_inclusive`) and `value <= hi`; otherwise an [`Error::InvalidParameter`] with
+/// `expected`. New code writes a [`Range`] with [`range!`] instead.
 pub(crate) fn check_range(
     name: &'static str,
     value: f32,
@@ -162,20 +269,12 @@ pub(crate) fn check_range(
     hi: f32,
     expected: &'static str,
 ) -> Result<(), Error> {
-    let above = if lo_inclusive {
-        value >= lo
+    let range = if lo_inclusive {
+        Range::closed(lo, hi, expected)
     } else {
-        value > lo
+        Range::left_open(lo, hi, expected)
     };
-    if value.is_finite() && above && value <= hi {
-        Ok(())
-    } else {
-        Err(Error::InvalidParameter {
-            name,
-            value: value as f64,
-            expected,
-        })
-    }
+    range.check(name, value)
 }
 
 /// Checks that both components of `v` are finite.
@@ -209,8 +308,9 @@ pub(crate) fn check_state_vec(name: &'static str, v: glam::Vec2) -> Result<(), E
 
 /// Checks that every component of a linear RGBA colour is in `[0, 1]`.
 pub(crate) fn check_color(name: &'static str, c: [f32; 4]) -> Result<(), Error> {
+    const COMPONENT: Range = range!("colour components" in closed(0, 1));
     for v in c {
-        check_range(name, v, 0.0, true, 1.0, "colour components in [0, 1]")?;
+        COMPONENT.check(name, v)?;
     }
     Ok(())
 }

@@ -9,7 +9,7 @@
 use glam::Vec2;
 
 use crate::effects::Effects;
-use crate::error::{check_finite_vec, check_range, Error};
+use crate::error::{check_finite_vec, range, Error, Range};
 
 /// How the double density relaxation (Clavet et al. 2005, Algorithm 2) is solved.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -216,14 +216,26 @@ impl FluidParams {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "interaction_radius",
-            self.interaction_radius,
-            0.0,
-            false,
-            f32::MAX,
-            "a finite radius > 0 (world units, e.g. 0.1 for metres)",
-        )?;
+        const RADIUS: Range =
+            range!("a finite radius" in above(0), "world units, e.g. 0.1 for metres");
+        const REST_DENSITY: Range =
+            range!("a density" in left_open(0, 1e6), "kernel units; see FluidParams::rest_spacing");
+        const STIFFNESS: Range = range!("a stiffness" in closed(0, 1e12));
+        const INCOMPRESSIBILITY: Range = range!(
+            "a fraction" in closed(0, 1),
+            "1: as incompressible as stability allows"
+        );
+        const NEAR_STIFFNESS: Range = range!("a near stiffness" in closed(0, 1e12));
+        const VISCOSITY_LINEAR: Range = range!("a linear viscosity" in closed(0, 1e9));
+        const VISCOSITY_QUADRATIC: Range = range!("a quadratic viscosity" in closed(0, 1e6));
+        const ADAPTIVE_SUBSTEPS: Range =
+            range!("a fraction of h" in left_open(0, 1), "e.g. Some(0.1)");
+        const NEIGHBOR_SKIN: Range = range!(
+            "a fraction of the interaction radius" in closed(0, 1),
+            "0.1 is a good start"
+        );
+
+        RADIUS.check("interaction_radius", self.interaction_radius)?;
         // h² must stay a normal, finite float for the neighbour test.
         let h2 = self.interaction_radius * self.interaction_radius;
         if !(h2.is_finite() && h2 > f32::MIN_POSITIVE * 1e6) {
@@ -233,54 +245,12 @@ impl FluidParams {
                 expected: "a radius whose square is a normal finite f32 (about 1e-16..1e19)",
             });
         }
-        check_range(
-            "rest_density",
-            self.rest_density,
-            0.0,
-            false,
-            1e6,
-            "a finite density > 0 in kernel units (default 2.6; see FluidParams::rest_spacing)",
-        )?;
-        check_range(
-            "stiffness",
-            self.stiffness,
-            0.0,
-            true,
-            1e12,
-            "a stiffness in [0, 1e12]",
-        )?;
-        check_range(
-            "incompressibility",
-            self.incompressibility,
-            0.0,
-            true,
-            1.0,
-            "a fraction in [0, 1] (1: as incompressible as stability allows)",
-        )?;
-        check_range(
-            "near_stiffness",
-            self.near_stiffness,
-            0.0,
-            true,
-            1e12,
-            "a near stiffness in [0, 1e12]",
-        )?;
-        check_range(
-            "viscosity_linear",
-            self.viscosity_linear,
-            0.0,
-            true,
-            1e9,
-            "a linear viscosity in [0, 1e9]",
-        )?;
-        check_range(
-            "viscosity_quadratic",
-            self.viscosity_quadratic,
-            0.0,
-            true,
-            1e6,
-            "a quadratic viscosity in [0, 1e6]",
-        )?;
+        REST_DENSITY.check("rest_density", self.rest_density)?;
+        STIFFNESS.check("stiffness", self.stiffness)?;
+        INCOMPRESSIBILITY.check("incompressibility", self.incompressibility)?;
+        NEAR_STIFFNESS.check("near_stiffness", self.near_stiffness)?;
+        VISCOSITY_LINEAR.check("viscosity_linear", self.viscosity_linear)?;
+        VISCOSITY_QUADRATIC.check("viscosity_quadratic", self.viscosity_quadratic)?;
         check_finite_vec("gravity", self.gravity)?;
         if self.gravity.abs().max_element() > 1e12 {
             return Err(Error::InvalidParameter {
@@ -304,14 +274,7 @@ impl FluidParams {
             });
         }
         if let Some(c) = self.adaptive_substeps {
-            check_range(
-                "adaptive_substeps",
-                c,
-                0.0,
-                false,
-                1.0,
-                "a fraction of h in (0, 1], e.g. Some(0.1)",
-            )?;
+            ADAPTIVE_SUBSTEPS.check("adaptive_substeps", c)?;
         }
         if self.max_speed.is_nan() || self.max_speed <= 0.0 {
             return Err(Error::InvalidParameter {
@@ -320,14 +283,7 @@ impl FluidParams {
                 expected: "a speed > 0, or f32::INFINITY for no cap",
             });
         }
-        check_range(
-            "neighbor_skin",
-            self.neighbor_skin,
-            0.0,
-            true,
-            1.0,
-            "a fraction of the interaction radius in [0, 1] (0.1 is a good start)",
-        )?;
+        NEIGHBOR_SKIN.check("neighbor_skin", self.neighbor_skin)?;
         self.effects.validate()
     }
 
@@ -598,6 +554,61 @@ mod tests {
         assert!((0.42..0.44).contains(&s), "default rest spacing {s}·h");
         let scaled = p.scaled(50.0);
         assert!((scaled.rest_spacing() - 50.0 * p.rest_spacing()).abs() < 1e-3);
+    }
+
+    #[test]
+    fn ranges_give_the_check_and_its_message() {
+        let refused = |edit: fn(&mut FluidParams)| {
+            let mut p = FluidParams::default();
+            edit(&mut p);
+            match p.validate() {
+                Err(Error::InvalidParameter {
+                    name,
+                    value,
+                    expected,
+                }) => (name, value, expected),
+                other => panic!("expected InvalidParameter, got {other:?}"),
+            }
+        };
+        assert_eq!(
+            refused(|p| p.stiffness = -1.0),
+            ("stiffness", -1.0, "a stiffness in [0, 1e12]")
+        );
+        assert_eq!(
+            refused(|p| p.rest_density = 0.0),
+            (
+                "rest_density",
+                0.0,
+                "a density in (0, 1e6] (kernel units; see FluidParams::rest_spacing)"
+            )
+        );
+        assert_eq!(
+            refused(|p| p.interaction_radius = f32::INFINITY),
+            (
+                "interaction_radius",
+                f64::INFINITY,
+                "a finite radius > 0 (world units, e.g. 0.1 for metres)"
+            )
+        );
+        assert_eq!(
+            refused(|p| p.adaptive_substeps = Some(1.5)),
+            (
+                "adaptive_substeps",
+                1.5,
+                "a fraction of h in (0, 1] (e.g. Some(0.1))"
+            )
+        );
+        // The bounds themselves: closed ends accepted, open ends refused.
+        let mut p = FluidParams {
+            stiffness: 0.0,
+            viscosity_quadratic: 1e6,
+            neighbor_skin: 1.0,
+            adaptive_substeps: Some(1.0),
+            ..FluidParams::default()
+        };
+        p.validate().unwrap();
+        p.adaptive_substeps = Some(0.0);
+        assert!(p.validate().is_err());
     }
 
     #[test]
