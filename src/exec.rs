@@ -271,8 +271,10 @@ where
     });
 }
 
-/// One chunk of a [`Kernel`] pass: the loop that [`dispatch`] compiles twice.
-trait ChunkJob {
+/// One chunk of work with SIMD lanes (a chunk of a [`Kernel`] pass, or a block of the
+/// neighbour-list build): the loop that [`dispatch`] compiles twice. Implementations mark
+/// `run` `#[inline(always)]`, so that it is compiled into each of [`dispatch`]'s builds.
+pub(crate) trait ChunkJob {
     fn run<L: Lanes>(self, lanes: L);
 }
 
@@ -346,14 +348,15 @@ pub fn force_baseline_kernels(on: bool) {
 /// [`force_baseline_kernels`] is off.
 #[cfg(target_arch = "x86_64")]
 #[inline]
-pub(crate) fn avx2() -> bool {
+fn avx2() -> bool {
     !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
         && std::arch::is_x86_feature_detected!("avx2")
 }
 
-/// Runs `job` compiled for AVX2 where the CPU has it, else for the baseline.
+/// Runs `job` compiled for AVX2 where the CPU has it, else for the baseline: the crate's
+/// one run-time pick of an instruction set.
 #[inline]
-fn dispatch<J: ChunkJob>(job: J) {
+pub(crate) fn dispatch<J: ChunkJob>(job: J) {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
         // SAFETY: the CPU has AVX2 (checked just above).

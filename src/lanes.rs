@@ -27,6 +27,16 @@
 //! on too (which a dependency can turn on: rapier2d's `enhanced-determinism` does): its mask
 //! type is read off glam's own signatures ([`QuadMask`]), and no lane op leans on glam's SIMD
 //! types or on an order of operations that differs between glam's backends ([`sum4`]).
+//!
+//! The neighbour build's candidate test is a lane operation too ([`Lanes::accept_near`]:
+//! which candidates lie within a radius, packed in order to the front of a row), so that
+//! this module is the crate's one SIMD site and [`exec`](crate::exec)'s dispatch its one
+//! run-time pick. The AVX2 build tests eight candidates at a time and packs them with a
+//! permutation looked up from the lane mask; on aarch64 the portable build does the same
+//! in NEON, eight at a time as two quads (a byte shuffle looked up from the lane mask);
+//! elsewhere it is a scalar test and compaction ([`accept_scalar`]). Every build accepts the same candidates
+//! in the same order: each computes `(x − pₓ)·(x − pₓ) + (y − p_y)·(y − p_y) < h²` in those
+//! IEEE operations (no fused multiply-add), and packing keeps candidate order.
 
 use std::ops::{Add, BitAnd, Div, Mul, Sub};
 
@@ -95,6 +105,19 @@ pub(crate) trait Lanes: Copy + 'static {
     /// bodies that read per-particle scalars.
     #[allow(dead_code)]
     unsafe fn gather(self, values: &[f32], j: &[u32]) -> Self::F;
+    /// The neighbour build's candidate test: writes `c.j[k]` for each candidate `k` below
+    /// `c.len` (at most `N`) with `c.j[k] ≠ i` and
+    /// `(c.x[k] − p.x)·(c.x[k] − p.x) + (c.y[k] − p.y)·(c.y[k] − p.y) < h2` to the front of
+    /// `out`, in candidate order, and returns how many. The same entries on every build
+    /// (see the module docs); the entries of `out` past the count are left unspecified.
+    fn accept_near<const N: usize>(
+        self,
+        c: &mut Candidates<N>,
+        p: Vec2,
+        i: u32,
+        h2: f32,
+        out: &mut [u32; N],
+    ) -> usize;
 }
 
 /// One octet of a neighbour row: eight indices, and how many of them are real (the rest
@@ -207,6 +230,85 @@ pub(crate) unsafe fn row_sums<L: Lanes, B: PairBody<L, K>, const K: usize>(
 #[inline(never)]
 fn cold_scalar(j: &[u32], scalar: &mut impl FnMut(u32)) {
     j.iter().for_each(|&j| scalar(j));
+}
+
+/// Up to `N` candidates of the neighbour build's test ([`Lanes::accept_near`]), as arrays of
+/// x, y and index: the first [`len`](Self::len) are real, the rest are stale or zero and
+/// never accepted. `N` is a power of two, at least eight (checked at compile time): the SIMD
+/// builds read whole registers with no remainder, and the scalar one masks its stores.
+pub(crate) struct Candidates<const N: usize> {
+    pub x: [f32; N],
+    pub y: [f32; N],
+    pub j: [u32; N],
+    /// How many candidates are real (taken as at most `N`).
+    pub len: usize,
+    /// Scratch for [`accept_scalar`]'s first pass.
+    #[cfg_attr(
+        all(target_arch = "aarch64", target_feature = "neon"),
+        allow(dead_code)
+    )]
+    keep: [u8; N],
+}
+
+impl<const N: usize> Candidates<N> {
+    /// `N` zero candidates, none of them real.
+    pub(crate) fn new() -> Self {
+        const { assert!(N.is_power_of_two() && N >= 8, "whole octets of candidates") };
+        Self {
+            x: [0.0; N],
+            y: [0.0; N],
+            j: [0; N],
+            len: 0,
+            keep: [0; N],
+        }
+    }
+}
+
+/// The number of set lanes of each mask of eight, for NEON's candidate test: one load, where
+/// a popcount moves to the vector unit and back.
+#[cfg(all(target_arch = "aarch64", target_feature = "neon"))]
+static COUNT8: [u8; 256] = {
+    let mut table = [0u8; 256];
+    let mut mask = 0;
+    while mask < 256 {
+        table[mask] = (mask as u8).count_ones() as u8;
+        mask += 1;
+    }
+    table
+};
+
+/// [`Lanes::accept_near`] in scalar code: the portable build's where there is no vector
+/// compaction (everywhere but aarch64), and the reference the SIMD builds are tested
+/// against.
+#[cfg_attr(
+    all(target_arch = "aarch64", target_feature = "neon"),
+    allow(dead_code)
+)]
+#[inline(always)]
+pub(crate) fn accept_scalar<const N: usize>(
+    c: &mut Candidates<N>,
+    p: Vec2,
+    i: u32,
+    h2: f32,
+    out: &mut [u32; N],
+) -> usize {
+    // (Slicing checks `len ≤ N` here; the `min` of the SIMD builds made this loop's code
+    // worse.)
+    let m = c.len;
+    let (xs, ys, js) = (&c.x[..m], &c.y[..m], &c.j[..m]);
+    // Two passes: a test that vectorises, then a branch-free compaction (about a third
+    // of the candidates are neighbours, in no pattern a branch predictor could learn).
+    for (((keep, &x), &y), &j) in c.keep[..m].iter_mut().zip(xs).zip(ys).zip(js) {
+        let (dx, dy) = (x - p.x, y - p.y);
+        *keep = ((dx * dx + dy * dy < h2) & (j != i)) as u8;
+    }
+    let mut count = 0usize;
+    for (&j, &keep) in js.iter().zip(&c.keep[..m]) {
+        // count ≤ candidates seen so far < m ≤ N: the mask only drops the bounds check.
+        out[count & (N - 1)] = j;
+        count += keep as usize;
+    }
+    count
 }
 
 /// The portable build: four lanes in a [`Vec4`].
@@ -361,6 +463,126 @@ impl Lanes for Portable {
             std::array::from_fn(|l| unsafe { *values.get_unchecked(*j.get_unchecked(l) as usize) });
         Quad(Vec4::from_array(v))
     }
+    #[inline(always)]
+    fn accept_near<const N: usize>(
+        self,
+        c: &mut Candidates<N>,
+        p: Vec2,
+        i: u32,
+        h2: f32,
+        out: &mut [u32; N],
+    ) -> usize {
+        // SAFETY: NEON is on for the whole build (the cfg).
+        #[cfg(all(target_arch = "aarch64", target_feature = "neon"))]
+        return unsafe { neon::accept_near(c, p, i, h2, out) };
+        #[cfg(not(all(target_arch = "aarch64", target_feature = "neon")))]
+        accept_scalar(c, p, i, h2, out)
+    }
+}
+
+/// The portable build's candidate test on aarch64, in NEON (every aarch64 CPU has it; the
+/// test's lanes need no glam type, so this holds with glam's `scalar-math` on too).
+#[cfg(all(target_arch = "aarch64", target_feature = "neon"))]
+mod neon {
+    use std::arch::aarch64::*;
+
+    use glam::Vec2;
+
+    use super::{Candidates, COUNT8};
+
+    /// For each mask of eight lanes, the bytes of its set lanes' `u32`s in ascending lane
+    /// order, then `0xff` (a zero byte from `tbl`): the byte shuffle that packs those lanes
+    /// of a pair of registers to the front.
+    static PACK8: [[u8; 32]; 256] = {
+        let mut table = [[0xffu8; 32]; 256];
+        let mut mask = 0;
+        while mask < 256 {
+            let (mut n, mut lane) = (0, 0);
+            while lane < 8 {
+                if (mask >> lane) & 1 == 1 {
+                    let mut b = 0;
+                    while b < 4 {
+                        table[mask][4 * n + b] = (4 * lane + b) as u8;
+                        b += 1;
+                    }
+                    n += 1;
+                }
+                lane += 1;
+            }
+            mask += 1;
+        }
+        table
+    };
+
+    /// [`Lanes::accept_near`](super::Lanes::accept_near) eight candidates at a time, as two
+    /// quads. (Safe to call where NEON is on; `#[target_feature]` makes its intrinsics safe
+    /// here, and it is inlined into its caller, built with NEON too.)
+    #[inline]
+    #[target_feature(enable = "neon")]
+    pub(super) fn accept_near<const N: usize>(
+        c: &Candidates<N>,
+        p: Vec2,
+        i: u32,
+        h2: f32,
+        out: &mut [u32; N],
+    ) -> usize {
+        const { assert!(N.is_power_of_two() && N >= 8, "whole octets of candidates") };
+        let m = c.len.min(N);
+        let (px, py, h2v, iv) = (
+            vdupq_n_f32(p.x),
+            vdupq_n_f32(p.y),
+            vdupq_n_f32(h2),
+            vdupq_n_u32(i),
+        );
+        // Lane l's bit, 1 << l, in eight u16 lanes.
+        let lane_bit = vcombine_u16(
+            vcreate_u16(0x0008_0004_0002_0001),
+            vcreate_u16(0x0080_0040_0020_0010),
+        );
+        let mut count = 0usize;
+        // The octet at k, its lanes at or past m masked off by `mask`.
+        let mut octet = |k: usize, mask: usize| {
+            // SAFETY: k is a multiple of 8 below m ≤ N (a multiple of 8), so the lanes
+            // k..k + 8 lie inside the arrays (those at or past m hold stale values and are
+            // masked off).
+            let (x, y, j) = unsafe {
+                (
+                    vld1q_f32_x2(c.x.as_ptr().add(k)),
+                    vld1q_f32_x2(c.y.as_ptr().add(k)),
+                    vld1q_u32_x2(c.j.as_ptr().add(k)),
+                )
+            };
+            let keep = |x, y, j| {
+                let (dx, dy) = (vsubq_f32(x, px), vsubq_f32(y, py));
+                let r2 = vaddq_f32(vmulq_f32(dx, dx), vmulq_f32(dy, dy));
+                // `<` is false for NaN, as the scalar test's.
+                vreinterpretq_u16_u32(vbicq_u32(vcltq_f32(r2, h2v), vceqq_u32(j, iv)))
+            };
+            // The two quads' masks as eight u16 lanes, then as eight bits.
+            let keep = vuzp1q_u16(keep(x.0, y.0, j.0), keep(x.1, y.1, j.1));
+            let bits = vaddvq_u16(vandq_u16(keep, lane_bit)) as usize & mask;
+            let order = &PACK8[bits];
+            let j = uint8x16x2_t(vreinterpretq_u8_u32(j.0), vreinterpretq_u8_u32(j.1));
+            // SAFETY: `order` is 32 readable bytes; count ≤ k, so the 32-byte store at count
+            // lies inside `out`.
+            unsafe {
+                let order = vld1q_u8_x2(order.as_ptr());
+                let packed = uint8x16x2_t(vqtbl2q_u8(j, order.0), vqtbl2q_u8(j, order.1));
+                vst1q_u8_x2(out.as_mut_ptr().add(count).cast(), packed);
+            }
+            count += COUNT8[bits] as usize;
+        };
+        let whole = m & !7;
+        let mut k = 0usize;
+        while k < whole {
+            octet(k, 0xff);
+            k += 8;
+        }
+        if whole < m {
+            octet(whole, (1 << (m - whole)) - 1);
+        }
+        count
+    }
 }
 
 #[cfg(target_arch = "x86_64")]
@@ -373,7 +595,29 @@ mod avx2 {
 
     use glam::Vec2;
 
-    use super::{Floats, Lanes};
+    use super::{Candidates, Floats, Lanes};
+
+    /// For each 8-lane mask, the indices of its set lanes in ascending order, one per byte
+    /// from the lowest (the rest 0): the permutation that packs those lanes to the front.
+    /// (A `const`, not a `static`: its one use takes the address directly, not through the
+    /// global offset table.)
+    const PACK: [u64; 256] = {
+        let mut table = [0u64; 256];
+        let mut mask = 0;
+        while mask < 256 {
+            let (mut entry, mut n, mut lane) = (0u64, 0, 0);
+            while lane < 8 {
+                if (mask >> lane) & 1 == 1 {
+                    entry |= (lane as u64) << (8 * n);
+                    n += 1;
+                }
+                lane += 1;
+            }
+            table[mask] = entry;
+            mask += 1;
+        }
+        table
+    };
 
     /// The AVX2 build. A value of this type exists only where the CPU has AVX2 (its only
     /// constructor is `unsafe` and says so), and so does every [`Avx8`], which only it
@@ -583,6 +827,57 @@ mod avx2 {
             // SAFETY: AVX2 present; `v` is 32 readable bytes.
             Avx8(unsafe { _mm256_loadu_ps(v.as_ptr()) })
         }
+        /// Eight candidates at a time: the test in AVX2 lanes, then the accepted lanes packed
+        /// to the front with a permutation looked up from the lane mask ([`PACK`]).
+        #[inline(always)]
+        fn accept_near<const N: usize>(
+            self,
+            c: &mut Candidates<N>,
+            p: Vec2,
+            i: u32,
+            h2: f32,
+            out: &mut [u32; N],
+        ) -> usize {
+            const { assert!(N.is_power_of_two() && N >= 8, "whole octets of candidates") };
+            let m = c.len.min(N);
+            // SAFETY: AVX2 present.
+            let (px, py, h2v, iv) = unsafe {
+                (
+                    _mm256_set1_ps(p.x),
+                    _mm256_set1_ps(p.y),
+                    _mm256_set1_ps(h2),
+                    _mm256_set1_epi32(i as i32),
+                )
+            };
+            let mut count = 0usize;
+            let mut k = 0usize;
+            while k < m {
+                // SAFETY: AVX2 present. k is a multiple of 8 below m ≤ N (a multiple of 8),
+                // so the lanes k..k + 8 lie inside the arrays (those at or past m hold stale
+                // values and are masked off); count ≤ k, so the 8-lane store at count lies
+                // inside `out`.
+                unsafe {
+                    let x = _mm256_loadu_ps(c.x.as_ptr().add(k));
+                    let y = _mm256_loadu_ps(c.y.as_ptr().add(k));
+                    let j = _mm256_loadu_si256(c.j.as_ptr().add(k).cast());
+                    let (dx, dy) = (_mm256_sub_ps(x, px), _mm256_sub_ps(y, py));
+                    let r2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
+                    let near = _mm256_cmp_ps::<_CMP_LT_OQ>(r2, h2v);
+                    let me = _mm256_castsi256_ps(_mm256_cmpeq_epi32(j, iv));
+                    let mut bits = _mm256_movemask_ps(_mm256_andnot_ps(me, near)) as usize;
+                    if m - k < 8 {
+                        bits &= (1 << (m - k)) - 1;
+                    }
+                    let order = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(PACK[bits] as i64));
+                    let packed = _mm256_permutevar8x32_epi32(j, order);
+                    _mm256_storeu_si256(out.as_mut_ptr().add(count).cast(), packed);
+                    // (A table lookup instead, as NEON's, measured 5% slower here.)
+                    count += bits.count_ones() as usize;
+                }
+                k += 8;
+            }
+            count
+        }
     }
 }
 
@@ -636,6 +931,8 @@ mod tests {
     }
 
     #[test]
+    // The halves are compared with the eight-lane build, which only x86_64 has.
+    #[cfg_attr(not(target_arch = "x86_64"), allow(unused_variables))]
     fn builds_agree_bit_for_bit() {
         let j = [3u32, 0, 7, 7, 1, 6, 2, 5];
         // The portable build on each half, lane by lane beside the eight-lane build.

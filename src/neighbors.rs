@@ -15,6 +15,7 @@ use std::ops::Range;
 use crate::error::Error;
 use crate::exec::{self, CHUNK};
 use crate::grid::SpatialHash;
+use crate::lanes::{Candidates, Lanes};
 
 /// Most neighbours within `h` kept per particle. A settled liquid has 15–25; only
 /// pathological clumps (thousands of particles spawned at one point) reach this. Lists
@@ -104,15 +105,14 @@ impl Neighbors {
         let h2 = h * h;
         exec::for_each_item(&mut self.blocks, |c, block| {
             let start = c * CHUNK;
-            BuildBlock {
+            exec::dispatch(BuildBlock {
                 block,
                 grid,
                 positions,
                 rows: start..(start + CHUNK).min(n),
                 h2,
                 cap,
-            }
-            .run()
+            })
         });
         self.len = n;
     }
@@ -185,127 +185,25 @@ const _: () = assert!(GATHER.is_power_of_two() && GATHER >= 8);
 /// The candidates of one cell's 3×3 neighbourhood, copied out of the hash once and tested by
 /// every particle of that cell (particles are kept in cell order, so a cell's particles
 /// follow each other): one contiguous pass per particle instead of two dependent loads
-/// (`sorted[k]`, then `positions[j]`) per candidate.
-struct Gathered {
-    x: [f32; GATHER],
-    y: [f32; GATHER],
-    j: [u32; GATHER],
-    keep: [u8; GATHER],
-    len: usize,
+/// (`sorted[k]`, then `positions[j]`) per candidate. The test is a lane operation,
+/// [`Lanes::accept_near`].
+type Gathered = Candidates<GATHER>;
+
+/// Copies the candidates of `ranges` (at most [`GATHER`] in all), in order, into `g`.
+#[inline(always)]
+fn fill(g: &mut Gathered, ranges: &[Range<usize>; 9], sorted: &[u32], positions: &[Vec2]) {
+    let mut m = 0;
+    for range in ranges.iter().cloned() {
+        for &j in &sorted[range] {
+            let q = positions[j as usize];
+            let slot = m & (GATHER - 1);
+            (g.x[slot], g.y[slot], g.j[slot]) = (q.x, q.y, j);
+            m += 1;
+        }
+    }
+    debug_assert!(m <= GATHER, "callers gather at most GATHER candidates");
+    g.len = m;
 }
-
-impl Gathered {
-    fn new() -> Self {
-        Self {
-            x: [0.0; GATHER],
-            y: [0.0; GATHER],
-            j: [0; GATHER],
-            keep: [0; GATHER],
-            len: 0,
-        }
-    }
-
-    /// Copies the candidates of `ranges` (at most [`GATHER`] in all), in order.
-    #[inline(always)]
-    fn fill(&mut self, ranges: &[Range<usize>; 9], sorted: &[u32], positions: &[Vec2]) {
-        let mut m = 0;
-        for range in ranges.iter().cloned() {
-            for &j in &sorted[range] {
-                let q = positions[j as usize];
-                let slot = m & (GATHER - 1);
-                (self.x[slot], self.y[slot], self.j[slot]) = (q.x, q.y, j);
-                m += 1;
-            }
-        }
-        debug_assert!(m <= GATHER, "callers gather at most GATHER candidates");
-        self.len = m;
-    }
-
-    /// Writes the candidates `j ≠ i` closer than `√h2` to `p` to the front of `row`, in
-    /// candidate order; returns how many. The distance is computed as `(qⱼ − p)·(qⱼ − p)`,
-    /// the same operations as the direct path.
-    #[inline(always)]
-    fn accept(&mut self, p: Vec2, i: u32, h2: f32, row: &mut [u32; GATHER]) -> usize {
-        let m = self.len;
-        let (xs, ys, js) = (&self.x[..m], &self.y[..m], &self.j[..m]);
-        // Two passes: a test that vectorises, then a branch-free compaction (about a third
-        // of the candidates are neighbours, in no pattern a branch predictor could learn).
-        for (((keep, &x), &y), &j) in self.keep[..m].iter_mut().zip(xs).zip(ys).zip(js) {
-            let (dx, dy) = (x - p.x, y - p.y);
-            *keep = ((dx * dx + dy * dy < h2) & (j != i)) as u8;
-        }
-        let mut count = 0usize;
-        for (&j, &keep) in js.iter().zip(&self.keep[..m]) {
-            // count ≤ candidates seen so far < m ≤ GATHER: the mask only drops the bounds check.
-            row[count & (GATHER - 1)] = j;
-            count += keep as usize;
-        }
-        count
-    }
-
-    /// [`accept`](Self::accept) eight candidates at a time: the same test in AVX2 lanes (no
-    /// fused multiply-add, so bitwise the same distances), then the accepted lanes packed to
-    /// the front with a permutation looked up from the lane mask.
-    ///
-    /// # Safety
-    /// The CPU must have AVX2.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn accept_avx2(&self, p: Vec2, i: u32, h2: f32, row: &mut [u32; GATHER]) -> usize {
-        use std::arch::x86_64::*;
-        // `fill` keeps len ≤ GATHER; the bounds below rest on it, so it is enforced here.
-        let m = self.len.min(GATHER);
-        let (px, py) = (_mm256_set1_ps(p.x), _mm256_set1_ps(p.y));
-        let (h2v, iv) = (_mm256_set1_ps(h2), _mm256_set1_epi32(i as i32));
-        let mut count = 0usize;
-        let mut k = 0usize;
-        while k < m {
-            // SAFETY: k is a multiple of 8 below m ≤ GATHER (a multiple of 8), so the lanes
-            // k..k + 8 lie inside the arrays (those at or past m hold stale values and are
-            // masked off); count ≤ k, so the 8-lane store at count lies inside `row`.
-            unsafe {
-                let x = _mm256_loadu_ps(self.x.as_ptr().add(k));
-                let y = _mm256_loadu_ps(self.y.as_ptr().add(k));
-                let j = _mm256_loadu_si256(self.j.as_ptr().add(k).cast());
-                let (dx, dy) = (_mm256_sub_ps(x, px), _mm256_sub_ps(y, py));
-                let r2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
-                let near = _mm256_cmp_ps::<_CMP_LT_OQ>(r2, h2v);
-                let me = _mm256_castsi256_ps(_mm256_cmpeq_epi32(j, iv));
-                let mut bits = _mm256_movemask_ps(_mm256_andnot_ps(me, near)) as usize;
-                if m - k < 8 {
-                    bits &= (1 << (m - k)) - 1;
-                }
-                let order = _mm256_cvtepu8_epi32(_mm_cvtsi64_si128(PACK[bits] as i64));
-                let packed = _mm256_permutevar8x32_epi32(j, order);
-                _mm256_storeu_si256(row.as_mut_ptr().add(count).cast(), packed);
-                count += bits.count_ones() as usize;
-            }
-            k += 8;
-        }
-        count
-    }
-}
-
-/// For each 8-lane mask, the indices of its set lanes in ascending order, one per byte from
-/// the lowest (the rest 0): the permutation that packs those lanes to the front.
-#[cfg(target_arch = "x86_64")]
-const PACK: [u64; 256] = {
-    let mut table = [0u64; 256];
-    let mut mask = 0;
-    while mask < 256 {
-        let (mut entry, mut n, mut lane) = (0u64, 0, 0);
-        while lane < 8 {
-            if (mask >> lane) & 1 == 1 {
-                entry |= (lane as u64) << (8 * n);
-                n += 1;
-            }
-            lane += 1;
-        }
-        table[mask] = entry;
-        mask += 1;
-    }
-    table
-};
 
 /// Builds the rows of one block.
 struct BuildBlock<'a> {
@@ -317,30 +215,20 @@ struct BuildBlock<'a> {
     cap: usize,
 }
 
-impl BuildBlock<'_> {
-    /// Builds the rows with the AVX2 candidate test where the CPU has it (the same rows
-    /// either way: the same test, and the compaction keeps candidate order).
-    fn run(self) {
-        #[cfg(target_arch = "x86_64")]
-        if exec::avx2() {
-            // SAFETY: the CPU has AVX2 (checked just above).
-            unsafe { self.run_avx2() };
-            return;
-        }
-        self.rows::<false>();
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    unsafe fn run_avx2(self) {
-        self.rows::<true>();
-    }
-
-    /// The loop over the block's rows; `AVX2` picks [`Gathered::accept_avx2`].
-    ///
-    /// `rows::<true>` requires a CPU with AVX2: only [`run_avx2`](Self::run_avx2) calls it.
+/// The block's rows are built as a chunk job: [`exec::dispatch`] compiles the loop once per
+/// lane build and picks one at run time, as for the pair passes (the same rows on every
+/// build: see [`Lanes::accept_near`]).
+impl exec::ChunkJob for BuildBlock<'_> {
     #[inline(always)]
-    fn rows<const AVX2: bool>(self) {
+    fn run<L: Lanes>(self, l: L) {
+        self.rows(l);
+    }
+}
+
+impl BuildBlock<'_> {
+    /// The loop over the block's rows, with the candidate test of `l`.
+    #[inline(always)]
+    fn rows<L: Lanes>(self, l: L) {
         let Self {
             block,
             grid,
@@ -363,7 +251,7 @@ impl BuildBlock<'_> {
         let mut ranges = grid.cell_neighborhood(last_cell.0, last_cell.1);
         let mut candidates: usize = ranges.iter().map(|r| r.len()).sum();
         if candidates <= GATHER {
-            gathered.fill(&ranges, sorted, positions);
+            fill(&mut gathered, &ranges, sorted, positions);
         }
         for i in rows {
             let p = positions[i];
@@ -376,22 +264,11 @@ impl BuildBlock<'_> {
                 ranges = grid.cell_neighborhood(cell.0, cell.1);
                 candidates = ranges.iter().map(|r| r.len()).sum();
                 if candidates <= GATHER {
-                    gathered.fill(&ranges, sorted, positions);
+                    fill(&mut gathered, &ranges, sorted, positions);
                 }
             }
             let (count, kept) = if candidates <= GATHER {
-                let count = if AVX2 {
-                    #[cfg(target_arch = "x86_64")]
-                    // SAFETY: `rows::<true>` runs only inside `run_avx2`, which runs only
-                    // where the CPU has AVX2.
-                    unsafe {
-                        gathered.accept_avx2(p, i as u32, h2, &mut row)
-                    }
-                    #[cfg(not(target_arch = "x86_64"))]
-                    unreachable!()
-                } else {
-                    gathered.accept(p, i as u32, h2, &mut row)
-                };
+                let count = l.accept_near(&mut gathered, p, i as u32, h2, &mut row);
                 let kept = count.min(cap);
                 reserve(&mut block.indices, kept, cap);
                 block.indices.extend_from_slice(&row[..kept]);
@@ -432,17 +309,17 @@ fn reserve(indices: &mut Vec<u32>, extra: usize, cap: usize) {
     }
 }
 
-#[cfg(all(test, target_arch = "x86_64"))]
+#[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lanes::{accept_scalar, Portable};
 
-    /// The AVX2 candidate test accepts exactly the candidates of the scalar one, in the
-    /// same order, for every length (tails included) and for distances at `h` exactly.
+    /// Every candidate test on this host (the portable build's, NEON on aarch64; the scalar
+    /// one; AVX2 where the CPU has it) accepts exactly the candidates of a plain filter, in
+    /// the same order, for every length (tails included), for distances at `h` exactly,
+    /// coincident candidates and the particle itself.
     #[test]
-    fn avx2_accept_matches_scalar() {
-        if !std::arch::is_x86_feature_detected!("avx2") {
-            return;
-        }
+    fn every_accept_matches_a_plain_filter() {
         let (h, p, me) = (0.1f32, Vec2::new(0.31, -0.17), 7u32);
         let h2 = h * h;
         let mut seed = 0x2545_f491u32;
@@ -452,12 +329,13 @@ mod tests {
             seed ^= seed << 5;
             seed
         };
+        let mut g = Gathered::new();
         for m in (0..=GATHER)
             .step_by(13)
-            .chain([1, 7, 8, 9, GATHER - 1, GATHER])
+            .chain([1, 2, 3, 4, 5, 7, 8, 9, GATHER - 1, GATHER])
         {
-            let mut g = Gathered::new();
-            for k in 0..m {
+            // Stale candidates past `m` (some of them near) must not be accepted.
+            for k in 0..GATHER {
                 let angle = (next() % 6283) as f32 / 1000.0;
                 let r = match next() % 5 {
                     0 => h,   // exactly h (rejected unless round-off says < h)
@@ -468,13 +346,30 @@ mod tests {
                 (g.x[k], g.y[k], g.j[k]) = (q.x, q.y, if k % 11 == 3 { me } else { k as u32 });
             }
             g.len = m;
-            let (mut want, mut got) = ([0u32; GATHER], [0u32; GATHER]);
-            let n_want = g.accept(p, me, h2, &mut want);
-            // SAFETY: AVX2 is available (checked above).
-            let n_got = unsafe { g.accept_avx2(p, me, h2, &mut got) };
-            assert_eq!(n_got, n_want, "{m} candidates");
-            assert_eq!(got[..n_got], want[..n_want], "{m} candidates");
-            assert!(want[..n_want].iter().all(|&j| j != me));
+            let want: Vec<u32> = (0..m)
+                .filter(|&k| {
+                    let (dx, dy) = (g.x[k] - p.x, g.y[k] - p.y);
+                    dx * dx + dy * dy < h2 && g.j[k] != me
+                })
+                .map(|k| g.j[k])
+                .collect();
+            assert!(!want.contains(&me));
+            let mut check =
+                |name: &str, accept: &mut dyn FnMut(&mut Gathered, &mut [u32; GATHER]) -> usize| {
+                    let mut got = [u32::MAX; GATHER];
+                    let n = accept(&mut g, &mut got);
+                    assert_eq!(got[..n], want[..], "{name}, {m} candidates");
+                };
+            check("portable", &mut |g, out| {
+                Portable.accept_near(g, p, me, h2, out)
+            });
+            check("scalar", &mut |g, out| accept_scalar(g, p, me, h2, out));
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 checked just above.
+                let avx = unsafe { crate::lanes::Avx2::new_unchecked() };
+                check("avx2", &mut |g, out| avx.accept_near(g, p, me, h2, out));
+            }
         }
     }
 }
