@@ -202,140 +202,21 @@ impl FluidRenderer {
     }
 
     fn create(device: &wgpu::Device, format: wgpu::TextureFormat, config: RenderConfig) -> Self {
-        let splat_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("sph2d splat"),
-            source: wgpu::ShaderSource::Wgsl(SPLAT_WGSL.into()),
-        });
-        let composite_module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("sph2d composite"),
-            source: wgpu::ShaderSource::Wgsl(COMPOSITE_WGSL.into()),
-        });
-        let splat_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sph2d splat"),
-            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
-        });
-        let texture_entry = |binding| wgpu::BindGroupLayoutEntry {
-            binding,
-            visibility: wgpu::ShaderStages::FRAGMENT,
-            ty: wgpu::BindingType::Texture {
-                sample_type: wgpu::TextureSampleType::Float { filterable: true },
-                view_dimension: wgpu::TextureViewDimension::D2,
-                multisampled: false,
-            },
-            count: None,
-        };
-        let composite_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("sph2d composite"),
-            entries: &[
-                uniform_entry(0, wgpu::ShaderStages::FRAGMENT),
-                texture_entry(1),
-                texture_entry(2),
-                wgpu::BindGroupLayoutEntry {
-                    binding: 3,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
-                    count: None,
-                },
-            ],
-        });
-        let splat_uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sph2d splat uniforms"),
-            contents: bytemuck::bytes_of(&SplatUniforms::default()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
-        let composite_uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sph2d composite uniforms"),
-            contents: bytemuck::bytes_of(&CompositeUniforms::default()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
-        let splat_bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
-            label: Some("sph2d splat"),
-            layout: &splat_layout,
-            entries: &[wgpu::BindGroupEntry {
-                binding: 0,
-                resource: splat_uniforms.as_entire_binding(),
-            }],
-        });
-        let splat_pipeline_layout =
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("sph2d splat"),
-                bind_group_layouts: &[Some(&splat_layout)],
-                immediate_size: 0,
-            });
-        let composite_pipeline_layout =
-            device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-                label: Some("sph2d composite"),
-                bind_group_layouts: &[Some(&composite_layout)],
-                immediate_size: 0,
-            });
-        let position_layout = wgpu::VertexBufferLayout {
-            array_stride: POSITION_BYTES as u64,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &wgpu::vertex_attr_array![0 => Float32x2],
-        };
-        let color_layout = wgpu::VertexBufferLayout {
-            array_stride: COLOR_BYTES as u64,
-            step_mode: wgpu::VertexStepMode::Instance,
-            attributes: &wgpu::vertex_attr_array![1 => Unorm8x4],
-        };
-        let field_target = Some(wgpu::ColorTargetState {
-            format: FIELD_FORMAT,
-            blend: Some(additive()),
-            // ALL, not RED: targets with different write masks need independent blending,
-            // which WebGL2 and GLES < 3.2 lack. R16Float ignores the other channels anyway.
-            write_mask: wgpu::ColorWrites::ALL,
-        });
-        let color_target = Some(wgpu::ColorTargetState {
-            format: COLOR_FORMAT,
-            blend: Some(additive()),
-            write_mask: wgpu::ColorWrites::ALL,
-        });
-        let field_pipeline = pipeline(
-            device,
-            "sph2d splat field",
-            &splat_pipeline_layout,
-            &splat_module,
-            ("vs_field", "fs_field"),
-            &[Some(position_layout.clone())],
-            std::slice::from_ref(&field_target),
-        );
-        let color_pipeline = pipeline(
-            device,
-            "sph2d splat colour",
-            &splat_pipeline_layout,
-            &splat_module,
-            ("vs_color", "fs_color"),
-            &[Some(position_layout), Some(color_layout)],
-            &[field_target.clone(), color_target],
-        );
-        let composite_pipeline = pipeline(
-            device,
-            "sph2d composite",
-            &composite_pipeline_layout,
-            &composite_module,
-            ("vs_main", "fs_main"),
-            &[],
-            &[over(format)],
-        );
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("sph2d field"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            ..Default::default()
-        });
+        let splat = SplatPass::new(device);
+        let composite = CompositePass::new(device, format);
         Self {
             device: device.clone(),
             config,
             target_size: (0, 0),
             targets: None,
-            splat_uniforms,
-            composite_uniforms,
-            splat_bind_group,
-            composite_layout,
-            sampler,
-            field_pipeline,
-            color_pipeline,
-            composite_pipeline,
+            splat_uniforms: splat.uniforms,
+            composite_uniforms: composite.uniforms,
+            splat_bind_group: splat.bind_group,
+            composite_layout: composite.layout,
+            sampler: composite.sampler,
+            field_pipeline: splat.field_pipeline,
+            color_pipeline: splat.color_pipeline,
+            composite_pipeline: composite.pipeline,
             positions: instance_buffer(device, "sph2d positions", 0),
             colors: instance_buffer(device, "sph2d colours", 0),
             capacity: 0,
@@ -663,4 +544,164 @@ fn pop_now(scope: wgpu::ErrorScopeGuard) -> Option<wgpu::Error> {
 fn to_unorm(c: glam::Vec4) -> [u8; 4] {
     let c = (c.clamp(glam::Vec4::ZERO, glam::Vec4::ONE) * 255.0).round();
     [c.x as u8, c.y as u8, c.z as u8, c.w as u8]
+}
+
+/// The splat pass's GPU objects: particles drawn as instanced quads into the field (and,
+/// with colours, the colour target), additively.
+struct SplatPass {
+    uniforms: wgpu::Buffer,
+    bind_group: wgpu::BindGroup,
+    field_pipeline: wgpu::RenderPipeline,
+    color_pipeline: wgpu::RenderPipeline,
+}
+
+impl SplatPass {
+    fn new(device: &wgpu::Device) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("sph2d splat"),
+            source: wgpu::ShaderSource::Wgsl(SPLAT_WGSL.into()),
+        });
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph2d splat"),
+            entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
+        });
+        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sph2d splat uniforms"),
+            contents: bytemuck::bytes_of(&SplatUniforms::default()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("sph2d splat"),
+            layout: &layout,
+            entries: &[wgpu::BindGroupEntry {
+                binding: 0,
+                resource: uniforms.as_entire_binding(),
+            }],
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("sph2d splat"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let position_layout = wgpu::VertexBufferLayout {
+            array_stride: POSITION_BYTES as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![0 => Float32x2],
+        };
+        let color_layout = wgpu::VertexBufferLayout {
+            array_stride: COLOR_BYTES as u64,
+            step_mode: wgpu::VertexStepMode::Instance,
+            attributes: &wgpu::vertex_attr_array![1 => Unorm8x4],
+        };
+        let field_target = Some(wgpu::ColorTargetState {
+            format: FIELD_FORMAT,
+            blend: Some(additive()),
+            // ALL, not RED: targets with different write masks need independent blending,
+            // which WebGL2 and GLES < 3.2 lack. R16Float ignores the other channels anyway.
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let color_target = Some(wgpu::ColorTargetState {
+            format: COLOR_FORMAT,
+            blend: Some(additive()),
+            write_mask: wgpu::ColorWrites::ALL,
+        });
+        let field_pipeline = pipeline(
+            device,
+            "sph2d splat field",
+            &pipeline_layout,
+            &module,
+            ("vs_field", "fs_field"),
+            &[Some(position_layout.clone())],
+            std::slice::from_ref(&field_target),
+        );
+        let color_pipeline = pipeline(
+            device,
+            "sph2d splat colour",
+            &pipeline_layout,
+            &module,
+            ("vs_color", "fs_color"),
+            &[Some(position_layout), Some(color_layout)],
+            &[field_target.clone(), color_target],
+        );
+        Self {
+            uniforms,
+            bind_group,
+            field_pipeline,
+            color_pipeline,
+        }
+    }
+}
+
+/// The composite pass's GPU objects: a full-screen triangle that thresholds the field
+/// into the caller's `format`. Its bind group is made with the targets, which change with
+/// the size.
+struct CompositePass {
+    uniforms: wgpu::Buffer,
+    layout: wgpu::BindGroupLayout,
+    sampler: wgpu::Sampler,
+    pipeline: wgpu::RenderPipeline,
+}
+
+impl CompositePass {
+    fn new(device: &wgpu::Device, format: wgpu::TextureFormat) -> Self {
+        let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+            label: Some("sph2d composite"),
+            source: wgpu::ShaderSource::Wgsl(COMPOSITE_WGSL.into()),
+        });
+        let texture_entry = |binding| wgpu::BindGroupLayoutEntry {
+            binding,
+            visibility: wgpu::ShaderStages::FRAGMENT,
+            ty: wgpu::BindingType::Texture {
+                sample_type: wgpu::TextureSampleType::Float { filterable: true },
+                view_dimension: wgpu::TextureViewDimension::D2,
+                multisampled: false,
+            },
+            count: None,
+        };
+        let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+            label: Some("sph2d composite"),
+            entries: &[
+                uniform_entry(0, wgpu::ShaderStages::FRAGMENT),
+                texture_entry(1),
+                texture_entry(2),
+                wgpu::BindGroupLayoutEntry {
+                    binding: 3,
+                    visibility: wgpu::ShaderStages::FRAGMENT,
+                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Filtering),
+                    count: None,
+                },
+            ],
+        });
+        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+            label: Some("sph2d composite uniforms"),
+            contents: bytemuck::bytes_of(&CompositeUniforms::default()),
+            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        });
+        let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some("sph2d composite"),
+            bind_group_layouts: &[Some(&layout)],
+            immediate_size: 0,
+        });
+        let pipeline = pipeline(
+            device,
+            "sph2d composite",
+            &pipeline_layout,
+            &module,
+            ("vs_main", "fs_main"),
+            &[],
+            &[over(format)],
+        );
+        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+            label: Some("sph2d field"),
+            mag_filter: wgpu::FilterMode::Linear,
+            min_filter: wgpu::FilterMode::Linear,
+            ..Default::default()
+        });
+        Self {
+            uniforms,
+            layout,
+            sampler,
+            pipeline,
+        }
+    }
 }
