@@ -3,7 +3,10 @@
 
 use glam::Vec2;
 
-use crate::error::{check_finite_vec, check_range, check_state_vec, Error};
+use crate::error::{check_finite_vec, check_range, check_state_vec, range, Error, Range};
+
+/// The range of a friction coefficient `μ`, for the container and the rapier coupling.
+pub(crate) const FRICTION: Range = range!("a friction coefficient" in closed(0, 1));
 
 /// A wall: the liquid may occupy `{ x : normal · x ≥ offset }`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -159,14 +162,7 @@ impl Container {
                 "a finite offset within twice the state limit (2e12)",
             )?;
         }
-        check_range(
-            "friction",
-            self.friction,
-            0.0,
-            true,
-            1.0,
-            "a friction coefficient in [0, 1]",
-        )
+        FRICTION.check("friction", self.friction)
     }
 
     /// Sets the wall friction `μ` of the collision impulse (Clavet et al. 2005, §6):
@@ -175,14 +171,7 @@ impl Container {
     /// # Errors
     /// [`Error::InvalidParameter`] unless `0 ≤ friction ≤ 1`.
     pub fn with_friction(mut self, friction: f32) -> Result<Self, Error> {
-        check_range(
-            "friction",
-            friction,
-            0.0,
-            true,
-            1.0,
-            "a friction coefficient in [0, 1]",
-        )?;
+        FRICTION.check("friction", friction)?;
         self.friction = friction;
         Ok(self)
     }

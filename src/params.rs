@@ -210,24 +210,38 @@ impl Default for FluidParams {
     }
 }
 
+/// The ranges of the material parameters, shared by [`FluidParams::validate`] and each
+/// [`Liquid`](crate::effects::Liquid)'s: one descriptor gives the check and the message.
+pub(crate) mod ranges {
+    use crate::error::{range, Range};
+
+    /// Rest density `ρ₀`.
+    pub(crate) const REST_DENSITY: Range =
+        range!("a density" in left_open(0, 1e6), "kernel units; see FluidParams::rest_spacing");
+    /// Stiffness `k`.
+    pub(crate) const STIFFNESS: Range = range!("a stiffness" in closed(0, 1e12));
+    /// Near stiffness `k_near`.
+    pub(crate) const NEAR_STIFFNESS: Range = range!("a near stiffness" in closed(0, 1e12));
+    /// Linear viscosity `σ`.
+    pub(crate) const VISCOSITY_LINEAR: Range = range!("a linear viscosity" in closed(0, 1e9));
+    /// Quadratic viscosity `β`.
+    pub(crate) const VISCOSITY_QUADRATIC: Range = range!("a quadratic viscosity" in closed(0, 1e6));
+}
+
 impl FluidParams {
     /// Checks every field against its documented range.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
+        use ranges::{NEAR_STIFFNESS, REST_DENSITY, STIFFNESS};
+        use ranges::{VISCOSITY_LINEAR, VISCOSITY_QUADRATIC};
         const RADIUS: Range =
             range!("a finite radius" in above(0), "world units, e.g. 0.1 for metres");
-        const REST_DENSITY: Range =
-            range!("a density" in left_open(0, 1e6), "kernel units; see FluidParams::rest_spacing");
-        const STIFFNESS: Range = range!("a stiffness" in closed(0, 1e12));
         const INCOMPRESSIBILITY: Range = range!(
             "a fraction" in closed(0, 1),
             "1: as incompressible as stability allows"
         );
-        const NEAR_STIFFNESS: Range = range!("a near stiffness" in closed(0, 1e12));
-        const VISCOSITY_LINEAR: Range = range!("a linear viscosity" in closed(0, 1e9));
-        const VISCOSITY_QUADRATIC: Range = range!("a quadratic viscosity" in closed(0, 1e6));
         const ADAPTIVE_SUBSTEPS: Range =
             range!("a fraction of h" in left_open(0, 1), "e.g. Some(0.1)");
         const NEIGHBOR_SKIN: Range = range!(

@@ -4,7 +4,7 @@
 use rapier2d::geometry::InteractionGroups;
 
 use crate::effects::Stickiness;
-use crate::error::{check_range, Error};
+use crate::error::{range, Error};
 
 /// Largest [`CouplingParams::rapier_substeps`].
 pub(super) const MAX_RAPIER_SUBSTEPS: u32 = 1024;
@@ -77,30 +77,11 @@ impl CouplingParams {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "liquid_density",
-            self.liquid_density,
-            0.0,
-            false,
-            1e12,
-            "a liquid mass per unit area > 0 (1000 for water in kg/m²)",
-        )?;
-        check_range(
-            "friction",
-            self.friction,
-            0.0,
-            true,
-            1.0,
-            "a friction coefficient in [0, 1]",
-        )?;
-        check_range(
-            "skin",
-            self.skin,
-            0.0,
-            false,
-            0.5,
-            "a fraction of the interaction radius in (0, 0.5]",
-        )?;
+        range!("a liquid mass per unit area" in left_open(0, 1e12), "1000 for water in kg/m²")
+            .check("liquid_density", self.liquid_density)?;
+        crate::container::FRICTION.check("friction", self.friction)?;
+        range!("a fraction of the interaction radius" in left_open(0, 0.5))
+            .check("skin", self.skin)?;
         if let Some(s) = &self.stickiness {
             s.validate()?;
         }

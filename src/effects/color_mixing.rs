@@ -4,7 +4,7 @@
 
 use glam::Vec2;
 
-use crate::error::{check_range, Error};
+use crate::error::{range, Error};
 use crate::exec;
 use crate::kernel;
 use crate::neighbors::Neighbors;
@@ -59,14 +59,8 @@ impl ColorMixing {
     /// # Errors
     /// [`Error::InvalidParameter`] unless `0 ≤ rate ≤ 1e4`.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "color_mixing.rate",
-            self.rate,
-            0.0,
-            true,
-            1e4,
-            "a mixing rate in [0, 1e4] per second",
-        )
+        range!("a mixing rate" in closed(0, 1e4), "per second")
+            .check("color_mixing.rate", self.rate)
     }
 
     /// One frame of `dt` of mixing of `colors` (one per position in `pos`) over the

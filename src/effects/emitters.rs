@@ -2,7 +2,7 @@
 
 use glam::Vec2;
 
-use crate::error::{check_finite_vec, check_range, check_state_vec, Error};
+use crate::error::{check_finite_vec, check_state_vec, range, Error};
 
 /// Where an [`Emitter`] spawns.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -74,22 +74,10 @@ impl Emitter {
             }
         }
         check_state_vec("emitter.velocity", self.velocity)?;
-        check_range(
-            "emitter.rate",
-            self.rate,
-            0.0,
-            true,
-            1e7,
-            "a rate in [0, 1e7] particles per second",
-        )?;
-        check_range(
-            "emitter.max_density",
-            self.max_density,
-            0.0,
-            false,
-            10.0,
-            "a fraction of the rest density in (0, 10]",
-        )
+        range!("a rate" in closed(0, 1e7), "particles per second")
+            .check("emitter.rate", self.rate)?;
+        range!("a fraction of the rest density" in left_open(0, 10))
+            .check("emitter.max_density", self.max_density)
     }
 
     /// The spots for the next `count` particles at `spacing`, advancing the slot counter.

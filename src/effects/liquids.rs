@@ -3,9 +3,10 @@
 use glam::Vec2;
 
 use super::Temperature;
-use crate::error::{check_color, check_range, Error};
+use crate::error::{check_color, Error};
 use crate::exec;
 use crate::kernel::{pair_terms, viscosity_pair};
+use crate::params::ranges;
 use crate::params::FluidParams;
 use crate::step::PairContext;
 
@@ -51,46 +52,12 @@ impl Liquid {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "liquid.rest_density",
-            self.rest_density,
-            0.0,
-            false,
-            1e6,
-            "a rest density in (0, 1e6]",
-        )?;
-        check_range(
-            "liquid.stiffness",
-            self.stiffness,
-            0.0,
-            true,
-            1e12,
-            "a stiffness in [0, 1e12]",
-        )?;
-        check_range(
-            "liquid.near_stiffness",
-            self.near_stiffness,
-            0.0,
-            true,
-            1e12,
-            "a near stiffness in [0, 1e12]",
-        )?;
-        check_range(
-            "liquid.viscosity_linear",
-            self.viscosity_linear,
-            0.0,
-            true,
-            1e9,
-            "a linear viscosity in [0, 1e9]",
-        )?;
-        check_range(
-            "liquid.viscosity_quadratic",
-            self.viscosity_quadratic,
-            0.0,
-            true,
-            1e6,
-            "a quadratic viscosity in [0, 1e6]",
-        )?;
+        ranges::REST_DENSITY.check("liquid.rest_density", self.rest_density)?;
+        ranges::STIFFNESS.check("liquid.stiffness", self.stiffness)?;
+        ranges::NEAR_STIFFNESS.check("liquid.near_stiffness", self.near_stiffness)?;
+        ranges::VISCOSITY_LINEAR.check("liquid.viscosity_linear", self.viscosity_linear)?;
+        ranges::VISCOSITY_QUADRATIC
+            .check("liquid.viscosity_quadratic", self.viscosity_quadratic)?;
         check_color("liquid.color", self.color)
     }
 }

@@ -3,7 +3,7 @@
 
 use glam::Vec2;
 
-use crate::error::{check_range, Error};
+use crate::error::{check_range, range, Error};
 use crate::kernel::pair_separation;
 use crate::step::PairContext;
 use crate::step::MAX_DISPLACEMENT;
@@ -78,14 +78,8 @@ impl Springs {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "springs.stiffness",
-            self.stiffness,
-            0.0,
-            true,
-            1e9,
-            "a spring stiffness in [0, 1e9] 1/s²",
-        )?;
+        range!("a spring stiffness" in closed(0, 1e9), "1/s²")
+            .check("springs.stiffness", self.stiffness)?;
         check_range(
             "springs.yield_ratio",
             self.yield_ratio,
@@ -94,14 +88,8 @@ impl Springs {
             0.999_999,
             "a yield ratio γ in [0, 1)",
         )?;
-        check_range(
-            "springs.plasticity",
-            self.plasticity,
-            0.0,
-            true,
-            1e4,
-            "a plasticity rate in [0, 1e4] 1/s",
-        )?;
+        range!("a plasticity rate" in closed(0, 1e4), "1/s")
+            .check("springs.plasticity", self.plasticity)?;
         check_range(
             "springs.min_rest_length",
             self.min_rest_length,

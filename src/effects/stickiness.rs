@@ -3,7 +3,7 @@
 use glam::Vec2;
 
 use crate::container::Container;
-use crate::error::{check_range, Error};
+use crate::error::{range, Error};
 use crate::exec;
 
 /// Stickiness: within `distance` of a wall, a particle is pulled toward it by the impulse
@@ -35,22 +35,9 @@ impl Stickiness {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "stickiness.strength",
-            self.strength,
-            0.0,
-            true,
-            1e9,
-            "a stickiness strength in [0, 1e9] 1/s²",
-        )?;
-        check_range(
-            "stickiness.distance",
-            self.distance,
-            0.0,
-            false,
-            1e6,
-            "a reach in (0, 1e6] m",
-        )
+        range!("a stickiness strength" in closed(0, 1e9), "1/s²")
+            .check("stickiness.strength", self.strength)?;
+        range!("a reach" in left_open(0, 1e6), "m").check("stickiness.distance", self.distance)
     }
 
     /// The position change toward a wall at distance `d` along the wall's inward normal

@@ -2,7 +2,7 @@
 
 use glam::Vec2;
 
-use crate::error::{check_range, Error};
+use crate::error::{range, Error};
 use crate::exec;
 use crate::kernel;
 use crate::step::PairContext;
@@ -39,30 +39,12 @@ impl Temperature {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the first offending field.
     pub fn validate(&self) -> Result<(), Error> {
-        check_range(
-            "temperature.diffusivity",
-            self.diffusivity,
-            0.0,
-            true,
-            1e6,
-            "a diffusion rate in [0, 1e6] 1/s",
-        )?;
-        check_range(
-            "temperature.expansion",
-            self.expansion,
-            0.0,
-            true,
-            1.0,
-            "an expansion coefficient in [0, 1] 1/K",
-        )?;
-        check_range(
-            "temperature.reference",
-            self.reference,
-            -1e6,
-            true,
-            1e6,
-            "a reference temperature within ±1e6 K",
-        )
+        range!("a diffusion rate" in closed(0, 1e6), "1/s")
+            .check("temperature.diffusivity", self.diffusivity)?;
+        range!("an expansion coefficient" in closed(0, 1), "1/K")
+            .check("temperature.expansion", self.expansion)?;
+        range!("a reference temperature" in closed(-1e6, 1e6), "K")
+            .check("temperature.reference", self.reference)
     }
 
     /// The factor on the rest density at temperature `t`.
