@@ -11,7 +11,7 @@ use rapier2d::geometry::{ColliderHandle, ColliderSet};
 use super::motion::Motion;
 use super::params::CouplingParams;
 use super::pieces::{piece_shape, Piece, PieceKind};
-use super::resolve::{resolve, Turning, PASSES};
+use super::resolve::{resolve, Contact, Turning, PASSES};
 use super::stick::stick_to_pieces;
 
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
@@ -220,7 +220,6 @@ impl Obstacles for Hook<'_> {
             let prev = view.previous[i];
             let mut x = view.positions[i];
             let group = &state.pairs[start..end];
-            let mut settled = false;
             for pass in 0..=PASSES {
                 let mut moved = None;
                 for &(_, k) in group {
@@ -232,16 +231,23 @@ impl Obstacles for Hook<'_> {
                         PieceKind::Segment(s) => Some(s),
                         _ => shape.as_segment(),
                     };
+                    let c = Contact {
+                        shape,
+                        segment,
+                        solid: piece.solid,
+                        skin,
+                        mu,
+                    };
                     let (p0, p1) = &state.poses[k as usize];
                     let (sweeps, first) = state.sweeps[k as usize];
                     let hit = if sweeps <= 1 {
-                        resolve(shape, segment, piece.solid, p0, p1, prev, x, skin, mu)
+                        resolve(&c, p0, p1, prev, x)
                     } else {
                         let first = first as usize;
                         let turning = Turning {
                             inner: &state.sweep_poses[first..first + sweeps as usize - 1],
                         };
-                        turning.resolve(shape, segment, piece.solid, (p0, p1), prev, x, skin, mu)
+                        turning.resolve(&c, (p0, p1), prev, x)
                     };
                     let Some((mut new_x, mut contact)) = hit else {
                         continue;
@@ -266,11 +272,9 @@ impl Obstacles for Hook<'_> {
                     }
                 }
                 if moved.is_none() {
-                    settled = true;
                     break;
                 }
             }
-            let _ = settled;
             view.positions[i] = x;
             start = end;
         }

@@ -12,6 +12,31 @@ use parry2d::shape::{Segment, Shape};
 /// passes converge to the corner, as the container's alternating projections do.
 pub(super) const PASSES: usize = 4;
 
+/// One piece as a particle is resolved against it: its shape (and the shape as a
+/// segment, when it is one), whether it is solid (particles inside are extracted), and
+/// the contact's skin (m) and friction `μ`.
+#[derive(Clone, Copy)]
+pub(super) struct Contact<'a> {
+    pub(super) shape: &'a dyn Shape,
+    pub(super) segment: Option<&'a Segment>,
+    pub(super) solid: bool,
+    pub(super) skin: f32,
+    pub(super) mu: f32,
+}
+
+/// The motion `prev → x` in the frame of a piece moving from `p0` to `p1`: its ends
+/// `l0`, `l1` and `d = l1 − l0`.
+fn relative_motion(p0: &Pose, p1: &Pose, prev: Vec2, x: Vec2) -> (Vec2, Vec2, Vec2) {
+    let l0 = p0.inverse_transform_point(prev);
+    let l1 = p1.inverse_transform_point(x);
+    (l0, l1, l1 - l0)
+}
+
+/// The part of the relative motion `d` along the surface with normal `n`.
+fn tangential(d: Vec2, n: Vec2) -> Vec2 {
+    d - d.dot(n) * n
+}
+
 /// A piece turning by more than [`SWEEP_TURN`] in the substep: its motion cut into
 /// sweeps of equal angle, by its world poses at the inner sweep boundaries.
 ///
@@ -25,17 +50,12 @@ impl Turning<'_> {
     /// `prev → x` is cut in the same fractions. A particle hit in a sweep is put outside
     /// the piece there and carried with it to the end of the substep (`poses.1`); one clear
     /// in every sweep gets the end-of-substep tests of [`resolve`] (extraction, touching).
-    #[allow(clippy::too_many_arguments)]
     pub(super) fn resolve(
         &self,
-        shape: &dyn Shape,
-        segment: Option<&Segment>,
-        solid: bool,
+        c: &Contact<'_>,
         poses: (&Pose, &Pose),
         prev: Vec2,
         x: Vec2,
-        skin: f32,
-        mu: f32,
     ) -> Option<(Vec2, Vec2)> {
         let (p0, p1) = poses;
         let n = self.inner.len() as u32 + 1;
@@ -43,35 +63,29 @@ impl Turning<'_> {
         for (j, &q1) in (1..n).zip(self.inner) {
             let f = j as f32 / n as f32;
             let b = prev.lerp(x, f);
-            if let Some((new_b, contact)) = sweep(shape, segment, &q0, &q1, a, b, skin, mu) {
+            if let Some((new_b, contact)) = sweep(c, &q0, &q1, a, b) {
                 let carry = |w: Vec2| p1.transform_point(q1.inverse_transform_point(w));
                 return Some((carry(new_b), carry(contact)));
             }
             (q0, a) = (q1, b);
         }
-        resolve(shape, segment, solid, &q0, p1, a, x, skin, mu)
+        resolve(c, &q0, p1, a, x)
     }
 }
 
 /// The sweep test of [`resolve`]: where the motion `prev → x` relative to the piece moving
 /// from `p0` to `p1` crosses its surface, the corrected position and the contact point
 /// (world, at `p1`); `None` without a crossing.
-#[allow(clippy::too_many_arguments)]
-fn sweep(
-    shape: &dyn Shape,
-    segment: Option<&Segment>,
-    p0: &Pose,
-    p1: &Pose,
-    prev: Vec2,
-    x: Vec2,
-    skin: f32,
-    mu: f32,
-) -> Option<(Vec2, Vec2)> {
-    let l0 = p0.inverse_transform_point(prev);
-    let l1 = p1.inverse_transform_point(x);
-    let d = l1 - l0;
+fn sweep(c: &Contact<'_>, p0: &Pose, p1: &Pose, prev: Vec2, x: Vec2) -> Option<(Vec2, Vec2)> {
+    let Contact {
+        shape,
+        segment,
+        skin,
+        mu,
+        ..
+    } = *c;
+    let (l0, l1, d) = relative_motion(p0, p1, prev, x);
     let tiny = skin * 1e-3;
-    let tangential = |n: Vec2| d - d.dot(n) * n;
     // A crossing of the surface between the two ends (the sweep): a ray that starts
     // outside hits at a positive time. Starting inside a solid shape gives time 0.
     let crossing = if let Some(seg) = segment {
@@ -93,37 +107,35 @@ fn sweep(
         None
     };
     let (toi, n) = crossing?;
-    let c = l0 + d * toi;
-    let rest = l1 - c;
-    let slide = rest - rest.dot(n) * n;
-    let out = c + n * skin + slide - mu * tangential(n);
-    Some((p1.transform_point(out), p1.transform_point(c)))
+    let at = l0 + d * toi;
+    let slide = tangential(l1 - at, n);
+    let out = at + n * skin + slide - mu * tangential(d, n);
+    Some((p1.transform_point(out), p1.transform_point(at)))
 }
 
 /// Resolves one particle against one piece moving from pose `p0` to `p1` over the substep,
 /// for the particle's motion `prev → x`. Returns the corrected position and the contact
 /// point (world), or `None` when the particle is clear.
-#[allow(clippy::too_many_arguments)]
 pub(super) fn resolve(
-    shape: &dyn Shape,
-    segment: Option<&Segment>,
-    solid: bool,
+    c: &Contact<'_>,
     p0: &Pose,
     p1: &Pose,
     prev: Vec2,
     x: Vec2,
-    skin: f32,
-    mu: f32,
 ) -> Option<(Vec2, Vec2)> {
-    if let Some(hit) = sweep(shape, segment, p0, p1, prev, x, skin, mu) {
+    if let Some(hit) = sweep(c, p0, p1, prev, x) {
         return Some(hit);
     }
+    let Contact {
+        shape,
+        solid,
+        skin,
+        mu,
+        ..
+    } = *c;
     // Work in the piece's frame: `l0 → l1` is the motion relative to the piece.
-    let l0 = p0.inverse_transform_point(prev);
-    let l1 = p1.inverse_transform_point(x);
-    let d = l1 - l0;
+    let (l0, l1, d) = relative_motion(p0, p1, prev, x);
     let tiny = skin * 1e-3;
-    let tangential = |n: Vec2| d - d.dot(n) * n;
     let proj = shape.project_local_point(l1, false);
     let to_surface = proj.point - l1;
     let dist = to_surface.length();
@@ -139,7 +151,7 @@ pub(super) fn resolve(
                 .try_normalize()
                 .unwrap_or(Vec2::Y)
         };
-        let out = proj.point + n * skin - mu * tangential(n);
+        let out = proj.point + n * skin - mu * tangential(d, n);
         return Some((p1.transform_point(out), p1.transform_point(proj.point)));
     }
     if dist < 0.5 * skin {
@@ -150,7 +162,7 @@ pub(super) fn resolve(
             (l0 - proj.point).try_normalize().unwrap_or(Vec2::Y)
         };
         let friction = if d.dot(n) < 0.0 {
-            mu * tangential(n)
+            mu * tangential(d, n)
         } else {
             Vec2::ZERO
         };
