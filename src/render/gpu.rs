@@ -26,6 +26,16 @@ pub fn create_target(
     })
 }
 
+/// A uniform buffer holding `contents`, writable by the queue.
+pub(crate) fn uniform_buffer(device: &wgpu::Device, label: &str, contents: &[u8]) -> wgpu::Buffer {
+    use wgpu::util::DeviceExt;
+    device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
+        label: Some(label),
+        contents,
+        usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+    })
+}
+
 /// A uniform-buffer binding visible to `visibility`.
 pub(crate) fn uniform_entry(
     binding: u32,
@@ -119,7 +129,6 @@ impl OverlayPipeline {
         buffer: wgpu::VertexBufferLayout<'_>,
         format: wgpu::TextureFormat,
     ) -> Self {
-        use wgpu::util::DeviceExt;
         let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
             label: Some(label),
             source: wgpu::ShaderSource::Wgsl(wgsl.into()),
@@ -128,11 +137,7 @@ impl OverlayPipeline {
             label: Some(label),
             entries: &[uniform_entry(0, visibility)],
         });
-        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some(label),
-            contents: initial,
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
+        let uniforms = uniform_buffer(device, label, initial);
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some(label),
             layout: &layout,

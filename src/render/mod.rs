@@ -73,11 +73,10 @@ pub use wgpu;
 use std::future::Future;
 
 use glam::Vec2;
-use wgpu::util::DeviceExt;
 
 use crate::error::Error;
 use crate::particles::Particles;
-use gpu::{instance_buffer, over, pipeline, uniform_entry};
+use gpu::{instance_buffer, over, pipeline, uniform_buffer, uniform_entry};
 use uniforms::{CompositeUniforms, SplatUniforms};
 
 /// WGSL source of the splat pass.
@@ -565,11 +564,11 @@ impl SplatPass {
             label: Some("sph2d splat"),
             entries: &[uniform_entry(0, wgpu::ShaderStages::VERTEX)],
         });
-        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sph2d splat uniforms"),
-            contents: bytemuck::bytes_of(&SplatUniforms::default()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
+        let uniforms = uniform_buffer(
+            device,
+            "sph2d splat uniforms",
+            bytemuck::bytes_of(&SplatUniforms::default()),
+        );
         let bind_group = device.create_bind_group(&wgpu::BindGroupDescriptor {
             label: Some("sph2d splat"),
             layout: &layout,
@@ -672,11 +671,11 @@ impl CompositePass {
                 },
             ],
         });
-        let uniforms = device.create_buffer_init(&wgpu::util::BufferInitDescriptor {
-            label: Some("sph2d composite uniforms"),
-            contents: bytemuck::bytes_of(&CompositeUniforms::default()),
-            usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
-        });
+        let uniforms = uniform_buffer(
+            device,
+            "sph2d composite uniforms",
+            bytemuck::bytes_of(&CompositeUniforms::default()),
+        );
         let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
             label: Some("sph2d composite"),
             bind_group_layouts: &[Some(&layout)],
