@@ -629,6 +629,36 @@ impl App {
     }
 }
 
+/// An adapter for `surface` that the renderer supports, and a device on it with the
+/// limits Android's GLES 3 and the web's WebGL2 give, so every platform runs the same
+/// path. `label` names the device; `what` says in the adapter error what it was for.
+pub async fn adapter_and_device(
+    instance: &wgpu::Instance,
+    surface: &wgpu::Surface<'_>,
+    label: &str,
+    what: &str,
+) -> Result<(wgpu::Adapter, wgpu::Device, wgpu::Queue), String> {
+    let adapter = instance
+        .request_adapter(&wgpu::RequestAdapterOptions {
+            compatible_surface: Some(surface),
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| format!("no GPU adapter {what}: {e}"))?;
+    FluidRenderer::check_support(&adapter).map_err(|e| e.to_string())?;
+    let (device, queue) = adapter
+        .request_device(&wgpu::DeviceDescriptor {
+            label: Some(label),
+            required_features: wgpu::Features::empty(),
+            required_limits: wgpu::Limits::downlevel_webgl2_defaults()
+                .using_resolution(adapter.limits()),
+            ..Default::default()
+        })
+        .await
+        .map_err(|e| format!("no device: {e}"))?;
+    Ok((adapter, device, queue))
+}
+
 impl Gfx {
     /// Adapter, device, surface configuration and renderers for `window`.
     async fn create(
@@ -639,27 +669,9 @@ impl Gfx {
         let surface = instance
             .create_surface(window.clone())
             .map_err(|e| format!("cannot create a surface: {e}"))?;
-        let adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions {
-                compatible_surface: Some(&surface),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| format!("no GPU adapter for this window: {e}"))?;
+        let (adapter, device, queue) =
+            adapter_and_device(&instance, &surface, "sph2d demo", "for this window").await?;
         let info = adapter.get_info();
-        FluidRenderer::check_support(&adapter).map_err(|e| e.to_string())?;
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("sph2d demo"),
-                required_features: wgpu::Features::empty(),
-                // What Android's GLES 3 and the web's WebGL2 give, so every platform runs
-                // the same path.
-                required_limits: wgpu::Limits::downlevel_webgl2_defaults()
-                    .using_resolution(adapter.limits()),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| format!("no device: {e}"))?;
         let size = window.inner_size();
         let mut config = surface
             .get_default_config(&adapter, size.width.max(1), size.height.max(1))

@@ -224,23 +224,10 @@ mod page {
         let surface = instance
             .create_surface(wgpu::SurfaceTarget::Canvas(canvas))
             .map_err(|e| e.to_string())?;
-        let adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions {
-                compatible_surface: Some(&surface),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| format!("no {backends:?} adapter: {e}"))?;
-        sph2d::render::FluidRenderer::check_support(&adapter).map_err(|e| e.to_string())?;
-        let (device, queue) = adapter
-            .request_device(&wgpu::DeviceDescriptor {
-                label: Some("sph2d golden"),
-                required_limits: wgpu::Limits::downlevel_webgl2_defaults()
-                    .using_resolution(adapter.limits()),
-                ..Default::default()
-            })
-            .await
-            .map_err(|e| e.to_string())?;
+        let what = format!("for {backends:?}");
+        let (_, device, queue) =
+            crate::shared::app::adapter_and_device(&instance, &surface, "sph2d golden", &what)
+                .await?;
         let world = golden::world();
         let mut renderer =
             sph2d::render::FluidRenderer::new(&device, &queue, golden::FORMAT, golden::config())
