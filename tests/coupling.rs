@@ -6,74 +6,8 @@ use sph2d::coupling::{CouplingParams, RapierCoupling, SkipReason};
 use sph2d::glam::Vec2;
 use sph2d::{Container, FluidParams, FluidWorld};
 
-const DT: f32 = 1.0 / 60.0;
-
-/// A rapier world, a liquid and the coupling, stepped in the documented order.
-struct Scene {
-    physics: PhysicsWorld,
-    fluid: FluidWorld,
-    coupling: RapierCoupling,
-}
-
-impl Scene {
-    fn new(fluid: FluidWorld) -> Self {
-        let mut physics = PhysicsWorld::new();
-        physics.integration_parameters.dt = DT;
-        physics.gravity = fluid.params().gravity;
-        Self {
-            physics,
-            fluid,
-            coupling: RapierCoupling::new(CouplingParams::default()).unwrap(),
-        }
-    }
-
-    /// One frame: bodies first, then the liquid against their new poses.
-    fn step(&mut self) {
-        self.physics.step();
-        let p = &mut self.physics;
-        self.coupling
-            .step(&mut self.fluid, DT, &mut p.bodies, &p.colliders)
-            .unwrap();
-        let n = self.fluid.particles().len();
-        let pos = self.fluid.particles().positions();
-        assert!(pos.iter().all(|x| x.is_finite()), "non-finite position");
-        assert_eq!(pos.len(), n);
-    }
-
-    fn fixed(&mut self, collider: ColliderBuilder) -> ColliderHandle {
-        self.physics.colliders.insert(collider)
-    }
-
-    fn body(&mut self, body: RigidBodyBuilder, collider: ColliderBuilder) -> RigidBodyHandle {
-        let b = self.physics.bodies.insert(body);
-        let p = &mut self.physics;
-        p.colliders.insert_with_parent(collider, b, &mut p.bodies);
-        b
-    }
-
-    /// The fastest particle's speed. Unit: m/s.
-    fn max_speed(&self) -> f32 {
-        let v = self.fluid.particles().velocities();
-        v.iter().map(|v| v.length()).fold(0.0, f32::max)
-    }
-
-    /// How deep the deepest particle is inside any solid collider (0 when none is).
-    fn max_penetration(&self) -> f32 {
-        let mut worst = 0.0f32;
-        for (_, c) in self.physics.colliders.iter() {
-            if c.is_sensor() || c.shape().as_polyline().is_some() {
-                continue;
-            }
-            for &x in self.fluid.particles().positions() {
-                let proj = c.shape().project_point(c.position(), x, false);
-                if proj.is_inside {
-                    worst = worst.max((proj.point - x).length());
-                }
-            }
-        }
-        worst
-    }
-}
+mod common;
+use common::rapier_scene::{Scene, DT};
 
 fn params() -> FluidParams {
     FluidParams::default()

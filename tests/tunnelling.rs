@@ -8,93 +8,13 @@ use std::f32::consts::{PI, TAU};
 
 use proptest::prelude::*;
 use rapier2d::prelude::*;
-use sph2d::coupling::{CouplingParams, RapierCoupling};
+use sph2d::coupling::CouplingParams;
 use sph2d::effects::{Emitter, EmitterShape, Stickiness};
 use sph2d::glam::Vec2;
 use sph2d::{Container, FluidParams, FluidWorld, HalfPlane};
 
-const DT: f32 = 1.0 / 60.0;
-
-/// A rapier world, a liquid and the coupling, stepped in the documented order.
-struct Scene {
-    physics: PhysicsWorld,
-    fluid: FluidWorld,
-    coupling: RapierCoupling,
-}
-
-impl Scene {
-    fn new(fluid: FluidWorld) -> Self {
-        let mut physics = PhysicsWorld::new();
-        physics.integration_parameters.dt = DT;
-        // rapier caps linear speeds at 400 m/s by default; these bodies go faster.
-        physics
-            .integration_parameters
-            .normalized_max_linear_velocity = f32::MAX;
-        physics.gravity = fluid.params().gravity;
-        Self {
-            physics,
-            fluid,
-            coupling: RapierCoupling::new(CouplingParams::default()).unwrap(),
-        }
-    }
-
-    /// One frame: bodies first, then the liquid against their new poses, by the full scan
-    /// or (`broad`) through rapier's broad phase.
-    fn step_with(&mut self, broad: bool) {
-        self.physics.step();
-        let p = &mut self.physics;
-        if broad {
-            self.coupling
-                .step_with_broad_phase(
-                    &mut self.fluid,
-                    DT,
-                    &mut p.bodies,
-                    &p.colliders,
-                    &p.broad_phase,
-                )
-                .unwrap();
-        } else {
-            self.coupling
-                .step(&mut self.fluid, DT, &mut p.bodies, &p.colliders)
-                .unwrap();
-        }
-        let pos = self.fluid.particles().positions();
-        assert!(pos.iter().all(|x| x.is_finite()), "non-finite position");
-    }
-
-    fn step(&mut self) {
-        self.step_with(false);
-    }
-
-    fn fixed(&mut self, collider: ColliderBuilder) -> ColliderHandle {
-        self.physics.colliders.insert(collider)
-    }
-
-    fn body(&mut self, body: RigidBodyBuilder, collider: ColliderBuilder) -> RigidBodyHandle {
-        let b = self.physics.bodies.insert(body);
-        let p = &mut self.physics;
-        p.colliders.insert_with_parent(collider, b, &mut p.bodies);
-        b
-    }
-
-    /// How deep the deepest particle is inside any solid collider (0 when none is).
-    fn max_penetration(&self) -> f32 {
-        let mut worst = 0.0f32;
-        for (_, c) in self.physics.colliders.iter() {
-            let s = c.shape();
-            if c.is_sensor() || s.as_polyline().is_some() || s.as_segment().is_some() {
-                continue;
-            }
-            for &x in self.fluid.particles().positions() {
-                let proj = s.project_point(c.position(), x, false);
-                if proj.is_inside {
-                    worst = worst.max((proj.point - x).length());
-                }
-            }
-        }
-        worst
-    }
-}
+mod common;
+use common::rapier_scene::{Scene, DT};
 
 fn h() -> f32 {
     FluidParams::default().interaction_radius
@@ -130,7 +50,7 @@ fn paddles() -> Vec<(&'static str, ColliderBuilder)> {
 /// of liquid `x ∈ [0.5, 1.5]`: returns how many particles it swept over, and how many of
 /// those it left behind it (passed through).
 fn paddle_left_behind(paddle: ColliderBuilder, speed: f32) -> (usize, usize) {
-    let mut scene = Scene::new(weightless_block(Vec2::new(0.5, 0.0), Vec2::new(1.5, 0.4)));
+    let mut scene = Scene::uncapped(weightless_block(Vec2::new(0.5, 0.0), Vec2::new(1.5, 0.4)));
     let start = Vec2::new(0.2, 0.2);
     let b = scene.body(
         RigidBodyBuilder::kinematic_position_based().translation(start),
@@ -181,7 +101,7 @@ fn fast_paddle_leaves_no_particle_behind() {
 #[test]
 fn fast_ball_leaves_no_particle_inside() {
     for speed in [50.0f32, 200.0, 1000.0] {
-        let mut scene = Scene::new(weightless_block(Vec2::new(0.5, 0.0), Vec2::new(1.5, 0.4)));
+        let mut scene = Scene::uncapped(weightless_block(Vec2::new(0.5, 0.0), Vec2::new(1.5, 0.4)));
         let start = Vec2::new(0.0, 0.2);
         let b = scene.body(
             RigidBodyBuilder::kinematic_position_based().translation(start),
@@ -211,7 +131,7 @@ fn blade_left_behind(
     turn: f32,
     velocity_based: bool,
 ) -> (usize, usize, usize) {
-    let mut scene = Scene::new(weightless_block(
+    let mut scene = Scene::uncapped(weightless_block(
         Vec2::new(0.1, 0.02),
         Vec2::new(0.42, 0.35),
     ));
@@ -354,7 +274,7 @@ fn blade_spun_several_turns_in_a_frame_leaves_no_particle_behind() {
 /// speed after the frame.
 fn spin_past_a_cluster(w: f32, substeps: u32) -> (f32, usize, usize, f32) {
     let real_expected = 4.0 * (w / 4.0).atan();
-    let mut scene = Scene::new(weightless_block(Vec2::splat(-0.45), Vec2::splat(0.45)));
+    let mut scene = Scene::uncapped(weightless_block(Vec2::splat(-0.45), Vec2::splat(0.45)));
     scene
         .coupling
         .set_params(CouplingParams {
@@ -437,7 +357,8 @@ fn fast_spin_with_default_rapier_substeps_sweeps_only_the_real_turn() {
 fn paddle_on_an_arm_swung_up_to_170_degrees_leaves_no_particle_behind() {
     let mut failures = Vec::new();
     for degrees in [90.0f32, 150.0, 170.0] {
-        let mut scene = Scene::new(weightless_block(Vec2::new(-0.6, -0.6), Vec2::new(0.6, 0.6)));
+        let mut scene =
+            Scene::uncapped(weightless_block(Vec2::new(-0.6, -0.6), Vec2::new(0.6, 0.6)));
         let b = scene.body(
             RigidBodyBuilder::kinematic_position_based()
                 .additional_mass_properties(MassProperties::new(Vec2::ZERO, 1.0, 1.0)),
@@ -497,7 +418,7 @@ fn paddle_on_an_arm_swung_up_to_170_degrees_leaves_no_particle_behind() {
 /// Emits into `fluid` for `frames` frames above a thin floor at `y = 0` (`floor`), and
 /// returns the lowest particle's height over all frames.
 fn lowest_over_frames(fluid: FluidWorld, floor: ColliderBuilder, frames: usize) -> f32 {
-    let mut scene = Scene::new(fluid);
+    let mut scene = Scene::uncapped(fluid);
     scene.fixed(floor);
     let mut lowest = f32::MAX;
     for _ in 0..frames {
@@ -599,7 +520,7 @@ fn fast_jet_does_not_cross_a_thin_wall_beyond_the_liquid_box() {
                     .unwrap(),
                 )
                 .unwrap();
-            let mut scene = Scene::new(fluid);
+            let mut scene = Scene::uncapped(fluid);
             scene.fixed(wall);
             let (mut crossed, mut emitted) = (0, 0);
             for _ in 0..3 {
@@ -649,7 +570,7 @@ fn pool_scene() -> Scene {
         .particles_mut()
         .spawn_block(Vec2::new(0.0, 0.0), Vec2::new(2.0, 0.4), s)
         .unwrap();
-    let mut scene = Scene::new(fluid);
+    let mut scene = Scene::uncapped(fluid);
     for k in 0..20 {
         scene.fixed(ColliderBuilder::ball(0.1).translation(Vec2::new(50.0 + k as f32, 50.0)));
     }
@@ -904,7 +825,7 @@ fn strong_body_stickiness_keeps_particles_inside_a_polyline_polygon() {
             .particles_mut()
             .spawn_block(Vec2::splat(-0.2), Vec2::new(0.2, 0.0), s)
             .unwrap();
-        let mut scene = Scene::new(fluid);
+        let mut scene = Scene::uncapped(fluid);
         scene
             .coupling
             .set_params(CouplingParams {
@@ -1006,7 +927,7 @@ proptest! {
         // Keep particle indices across frames.
         let params = FluidParams { reorder_interval: 0, ..fluid.params().clone() };
         fluid.set_params(params).unwrap();
-        let mut scene = Scene::new(fluid);
+        let mut scene = Scene::uncapped(fluid);
         scene.fixed(ColliderBuilder::cuboid(0.5 * t, 50.0).translation(Vec2::new(5.0, 0.0)));
         scene.fixed(ColliderBuilder::segment(Vec2::new(-5.0, -50.0), Vec2::new(-5.0, 50.0)));
         let (x, y, a) = body.pose;

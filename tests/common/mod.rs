@@ -1,6 +1,9 @@
 //! Scenes and helpers shared by the integration tests.
 #![allow(dead_code)]
 
+#[cfg(feature = "rapier")]
+pub mod rapier_scene;
+
 use sph2d::glam::Vec2;
 use sph2d::{Container, FluidParams, FluidWorld};
 
