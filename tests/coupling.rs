@@ -4,7 +4,7 @@
 use rapier2d::prelude::*;
 use sph2d::coupling::{CouplingParams, RapierCoupling, SkipReason};
 use sph2d::glam::Vec2;
-use sph2d::{Container, FluidParams, FluidWorld};
+use sph2d::{Container, FluidParams, FluidWorld, Quality};
 
 mod common;
 use common::rapier_scene::{Scene, DT};
@@ -46,14 +46,15 @@ fn surface_height(fluid: &FluidWorld, x_avoid: f32, half: f32) -> f32 {
 }
 
 /// Archimedes: a box of density `ratio·ρ` floats with `ratio` of its height under the
-/// free surface. Measured at the defaults (4 substeps, 1 iteration): about 0.30, 0.55 and
-/// 0.84–0.89 for ratios 0.3, 0.5 and 0.7. Deeper boxes sit too deep because a settled Clavet
-/// liquid packs into a lattice that carries some shear, so its pressure under a body is not
-/// quite hydrostatic; the error depends on the solver settings (see `CouplingParams`) and on
-/// which lattice the pool happens to settle into, which round-off decides: changing only the
-/// order of the kernel sums (or one ulp in the stability limiter) moves the 0.7 box between
-/// 0.835 and 0.892. The tolerance is 0.1 of the height for the two lighter boxes and 0.22 for
-/// the deep one, and the boxes must sink in order of density.
+/// free surface. Measured at the defaults (6 substeps, 2 iterations), with the bodies
+/// answering the liquid within the frame: 0.23, 0.50 and 0.72 for ratios 0.3, 0.5 and 0.7
+/// (before that response, when the impulses reached a body once per frame: 0.24, 0.52 and
+/// 0.75 with half the incompressibility pressure next to bodies, and 0.84–0.89 for the deep
+/// box with the solver of 4 × 1). The light box sits a little high because a settled
+/// Clavet liquid packs into a lattice that carries some shear, so its pressure under a body
+/// is not quite hydrostatic; which lattice the pool settles into is decided by round-off.
+/// The tolerance is 0.1 of the height for every box (it was 0.22 for the deep one), and the
+/// boxes must sink in order of density.
 #[test]
 fn floating_box_submerges_by_its_density_ratio() {
     let mut results = Vec::new();
@@ -87,9 +88,8 @@ fn floating_box_submerges_by_its_density_ratio() {
         );
     }
     for &(ratio, submerged) in &results {
-        let tolerance = if ratio > 0.6 { 0.22 } else { 0.1 };
         assert!(
-            (submerged - ratio).abs() < tolerance,
+            (submerged - ratio).abs() < 0.1,
             "density ratio {ratio}: submerged fraction {submerged}"
         );
     }
@@ -419,8 +419,8 @@ fn a_floating_body_at_rest_stays_at_rest() {
     }
     // Over the next 5 s: no drift, and the jitter of the contacts does not grow (no energy
     // gain): mean squared speed of the second half no more than that of the first.
-    // The contacts make the body buzz at the frame rate (about 0.1 m/s for this 40 kg/m
-    // box, a millimetre of motion), but it must stay put.
+    // The contacts make the body jitter (0.014 m/s rms for this 40 kg/m box, a tenth of
+    // what it was when the impulses reached it once per frame), but it must stay put.
     let y0 = scene.physics.bodies[b].translation();
     let mut energy = [0.0f32; 2];
     let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
@@ -444,8 +444,48 @@ fn a_floating_body_at_rest_stays_at_rest() {
         "wandered over {:?}",
         hi - lo
     );
-    assert!(rms[1] < 0.2, "body not at rest: rms speed {} m/s", rms[1]);
+    assert!(rms[1] < 0.05, "body not at rest: rms speed {} m/s", rms[1]);
     assert!(rms[1] <= 1.2 * rms[0] + 0.005, "jitter grows: {rms:?}");
+}
+
+/// Regression: with the impulses handed to bodies once per frame, the coupling was explicit
+/// at the frame rate, and a light floating box buzzed there at every preset but the one its
+/// constants were tuned at: 0.29 m/s rms at `Fast`, 0.12 at `Balanced`, 0.62 at `Accurate`
+/// (and a 0.3-density box never came to rest at 4 × 3 or 8 × 2). With each body answering
+/// the liquid within the frame (`CouplingParams::respond_in_frame`) it rests at all three.
+#[test]
+fn light_floating_box_rests_at_every_preset() {
+    for q in [Quality::Fast, Quality::Balanced, Quality::Accurate] {
+        let p = FluidParams::default().with_quality(q);
+        let s = p.rest_spacing();
+        let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 4.0)).unwrap();
+        let mut fluid = FluidWorld::new(p, tank).unwrap();
+        fluid
+            .particles_mut()
+            .spawn_block(Vec2::splat(0.5 * s), Vec2::new(2.0 - 0.5 * s, 0.6), s)
+            .unwrap();
+        let mut scene = Scene::new(fluid);
+        for _ in 0..60 {
+            scene.step();
+        }
+        let b = scene.body(
+            RigidBodyBuilder::dynamic()
+                .translation(Vec2::new(1.0, 0.7))
+                .lock_rotations(),
+            ColliderBuilder::cuboid(0.25, 0.15).density(300.0),
+        );
+        for _ in 0..240 {
+            scene.step();
+        }
+        let mut energy = 0.0f32;
+        for _ in 0..120 {
+            scene.step();
+            energy += scene.physics.bodies[b].linvel().length_squared() / 120.0;
+        }
+        let rms = energy.sqrt();
+        eprintln!("{q:?}: rms speed of the floating box {rms:.4} m/s");
+        assert!(rms < 0.06, "{q:?}: the box buzzes at {rms} m/s rms");
+    }
 }
 
 #[test]

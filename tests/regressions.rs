@@ -88,6 +88,7 @@
 //! - `tunnelling.rs::fast_spin_with_default_rapier_substeps_sweeps_only_the_real_turn` — the coupling swept `ω·dt` (whole turns) where rapier turned the body only `n·atan(ω·dt/n)`.
 //! - `src/coupling/` unit tests `turns_unwrap_to_rapier_estimate`, `motion_turn_matches_rapier_for_fast_spins`, `motion_ends_exactly_at_its_end_pose` — the same turn at unit level; `Motion::at(1)` is exactly the end pose.
 //! - `coupling.rs::thin_walls_stop_particles_faster_than_h_per_substep`, `coupling.rs::sharp_corner_of_a_segment_container_does_not_leak`, `coupling.rs::every_shape_kind_keeps_liquid_out` — guards: thin shapes and segment corners hold particles moving several `h` per substep.
+//! - `coupling.rs::light_floating_box_rests_at_every_preset` — the impulses reached a body once per frame, an explicit coupling at the frame rate: a light floating box buzzed at 0.1–0.6 m/s at every preset (and never came to rest away from the defaults); bodies now answer within the frame (`src/coupling/response.rs`, whose unit tests pin the motion).
 //! - `coupling.rs::broad_phase_path_matches_the_full_scan`, `coupling.rs::coupled_steps_are_identical_on_any_thread_count` — guards: the broad-phase path and the thread count change no bit.
 //!
 //! ## Effects

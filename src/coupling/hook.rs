@@ -3,7 +3,10 @@
 //! boundary samples of the solids near the particles (from the [`BoundaryTable`]), the
 //! particle–piece pairs and their resolution, and the stickiness pass.
 
+use std::collections::HashMap;
+
 use glam::Vec2;
+use parry2d::bounding_volume::BoundingVolume;
 use parry2d::math::Pose;
 use rapier2d::dynamics::RigidBodyHandle;
 use rapier2d::geometry::{ColliderHandle, ColliderSet};
@@ -12,6 +15,7 @@ use super::motion::Motion;
 use super::params::CouplingParams;
 use super::pieces::{piece_shape, Piece, PieceKind};
 use super::resolve::{resolve, Contact, Turning, PASSES};
+use super::response::Response;
 use super::stick::stick_to_pieces;
 
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
@@ -29,6 +33,10 @@ pub(super) struct Entry {
     pub(super) com: Vec2,
     pub(super) impulse: Vec2,
     pub(super) torque: f32,
+    /// Its body's [`Response`] in `State::responses`, if the body answers within the frame.
+    pub(super) response: Option<u32>,
+    /// Where its pose is remembered for the next step (`RapierCoupling::seen`).
+    pub(super) seen: u32,
     /// Particle–piece contacts, summed over the substeps.
     pub(super) contacts: usize,
 }
@@ -60,6 +68,15 @@ pub(super) struct State {
     /// The liquid's interaction radius this step.
     pub(super) h: f32,
     pub(super) mass: f32,
+    /// The dynamic bodies that answer the liquid within the frame, and which of them
+    /// each body handle has.
+    pub(super) responses: Vec<Response>,
+    pub(super) response_of: HashMap<RigidBodyHandle, u32>,
+    /// The frame being stepped. Unit: s.
+    pub(super) frame_dt: f32,
+    /// How far the responses can move any piece from its box this substep (see
+    /// [`Response::slack`]).
+    pub(super) slack: f32,
     pub(super) candidates: usize,
     pub(super) contacts: usize,
 }
@@ -71,27 +88,61 @@ pub(super) struct Hook<'a> {
 }
 
 impl State {
-    /// World poses of every piece at the start and end of substep `index` of `count`.
+    /// World poses of every piece at the start and end of substep `index` of `count`:
+    /// rapier's motion, moved by its body's [`Response`] to the impulses so far.
     fn substep_poses(&mut self, index: u32, count: u32) {
         let (t0, t1) = (
             index as f32 / count as f32,
             (index + 1) as f32 / count as f32,
         );
+        self.advance_responses(self.frame_dt / count.max(1) as f32);
         self.poses.clear();
         self.sweeps.clear();
         self.sweep_poses.clear();
         for piece in &self.pieces {
-            let m = &self.entries[piece.entry as usize].motion;
+            let e = &self.entries[piece.entry as usize];
+            let m = &e.motion;
+            let r = e.response.map(|k| &self.responses[k as usize]);
+            let at = |t: f32, f: f32| match r {
+                Some(r) => r.apply(m.at(t), m.pivot, f),
+                None => m.at(t),
+            };
             self.poses
-                .push((m.at(t0) * piece.local, m.at(t1) * piece.local));
+                .push((at(t0, 0.0) * piece.local, at(t1, 1.0) * piece.local));
             let n = m.sweeps(t1 - t0);
             self.sweeps.push((n, self.sweep_poses.len() as u32));
             for j in 1..n {
                 let f = j as f32 / n as f32;
                 self.sweep_poses
-                    .push(m.at(t0 + (t1 - t0) * f) * piece.local);
+                    .push(at(t0 + (t1 - t0) * f, f) * piece.local);
             }
         }
+    }
+
+    /// Gives each responding body the impulses of its colliders so far and starts its
+    /// substep of `dt` seconds (see [`Response::advance`]).
+    fn advance_responses(&mut self, dt: f32) {
+        if self.responses.is_empty() {
+            self.slack = 0.0;
+            return;
+        }
+        for r in &mut self.responses {
+            r.impulse = Vec2::ZERO;
+            r.torque = 0.0;
+        }
+        for e in &self.entries {
+            if let Some(k) = e.response {
+                let r = &mut self.responses[k as usize];
+                r.impulse += e.impulse;
+                r.torque += e.torque;
+            }
+        }
+        let mut slack = 0.0f32;
+        for r in &mut self.responses {
+            r.advance(dt);
+            slack = slack.max(r.slack());
+        }
+        self.slack = if slack.is_finite() { slack } else { 0.0 };
     }
 }
 
@@ -120,7 +171,9 @@ impl Obstacles for Hook<'_> {
         state.substep_poses(view.index, view.count);
         let travel = max_travel(view.positions, view.previous);
         state.travel = Some(travel);
-        let reach = Vec2::splat(h + travel);
+        // A piece's box is rapier's motion; its body's response may move it further.
+        let near = h + state.slack;
+        let reach = Vec2::splat(near + travel);
         let boundary = view.boundary;
         for (k, piece) in state.pieces.iter().enumerate() {
             let Some(shape) = piece_shape(piece, &state.entries, self.colliders) else {
@@ -132,10 +185,10 @@ impl Obstacles for Hook<'_> {
             view.grid
                 .for_each_in_rect(b.mins - reach, b.maxs + reach, |i| {
                     let x = pos[i];
-                    if x.x < b.mins.x - h
-                        || x.x > b.maxs.x + h
-                        || x.y < b.mins.y - h
-                        || x.y > b.maxs.y + h
+                    if x.x < b.mins.x - near
+                        || x.x > b.maxs.x + near
+                        || x.y < b.mins.y - near
+                        || x.y > b.maxs.y + near
                     {
                         return;
                     }
@@ -193,7 +246,12 @@ impl Obstacles for Hook<'_> {
         let reach = Vec2::splat(2.0 * travel + skin);
         state.pairs.clear();
         for (k, piece) in state.pieces.iter().enumerate() {
-            let b = piece.aabb;
+            // Rapier's swept box, grown by how far the body's response may move the piece.
+            let b = if state.slack > 0.0 {
+                piece.aabb.loosened(state.slack)
+            } else {
+                piece.aabb
+            };
             let pairs = &mut state.pairs;
             let (pos, prev) = (&*view.positions, view.previous);
             view.grid

@@ -17,6 +17,7 @@ mod pieces;
 mod rapier;
 mod report;
 mod resolve;
+mod response;
 mod select;
 mod stick;
 

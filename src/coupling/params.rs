@@ -54,6 +54,15 @@ pub struct CouplingParams {
     /// slower bodies, and kinematic bodies given their next pose, are unaffected. Range
     /// `1..=1024`. Default: `4` (rapier's default).
     pub rapier_substeps: u32,
+    /// Whether a dynamic body answers the liquid within the frame (with
+    /// [`two_way`](Self::two_way)): each substep's impulses change its velocity for the
+    /// substeps after it, and the frame ends with the body moved where that motion took
+    /// it (its pose set in rapier, its velocity given the frame's impulse). Off, the
+    /// impulses reach the body only at the end of the frame, and a light floating body
+    /// buzzes at the frame rate (measured: a box of 0.3 the liquid's density at 0.40 m/s
+    /// rms with the `Fast` preset, against 0.04 with it, and 0.015 at `Balanced` and
+    /// `Accurate`; `tests/coupling.rs`). Default: `true`.
+    pub respond_in_frame: bool,
 }
 
 impl Default for CouplingParams {
@@ -67,6 +76,7 @@ impl Default for CouplingParams {
             boundary_density: true,
             stickiness: None,
             rapier_substeps: 4,
+            respond_in_frame: true,
         }
     }
 }

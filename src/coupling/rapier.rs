@@ -30,8 +30,11 @@ use crate::world::FluidWorld;
 /// 1. advance the bodies: rapier's own step, unchanged;
 /// 2. step the liquid against the bodies' new poses with [`step`](Self::step): in every
 ///    substep, particles that hit a collider get the zero-restitution friction impulse and
-///    are extracted; the impulses are summed per body and applied to the dynamic ones at the
-///    end, so rapier's next step feels them.
+///    are extracted; the impulses are summed per body. A dynamic body answers them within
+///    the frame (see [`respond_in_frame`](CouplingParams::respond_in_frame)): from the next
+///    substep on the liquid meets it moved by the velocity they give; at the end it is set
+///    to the pose it reached and the impulses are applied to it, so rapier's next step
+///    starts from there.
 ///
 /// ```
 /// use rapier2d::prelude::*;
@@ -282,6 +285,7 @@ impl RapierCoupling {
         self.report
             .skipped
             .sort_by_key(|c| c.handle.into_raw_parts());
+        self.state.frame_dt = frame_dt;
         let mut hook = Hook {
             state: &mut self.state,
             colliders,
@@ -299,6 +303,8 @@ impl RapierCoupling {
         state.pieces.clear();
         state.candidates = 0;
         state.contacts = 0;
+        state.responses.clear();
+        state.response_of.clear();
         state.mass = state.params.liquid_density * fluid.params().rest_spacing().powi(2);
         state.h = fluid.params().interaction_radius;
         self.report = CouplingReport::default();
@@ -312,6 +318,22 @@ impl RapierCoupling {
         self.report.candidates = state.candidates;
         self.report.contacts = state.contacts;
         if state.params.two_way {
+            // The bodies end the frame where the liquid moved them (see `Response`)...
+            for r in state.responses.iter().filter(|r| r.moved()) {
+                let Some(rb) = bodies.get_mut(r.body) else {
+                    continue;
+                };
+                let pose = *rb.position();
+                let pivot = pose.inverse_transform_point(rb.center_of_mass());
+                rb.set_position(r.at_end(pose, pivot), true);
+            }
+            for e in &state.entries {
+                if let Some(k) = e.response {
+                    let r = &state.responses[k as usize];
+                    self.seen[e.seen as usize].1 = r.at_end(e.motion.end, e.motion.pivot);
+                }
+            }
+            // ... with the frame's impulses in their velocities.
             for e in &state.entries {
                 let Some(rb) = e.body.and_then(|b| bodies.get_mut(b)) else {
                     continue;

@@ -14,6 +14,7 @@ use super::motion::{radius_about, swept_aabb, Motion};
 use super::pieces::{add_pieces, is_degenerate};
 use super::rapier::RapierCoupling;
 use super::report::{SkipReason, SkippedCollider};
+use super::response::Response;
 
 use crate::effects::EmitterShape;
 use crate::step::MAX_DISPLACEMENT;
@@ -137,13 +138,32 @@ impl RapierCoupling {
             if state.pieces.len() == before {
                 continue;
             }
+            let com = body.map_or(c.motion.end.translation, |(_, rb)| rb.center_of_mass());
+            let response = match body {
+                Some((b, rb)) if state.params.two_way && state.params.respond_in_frame => {
+                    let next = state.responses.len() as u32;
+                    let k = *state.response_of.entry(b).or_insert(next);
+                    if k == next {
+                        state.responses.push(Response::new(b, rb));
+                    }
+                    let r = &mut state.responses[k as usize];
+                    for p in &state.pieces[before..] {
+                        let far = (p.aabb.center() - com).abs() + p.aabb.half_extents();
+                        r.radius = r.radius.max(far.length());
+                    }
+                    Some(k)
+                }
+                _ => None,
+            };
             state.entries.push(Entry {
                 handle: c.handle,
                 body: body.map(|(b, _)| b),
                 motion: c.motion,
-                com: body.map_or(c.motion.end.translation, |(_, rb)| rb.center_of_mass()),
+                com,
                 impulse: Vec2::ZERO,
                 torque: 0.0,
+                response,
+                seen: (self.seen.len() - 1) as u32,
                 contacts: 0,
             });
         }

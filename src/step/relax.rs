@@ -244,17 +244,6 @@ fn wall_mirror(p: f32, law: [f32; 4]) -> f32 {
 /// with its first layer 0.46–0.47 spacings from the wall.
 pub const BOUNDARY_STIFF_MIRROR: f32 = 0.3;
 
-/// The share of the incompressibility pressure a particle next to an [`Obstacles`] body
-/// gets (ours). The coupling hands the liquid's impulses to the body once per frame, so a
-/// body floats on the liquid like a mass on a spring that is updated at the frame rate;
-/// with the full incompressibility pressure that spring is stiff enough for a light
-/// floating box to keep bobbing (0.4 m/s after 8 s, `tests/coupling.rs`). Half of it
-/// keeps every floating-body test within its bounds; 0.35 and 0.65 each fail one of them,
-/// so the heave of light bodies is only lightly damped either way.
-///
-/// [`Obstacles`]: crate::Obstacles
-pub const BODY_INCOMPRESSIBILITY: f32 = 0.5;
-
 /// Particle `i`'s pressures for one relaxation iteration, each already multiplied by the
 /// factor that keeps the iteration stable, from its pressure law `[k·ρ₀ + Pₜ, k, k_near,
 /// ρ₀]` (see [`pressure_law`](crate::pressure_law)), its kernel sums, `Δt²/(2h)` and the incompressibility
@@ -396,9 +385,8 @@ pub fn relax_jacobi(
 /// [`relax_jacobi`] with solid boundaries: a particle's [`BoundarySample`] adds the virtual
 /// particles of the solid near it to its kernel sums, and they push it along the surface
 /// normal with its own pressures, `Δxᵢ += Δt²/2·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the pair
-/// term of eq. 6 with the virtual particles' pressures left out: see
-/// [`BODY_INCOMPRESSIBILITY`] and the comment in the displacement pass on why not the
-/// mirror). Like the liquid's own pairs this includes tension, so a thin film clings a
+/// term of eq. 6 with the virtual particles' pressures left out: see the comment in the
+/// displacement pass on why not the mirror). Like the liquid's own pairs this includes tension, so a thin film clings a
 /// little to a solid (wetting). The push of every iteration is summed in
 /// [`Boundary::push`], so the caller can give the solid the opposite momentum. In each
 /// iteration a sample follows its particle along `normal` (see [`Boundary::follow`]) once
@@ -651,11 +639,8 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
         } = *self;
         #[allow(unused_mut)]
         let mut sums = kernel_sums(lanes, pos, neighbors, i, h2, inv_h);
-        #[allow(unused_mut)]
-        let mut stiff_k = stiff_k;
         if let Some(b) = samples.of(i, pos[i]) {
             sums.add_solid(b.rho, b.near, b.sum_a, b.count, b.push, b.near_push);
-            stiff_k *= BODY_INCOMPRESSIBILITY;
         }
         if let Some(w) = samples.wall(i, pos[i]) {
             let (push, near_push) = (w.push.length(), w.near_push.length());
