@@ -100,18 +100,20 @@ fn main_1t() {
         ));
     }
     for (sub, it) in [
-        (2, 1),
         (2, 2),
         (3, 1),
         (3, 2),
-        (4, 2),
-        (4, 3),
+        (3, 3),
+        (4, 1),
         (5, 2),
+        (5, 3),
+        (5, 4),
         (6, 1),
+        (6, 2),
         (6, 3),
         (8, 1),
         (8, 2),
-        (12, 2),
+        (8, 3),
     ] {
         settings.push((
             format!("{sub} substeps × {it} iterations"),
@@ -122,18 +124,19 @@ fn main_1t() {
             2,
         ));
     }
+    let counts = format!("{} × {}", d.substeps, d.relaxation_iterations);
     settings.push((
-        "Gauss–Seidel, 6 × 2".into(),
+        format!("Gauss–Seidel, {counts}"),
         with(&|p| p.relaxation = Relaxation::GaussSeidel),
         2,
     ));
     settings.push((
-        "no incompressibility pressure, 6 × 2".into(),
+        format!("no incompressibility pressure, {counts}"),
         with(&|p| p.incompressibility = 0.0),
         2,
     ));
     settings.push((
-        "Clavet stiffnesses ×2, 6 × 2".into(),
+        format!("Clavet stiffnesses ×2, {counts}"),
         with(&|p| {
             p.stiffness *= 2.0;
             p.near_stiffness *= 2.0;
@@ -245,6 +248,20 @@ fn main_1t() {
             .map(|(p, _)| p.name.as_str())
             .collect::<Vec<_>>()
             .join("; ")
+    )
+    .unwrap();
+    writeln!(
+        md,
+        "How the presets were chosen. Every setting that converges (front within about 1% \
+         of the converged run) lies about 5% from Martin & Moyce and 4% from Koshizuka & \
+         Oka: that is the model's own distance from the experiments (an inviscid liquid on \
+         frictionless walls, against small-scale tanks), and no count of substeps or \
+         iterations removes it. The cheap settings on the front get there by being \
+         compressible (a liquid that gives under the column slumps more slowly), which \
+         shows in their pool volume error. The presets share 4 substeps (at 3 the pool \
+         loses 4–6% of its volume) and differ in iterations, which are cheaper than \
+         substeps: from Fast to Accurate the pool's volume error falls and \
+         the front moves towards the converged run, not away from the experiments.\n"
     )
     .unwrap();
     writeln!(md, "![error against cost](accuracy.svg)").unwrap();

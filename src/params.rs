@@ -51,17 +51,22 @@ pub struct FluidParams {
     /// > 0.
     pub rest_density: f32,
     /// Pressure stiffness `k` in Clavet's `P = k(ρ − ρ₀)` (Algorithm 2; here minus the rest
-    /// tension of [`pressure_law`]). Unit: m/s² (the displacement is `Δt²·P`). Default
-    /// `150`. Range `[0, 1e12]`.
+    /// tension of [`pressure_law`]). Unit: m/s²: the displacement it gives in a substep is
+    /// `Δt²·P`, shared evenly by the substep's
+    /// [`relaxation_iterations`](Self::relaxation_iterations) (each applies `P/n`; ours,
+    /// the paper has one iteration), so `P` acts as a force per unit mass at any substep
+    /// and iteration count. Default `300`. Range `[0, 1e12]`.
     ///
     /// With [`incompressibility`](Self::incompressibility) on, `k` and `near_stiffness` no
     /// longer decide how much a deep pool compresses: they set the liquid's cohesion, its
     /// surface and its droplets. The defaults stay below the relaxation's stability bound
-    /// at every preset (about 0.65 of it at `Fast`'s 4 substeps), so these forces are the
-    /// same at any substep count: a stiffness above the bound is cut to it, and then a
-    /// preset with more substeps gets a stronger surface tension (measured before this
-    /// split: a dam-break front that fell 15% behind experiment at 12 substeps).
-    /// [`with_resolution`](Self::with_resolution) divides it by the factor.
+    /// at every preset (about 0.65 of it per iteration at `Fast`'s 4 substeps of 2), so
+    /// these forces are the same at any substep and iteration count: a stiffness above the
+    /// bound is cut to it, and then a preset with more substeps gets a stronger surface
+    /// tension (measured before this split: a dam-break front that fell 15% behind
+    /// experiment at 12 substeps). Before the share among iterations, each iteration applied
+    /// the whole `P`: the defaults `150` and `270` at 2 iterations are exactly `300` and
+    /// `540` now. [`with_resolution`](Self::with_resolution) divides it by the factor.
     pub stiffness: f32,
     /// How incompressible the liquid is, from `0` (Clavet's pressures alone, whose
     /// compression grows with depth as `g/(k·h)`) to `1` (the default: wherever the density
@@ -73,7 +78,8 @@ pub struct FluidParams {
     /// `stiffness` and `near_stiffness` set the tension and droplets at any substep.
     pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
-    /// particles from clustering. Unit: m/s². Default `270`. Range `[0, 1e12]`. Keep
+    /// particles from clustering. Unit: m/s², shared by the iterations as
+    /// [`stiffness`](Self::stiffness) is. Default `540`. Range `[0, 1e12]`. Keep
     /// `k_near·(1 − c·ρ₀)` above `k·(ρ₀ − 1)`, with `c` the
     /// [`rest_tension_ratio`](Self::rest_tension_ratio): below that an isolated pair of
     /// particles attracts even when the two coincide, and droplets buzz instead of coming to
@@ -88,13 +94,15 @@ pub struct FluidParams {
     /// Gravity acceleration. Unit: m/s². Default `(0, -9.81)`. Components within `±1e12`.
     pub gravity: Vec2,
     /// Substeps per [`step`](crate::FluidWorld::step): each frame is split into this many
-    /// steps of `frame_dt / substeps`. Default `6` (360 Hz at 60 fps; the Balanced preset at
-    /// the default radius: see [`with_quality`](Self::with_quality)). Range `1..=64`.
+    /// steps of `frame_dt / substeps`. Default `4` (240 Hz at 60 fps; every preset at the
+    /// default radius: see [`with_quality`](Self::with_quality)). Range `1..=64`.
     pub substeps: u32,
     /// How the density relaxation is solved. Default [`Relaxation::Jacobi`].
     pub relaxation: Relaxation,
-    /// Relaxation iterations per substep. The paper uses one. Default `2` (the Balanced
-    /// preset). Range `1..=32`.
+    /// Relaxation iterations per substep. The paper uses one. Default `3` (the Balanced
+    /// preset). Clavet's pressures are shared among them (see [`stiffness`](Self::stiffness)),
+    /// so more iterations make the relaxation converge further (a denser, more exactly
+    /// incompressible liquid) without making it more cohesive. Range `1..=32`.
     pub relaxation_iterations: u32,
     /// Cap on particle speed after each substep, or `f32::INFINITY` for none (the paper
     /// has none). Unit: m/s. Default `f32::INFINITY`. Must be > 0 (∞ allowed).
@@ -146,15 +154,17 @@ pub struct FluidParams {
 /// (see [`FluidParams::with_resolution`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
-    /// 4 substeps, 1 iteration at the reference radius: about half the cost of `Balanced`
-    /// (`docs/accuracy.md`), the substep and iteration counts the defaults had before. A resting pool 0.5 m deep settles 3.5% below its spawned height,
-    /// 1 m deep 5%; the dam-break front is as close to experiment as the others'.
+    /// 4 substeps, 2 iterations at the reference radius: about 0.8 of the cost of
+    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 1.6% below its
+    /// spawned height (the bar is 1%); the dam-break front is as close to
+    /// experiment as the others'.
     Fast,
-    /// 6 substeps, 2 iterations at the reference radius: the defaults. A resting pool
-    /// 0.5 m deep keeps its height within 1%, 1 m deep within 1.5%.
+    /// 4 substeps, 3 iterations at the reference radius: the defaults. A resting pool
+    /// 0.5 m deep keeps its height within 0.8%, and its pressure grows with depth within 2%
+    /// of the hydrostatic slope.
     Balanced,
-    /// 8 substeps, 3 iterations at the reference radius: about 1.7× the cost of
-    /// `Balanced` (`docs/accuracy.md`); a 1 m pool within 0.6% of its height.
+    /// 4 substeps, 4 iterations at the reference radius: about 1.3× the cost of
+    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.5% of its height.
     Accurate,
 }
 
@@ -162,9 +172,9 @@ impl Quality {
     /// `(substeps, relaxation iterations)` at the reference radius.
     pub fn counts(self) -> (u32, u32) {
         match self {
-            Quality::Fast => (4, 1),
-            Quality::Balanced => (6, 2),
-            Quality::Accurate => (8, 3),
+            Quality::Fast => (4, 2),
+            Quality::Balanced => (4, 3),
+            Quality::Accurate => (4, 4),
         }
     }
 }
@@ -192,15 +202,15 @@ impl Default for FluidParams {
         Self {
             interaction_radius: 0.1,
             rest_density: DEFAULT_REST_DENSITY,
-            stiffness: 150.0,
+            stiffness: 300.0,
             incompressibility: 1.0,
-            near_stiffness: 270.0,
+            near_stiffness: 540.0,
             viscosity_linear: 1.0,
             viscosity_quadratic: 5.0,
             gravity: Vec2::new(0.0, -9.81),
-            substeps: 6,
+            substeps: 4,
             relaxation: Relaxation::Jacobi,
-            relaxation_iterations: 2,
+            relaxation_iterations: 3,
             max_speed: f32::INFINITY,
             reorder_interval: 8,
             neighbor_skin: 0.1,

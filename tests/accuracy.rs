@@ -45,8 +45,12 @@ fn presets_set_substeps_and_iterations() {
     assert_eq!(d.with_quality(Quality::Balanced), d);
     let fast = d.with_quality(Quality::Fast);
     let accurate = d.with_quality(Quality::Accurate);
-    assert!(fast.substeps < d.substeps && accurate.substeps > d.substeps);
-    assert!(accurate.relaxation_iterations > 1);
+    // The presets share the substep count and differ in their iterations (iterations are
+    // cheaper than substeps, and with Clavet's pressures shared among the iterations they
+    // change only how far the relaxation converges; see `docs/accuracy.md`).
+    assert_eq!((fast.substeps, accurate.substeps), (d.substeps, d.substeps));
+    assert!(fast.relaxation_iterations < d.relaxation_iterations);
+    assert!(accurate.relaxation_iterations > d.relaxation_iterations);
     fast.validate().unwrap();
     accurate.validate().unwrap();
 }
@@ -60,7 +64,7 @@ fn adaptive_substeps_add_substeps_for_fast_particles() {
     let walls = Container::aabb(Vec2::splat(-5.0), Vec2::splat(5.0)).unwrap();
     let mut world = FluidWorld::new(params, walls).unwrap();
     world.particles_mut().spawn(Vec2::ZERO, Vec2::ZERO).unwrap();
-    assert_eq!(world.step(1.0 / 60.0).unwrap().substeps, 6);
+    assert_eq!(world.step(1.0 / 60.0).unwrap().substeps, 4);
     // 12 m/s over 1/60 s is 0.2 m = 2·h: 20 substeps of 0.1·h.
     world.particles_mut().velocities_mut()[0] = Vec2::new(12.0, 0.0);
     assert_eq!(world.step(1.0 / 60.0).unwrap().substeps, 20);

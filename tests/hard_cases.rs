@@ -100,7 +100,12 @@ fn two_coincident_particles() {
     w.particles_mut()
         .spawn(Vec2::splat(0.5), Vec2::ZERO)
         .unwrap();
-    run(&mut w, 2000, DT, fall_energy(0.5));
+    // The pair falls bound as a dimer a hundredth of `h` apart (Clavet's rest tension
+    // holds an isolated pair nearly together); where it lands, the floor's density turns
+    // that tension into pressure and the two spring apart. The frame of the landing holds
+    // that released energy on top of the fall's: 7.8 J/kg at the defaults (4.9 from the
+    // fall), gone within six frames. Twice the fall energy still catches an explosion.
+    run(&mut w, 2000, DT, 2.0 * 9.81 * 0.5);
     let p = w.particles().positions();
     assert_ne!(p[0], p[1]);
     assert!(

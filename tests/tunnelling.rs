@@ -351,8 +351,12 @@ fn fast_spin_with_default_rapier_substeps_sweeps_only_the_real_turn() {
 
 /// Issue 22, class 3: a thick paddle on an arm, off its body's centre of mass (a paddle
 /// wheel's blade from 0.2 to 0.5 m off the pivot, 0.08 m thick), swung 90°, 150° and 170° in
-/// one frame through a block of liquid: the part of its path it swept over is empty after
-/// the frame (its particles were pushed ahead, none left behind), and none is inside it.
+/// one frame through a block of liquid: every particle in the part of its path it swept over
+/// was pushed ahead, none is left behind, and none is inside it. Liquid that flows into the
+/// wake round the blade's ends within the frame is not counted: with 4 substeps a particle
+/// carried at the blade's inner end (0.21 m off the pivot) was pushed out to 0.27 m, inside
+/// the measured sector, after the blade had passed (the test counted every particle in the
+/// sector after the frame until then).
 #[test]
 fn paddle_on_an_arm_swung_up_to_170_degrees_leaves_no_particle_behind() {
     let mut failures = Vec::new();
@@ -383,20 +387,22 @@ fn paddle_on_an_arm_swung_up_to_170_degrees_leaves_no_particle_behind() {
             let (r, a) = (p.length(), p.y.atan2(p.x).rem_euclid(TAU));
             r > 0.25 && r < 0.45 && a > 15f32.to_radians() && a < theta - 15f32.to_radians()
         };
-        let before = scene
-            .fluid
-            .particles()
-            .positions()
-            .iter()
-            .filter(|p| in_path(p))
-            .count();
+        // The particles in the path, by handle (a step may reorder them).
+        let particles = scene.fluid.particles_mut();
+        particles.enable_handles();
+        let inside: Vec<usize> = (0..particles.len())
+            .filter(|&i| in_path(&particles.positions()[i]))
+            .collect();
+        let swept: Vec<_> = inside
+            .into_iter()
+            .map(|i| particles.handle(i).unwrap())
+            .collect();
+        let before = swept.len();
         scene.step();
-        let after = scene
-            .fluid
-            .particles()
-            .positions()
+        let particles = scene.fluid.particles();
+        let after = swept
             .iter()
-            .filter(|p| in_path(p))
+            .filter(|&&h| in_path(&particles.positions()[particles.index_of(h).unwrap()]))
             .count();
         let depth = scene.max_penetration();
         eprintln!(

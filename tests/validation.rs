@@ -40,9 +40,9 @@ fn released_block_stays_at_rest_density_at_every_preset() {
         let r = hydrostatic(&p, 1.0, 0.5, 12.0, 1.0).unwrap();
         eprintln!("{q:?}: {r:?}");
         assert!(r.max_height_ratio <= 1.01, "{q:?}: the block rose: {r:?}");
-        // Fast misses the 1% bar: 4 substeps of one iteration let a 0.5 m pool
-        // compress by about 3.5% (see `Quality::Fast`).
-        let tolerance = if q == Quality::Fast { 0.04 } else { 0.01 };
+        // Fast misses the 1% bar: 4 substeps of two iterations let a 0.5 m pool settle
+        // 1.6% low (see `Quality::Fast`); Balanced 0.8%, Accurate 0.5%.
+        let tolerance = if q == Quality::Fast { 0.02 } else { 0.01 };
         assert!(
             (r.height_ratio - 1.0).abs() <= tolerance,
             "{q:?}: settled at {} of its spawned height",
@@ -67,11 +67,9 @@ fn resting_pool_touches_its_walls_with_hydrostatic_pressure() {
         "gap of {} spacings at a wall",
         r.wall_gap
     );
-    // Within 8%: the bar of 5% is not met (6.5% here). The slope is that of the
-    // relaxation's pressure alone; near the surface, where the incompressibility pressure
-    // is zero, the near-pressure's gradient carries part of the load.
+    // The bar: within 5% (1.8% at the defaults of 4 × 3; it was 6.5% at 6 × 2).
     assert!(
-        (r.pressure_slope_ratio - 1.0).abs() <= 0.08,
+        (r.pressure_slope_ratio - 1.0).abs() <= 0.05,
         "pressure slope {} of ρg",
         r.pressure_slope_ratio
     );
@@ -95,15 +93,16 @@ fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
         "Balanced: {balanced_ko} against Koshizuka & Oka"
     );
     // Every preset is within 6% of both experiments, and spending more time does not move
-    // the front away from them: the converged solver (16 substeps × 4 iterations) runs
-    // about 4% ahead of Martin & Moyce, and the presets lie within a point and a half of
-    // each other around it (Balanced 1.2 points further than Fast here, which is slowed by
-    // its compressibility).
+    // the front away from them by more than a fifth of a point: the presets share their
+    // substeps and differ in iterations, which converge the relaxation towards the
+    // solver's own answer, about 4.9% ahead of Martin & Moyce and 4.2% of Koshizuka & Oka
+    // (measured: Fast 4.76 / 4.19, Balanced 4.89 / 4.19, Accurate 4.87 / 4.15; Fast is
+    // slowed a little by its compressibility).
     for (k, e) in errors.iter().enumerate() {
         assert!(e[0] <= 0.06 && e[1] <= 0.06, "{:?}: {e:?}", PRESETS[k]);
         for d in 0..2 {
             assert!(
-                e[d] <= errors[0][d] + 0.015,
+                e[d] <= errors[0][d] + 0.002,
                 "{:?} is further from experiment than Fast: {errors:?}",
                 PRESETS[k]
             );
@@ -111,8 +110,8 @@ fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
     }
     for d in 0..2 {
         assert!(
-            errors[2][d] <= errors[0][d] + 0.01,
-            "Accurate is further from experiment than Fast: {errors:?}"
+            errors[2][d] <= errors[1][d] + 0.001,
+            "Accurate is further from experiment than Balanced: {errors:?}"
         );
     }
 }

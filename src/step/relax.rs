@@ -201,6 +201,28 @@ fn limiter(lambda: f32) -> f32 {
     1.0 / (lambda / LIMITER_TARGET).max(1.0)
 }
 
+/// Pressure law `[k·ρ₀ + Pₜ, k, k_near, ρ₀]` as each of `n` relaxation iterations
+/// applies it, with `share = 1/n`: Clavet's pressures (and the rest tension) divided evenly
+/// among the iterations (ours). A displacement of `Δt²·P` in a substep is the impulse of a
+/// force `P`, so with the whole law in every iteration the liquid's cohesion, surface
+/// tension and droplets grew with the iteration count (a preset of 3 iterations was 1.5×
+/// as cohesive as one of 2: a hot blob that rose 0.42 m in 5 s at 6 × 2 rose 0.06 m at
+/// 4 × 3). Shared, `k` and `k_near` are forces per substep at any iteration count, and the
+/// iterations only make the relaxation converge (the incompressibility pressure, which
+/// converges to its constraint, is not shared). For 2 iterations the share is exact, so
+/// `k = 300` there is bit for bit the `k = 150` of every iteration before.
+#[inline(always)]
+pub(crate) fn per_iteration(law: [f32; 4], share: f32) -> [f32; 4] {
+    let [base, k, k_near, rho0] = law;
+    [base * share, k * share, k_near * share, rho0]
+}
+
+/// The share of [`per_iteration`] for `params`' iteration count.
+#[inline]
+fn iteration_share(params: &FluidParams) -> f32 {
+    1.0 / params.relaxation_iterations.max(1) as f32
+}
+
 /// `Gᵢ·2h/Δt²·(1 + 1/Nᵢ)`: the limiter's estimate of the largest eigenvalue of one
 /// relaxation update around particle `i`, before the `Δt²/2h` factor (see
 /// [`relax_jacobi`]).
@@ -302,7 +324,7 @@ impl RestStiffness {
     pub(crate) fn new(params: &FluidParams, law: [f32; 4], spacing: f32) -> Self {
         let h = params.interaction_radius;
         let l = crate::params::lattice_sums(spacing / h);
-        let [base, k, k_near, _] = law;
+        let [base, k, k_near, _] = per_iteration(law, iteration_share(params));
         let sums = KernelSums {
             rho: l.density,
             near: l.near_density,
@@ -455,6 +477,8 @@ pub(crate) fn relax_jacobi_general<M: Fn(usize) -> [f32; 4] + Sync>(
         ctx.h, params.interaction_radius,
         "PairContext::h is not params' h"
     );
+    let share = iteration_share(params);
+    let material = move |i: usize| per_iteration(material(i), share);
     let job = Jacobi {
         particles,
         neighbors: ctx.neighbors,
@@ -831,6 +855,8 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
         "PairContext::h is not params' h"
     );
     let PairContext { neighbors, dt, .. } = *ctx;
+    let share = iteration_share(params);
+    let material = move |i: usize| per_iteration(material(i), share);
     let h = params.interaction_radius;
     let (h2, inv_h) = (h * h, 1.0 / h);
     let dt2 = dt * dt;
