@@ -21,7 +21,7 @@
 //! println!("{} particles", column.len());
 //!
 //! for _frame in 0..30 {
-//!     world.step(1.0 / 60.0)?; // six substeps of 1/360 s by default
+//!     world.step(1.0 / 60.0)?; // four substeps of 1/240 s by default
 //! }
 //! let p = world.particles();
 //! assert!(p.positions().iter().all(|x| x.x >= 0.0 && x.x <= 2.0 && x.y >= 0.0));

@@ -60,7 +60,8 @@ pub struct FluidParams {
     /// With [`incompressibility`](Self::incompressibility) on, `k` and `near_stiffness` no
     /// longer decide how much a deep pool compresses: they set the liquid's cohesion, its
     /// surface and its droplets. The defaults stay below the relaxation's stability bound
-    /// at every preset (about 0.65 of it per iteration at `Fast`'s 4 substeps of 2), so
+    /// at every preset (an eigenvalue estimate of 0.65 per iteration at `Fast`'s 4 substeps
+    /// of 2, against the limiter's 1.5), so
     /// these forces are the same at any substep and iteration count: a stiffness above the
     /// bound is cut to it, and then a preset with more substeps gets a stronger surface
     /// tension (measured before this split: a dam-break front that fell 15% behind

@@ -374,8 +374,8 @@ impl RestStiffness {
 /// `Gᵢ = Δt²/(2h) · (2Nᵢ·max(Pᵢ, 0) + 4Pⁿᵢ·Σ(1−q) + 4k·ρᵢ + 6kₙ·Σ(1−q)⁴)`: the sum over the
 /// `Nᵢ` neighbours of the pair term's derivative with respect to the pair distance, i.e. an
 /// estimate of the largest eigenvalue of one update. A Jacobi step is stable below 2; the
-/// limiter keeps it at 1.5. With the default stiffnesses it is idle at rest (λ ≈ 0.29 at the
-/// default substep); it shrinks the update where it would overshoot (stiff parameters,
+/// limiter keeps it at 1.5. With the default stiffnesses it is idle at rest (λ ≈ 0.43 per
+/// iteration at the default 4 substeps of 3 iterations, 0.65 at Fast's 2); it shrinks the update where it would overshoot (stiff parameters,
 /// large time steps). Plus the incompressibility pressure `P_c`, which takes the rest of
 /// the budget. The pair term stays symmetric, so momentum is conserved exactly (unless the
 /// displacement clamp engages).
