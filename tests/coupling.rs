@@ -46,7 +46,7 @@ fn surface_height(fluid: &FluidWorld, x_avoid: f32, half: f32) -> f32 {
 }
 
 /// Archimedes: a box of density `ratio·ρ` floats with `ratio` of its height under the
-/// free surface. Measured at the defaults (6 substeps, 2 iterations), with the bodies
+/// free surface. Measured at the defaults (4 substeps, 3 iterations), with the bodies
 /// answering the liquid within the frame: 0.23, 0.50 and 0.72 for ratios 0.3, 0.5 and 0.7
 /// (before that response, when the impulses reached a body once per frame: 0.24, 0.52 and
 /// 0.75 with half the incompressibility pressure next to bodies, and 0.84–0.89 for the deep
@@ -446,6 +446,58 @@ fn a_floating_body_at_rest_stays_at_rest() {
     );
     assert!(rms[1] < 0.05, "body not at rest: rms speed {} m/s", rms[1]);
     assert!(rms[1] <= 1.2 * rms[0] + 0.005, "jitter grows: {rms:?}");
+}
+
+/// A body of two colliders answers the liquid as one (its colliders' impulses summed into
+/// one response), with the relaxation's boundary density or without it (then only the
+/// collisions push it, and the response is advanced in the collision pass).
+#[test]
+fn a_compound_floating_body_rests_with_and_without_boundary_density() {
+    for boundary_density in [true, false] {
+        let mut scene = Scene::new(pool(2.0, 0.6));
+        scene.coupling = RapierCoupling::new(CouplingParams {
+            boundary_density,
+            ..CouplingParams::default()
+        })
+        .unwrap();
+        for _ in 0..60 {
+            scene.step();
+        }
+        let b = scene.physics.bodies.insert(
+            RigidBodyBuilder::dynamic()
+                .translation(Vec2::new(1.0, 0.7))
+                .lock_rotations(),
+        );
+        for dx in [-0.15f32, 0.15] {
+            let p = &mut scene.physics;
+            p.colliders.insert_with_parent(
+                ColliderBuilder::cuboid(0.14, 0.12)
+                    .translation(Vec2::new(dx, 0.0))
+                    .density(400.0),
+                b,
+                &mut p.bodies,
+            );
+        }
+        for _ in 0..240 {
+            scene.step();
+        }
+        let mut energy = 0.0f32;
+        for _ in 0..120 {
+            scene.step();
+            energy += scene.physics.bodies[b].linvel().length_squared() / 120.0;
+        }
+        let rms = energy.sqrt();
+        let y = scene.physics.bodies[b].translation().y;
+        eprintln!("boundary density {boundary_density}: rms speed {rms:.4} m/s, centre {y:.3}");
+        assert!(
+            rms < 0.06,
+            "boundary density {boundary_density}: buzzes at {rms} m/s"
+        );
+        assert!(
+            y > 0.45 && y < 0.75,
+            "boundary density {boundary_density}: centre at {y}"
+        );
+    }
 }
 
 /// Regression: with the impulses handed to bodies once per frame, the coupling was explicit

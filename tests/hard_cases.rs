@@ -68,10 +68,9 @@ fn all_particles_spawned_at_one_point() {
             .unwrap();
     }
     // The clump holds enormous pressure: it opens over a few substeps (relaxation moves a
-    // particle at most MAX_DISPLACEMENT·h = 0.02 m per substep, 7.2 m/s at the default 6
-    // substeps) into a burst of spray that measures about 23 m/s rms (260 J/kg; 14 m/s
-    // with the 4 substeps of before); bounded by 28 m/s here, then it must come to rest as
-    // a puddle.
+    // particle at most MAX_DISPLACEMENT·h = 0.02 m per substep, 4.8 m/s at the default 4
+    // substeps, 7.2 at 6) into a burst of spray (measured at 6 substeps: about 23 m/s rms,
+    // 260 J/kg); bounded by 28 m/s here, then it must come to rest as a puddle.
     let peak = run(&mut w, 2000, DT, 400.0);
     assert!(peak > 1.0, "the clump never opened");
     // The clump spread out into a puddle: no two particles share a position any more.
@@ -315,8 +314,8 @@ fn spawning_into_an_already_compressed_region() {
     }
     // The overlap pushes the liquid up by about its extra volume, and the relaxation
     // expels the overlapping particles at up to its speed cap (MAX_DISPLACEMENT·h per
-    // substep, 7.2 m/s at 6 substeps: up to about 49 J/kg over the pool in the first
-    // frames):
+    // substep: 4.8 m/s at the default 4 substeps, 7.2 at 6; measured at 6, up to about
+    // 49 J/kg over the pool in the first frames):
     // bounded, no explosion.
     run(&mut w, 1700, DT, fall_energy(1.5) + 0.5 * 8.0 * 8.0);
     assert!(

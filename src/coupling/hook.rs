@@ -35,8 +35,6 @@ pub(super) struct Entry {
     pub(super) torque: f32,
     /// Its body's [`Response`] in `State::responses`, if the body answers within the frame.
     pub(super) response: Option<u32>,
-    /// Where its pose is remembered for the next step (`RapierCoupling::seen`).
-    pub(super) seen: u32,
     /// Particle–piece contacts, summed over the substeps.
     pub(super) contacts: usize,
 }

@@ -59,9 +59,14 @@ pub struct CouplingParams {
     /// substeps after it, and the frame ends with the body moved where that motion took
     /// it (its pose set in rapier, its velocity given the frame's impulse). Off, the
     /// impulses reach the body only at the end of the frame, and a light floating body
-    /// buzzes at the frame rate (measured: a box of 0.3 the liquid's density at 0.40 m/s
-    /// rms with the `Fast` preset, against 0.04 with it, and 0.015 at `Balanced` and
-    /// `Accurate`; `tests/coupling.rs`). Default: `true`.
+    /// buzzes at the frame rate (measured, `tests/coupling.rs`: a box of 0.3 the liquid's
+    /// density at 0.40 m/s rms with 4 substeps of 1 iteration, against 0.04 with it; with
+    /// it, 0.015 m/s at `Balanced` and `Accurate`). Within the frame the body moves by the
+    /// liquid's impulses alone, with rapier's effective mass: joints and contacts with
+    /// other bodies act on it at rapier's next step, which pulls a jointed or resting body
+    /// back onto its constraint (turn this off for jointed mechanisms whose joints must
+    /// hold exactly within the frame). Colliders keep rapier's pose until that step.
+    /// Default: `true`.
     pub respond_in_frame: bool,
 }
 

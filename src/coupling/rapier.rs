@@ -319,18 +319,28 @@ impl RapierCoupling {
         self.report.contacts = state.contacts;
         if state.params.two_way {
             // The bodies end the frame where the liquid moved them (see `Response`)...
-            for r in state.responses.iter().filter(|r| r.moved()) {
-                let Some(rb) = bodies.get_mut(r.body) else {
-                    continue;
-                };
-                let pose = *rb.position();
-                let pivot = pose.inverse_transform_point(rb.center_of_mass());
-                rb.set_position(r.at_end(pose, pivot), true);
-            }
-            for e in &state.entries {
-                if let Some(k) = e.response {
-                    let r = &state.responses[k as usize];
-                    self.seen[e.seen as usize].1 = r.at_end(e.motion.end, e.motion.pivot);
+            // ... and every collider of theirs that was near the liquid (pieces or not)
+            // is remembered at the pose it reached, so the next frame sweeps it from there.
+            let mut moved = state.responses.iter().filter(|r| r.moved()).peekable();
+            if moved.peek().is_some() {
+                let index: HashMap<ColliderHandle, usize> = (self.seen.iter().enumerate())
+                    .map(|(k, s)| (s.0, k))
+                    .collect();
+                for r in moved {
+                    let Some(rb) = bodies.get_mut(r.body) else {
+                        continue;
+                    };
+                    let com = rb.center_of_mass();
+                    for c in rb.colliders() {
+                        if let Some(&k) = index.get(c) {
+                            let pose = self.seen[k].1;
+                            let pivot = pose.inverse_transform_point(com);
+                            self.seen[k].1 = r.at_end(pose, pivot);
+                        }
+                    }
+                    let pose = *rb.position();
+                    let pivot = pose.inverse_transform_point(com);
+                    rb.set_position(r.at_end(pose, pivot), true);
                 }
             }
             // ... with the frame's impulses in their velocities.

@@ -63,11 +63,17 @@ impl Response {
 
     /// Starts a substep of `dt` seconds: it begins where the last one ended, and ends
     /// moved by the velocity the impulses so far give.
+    /// A non-finite impulse (which the coupling hands on to rapier as it is) does not
+    /// move the body off rapier's motion.
     pub(super) fn advance(&mut self, dt: f32) {
         self.shift[0] = self.shift[1];
         self.turn[0] = self.turn[1];
-        self.shift[1] = self.shift[0] + self.impulse * self.inv_mass * dt;
-        self.turn[1] = self.turn[0] + self.torque * self.inv_inertia * dt;
+        let shift = self.shift[0] + self.impulse * self.inv_mass * dt;
+        let turn = self.turn[0] + self.torque * self.inv_inertia * dt;
+        if shift.is_finite() && turn.is_finite() {
+            self.shift[1] = shift;
+            self.turn[1] = turn;
+        }
     }
 
     /// How far this substep's offset can move a point of the body from rapier's motion,
@@ -170,6 +176,21 @@ mod tests {
             "the centre of mass stays put"
         );
         assert!(moved.translation.y < 0.0, "the collider swings: {moved:?}");
+    }
+
+    /// A NaN impulse leaves the body where its last finite offset put it.
+    #[test]
+    fn a_nan_impulse_does_not_move_the_body() {
+        let (bodies, h) = body(false);
+        let mut r = Response::new(h, &bodies[h]);
+        r.impulse = Vec2::new(1.0, 0.0);
+        r.advance(0.01);
+        r.impulse = Vec2::new(f32::NAN, 0.0);
+        r.torque = f32::INFINITY;
+        r.advance(0.01);
+        r.advance(0.01);
+        assert!(r.shift[1].is_finite() && r.turn[1].is_finite() && r.slack().is_finite());
+        assert_eq!(r.shift[0], r.shift[1]);
     }
 
     /// No impulse: every pose is rapier's, bit for bit.

@@ -163,7 +163,6 @@ impl RapierCoupling {
                 impulse: Vec2::ZERO,
                 torque: 0.0,
                 response,
-                seen: (self.seen.len() - 1) as u32,
                 contacts: 0,
             });
         }

@@ -2,6 +2,7 @@
 //! particles toward the pieces' surfaces and gives the bodies the opposite impulse.
 
 use glam::Vec2;
+use parry2d::bounding_volume::BoundingVolume;
 use rapier2d::geometry::ColliderSet;
 
 use super::hook::State;
@@ -26,7 +27,8 @@ pub(super) fn stick_to_pieces(
             continue;
         };
         let (_, p1) = &state.poses[k];
-        let b = piece.aabb;
+        // Rapier's swept box, grown by how far the body's response may move the piece.
+        let b = piece.aabb.loosened(state.slack);
         let entry = &mut state.entries[piece.entry as usize];
         let pos = &mut *view.positions;
         pulls.clear();

@@ -21,9 +21,10 @@ pub struct Liquid {
     /// Rest density `ρ₀` of this liquid, kernel units (see
     /// [`FluidParams::rest_density`]). Default: the params' value.
     pub rest_density: f32,
-    /// Pressure stiffness `k`. Unit: m/s². Range `[0, 1e12]`.
+    /// Pressure stiffness `k`. Unit: m/s², shared by a substep's relaxation iterations as
+    /// [`FluidParams::stiffness`](crate::FluidParams::stiffness) is. Range `[0, 1e12]`.
     pub stiffness: f32,
-    /// Near-pressure stiffness `k_near`. Unit: m/s². Range `[0, 1e12]`.
+    /// Near-pressure stiffness `k_near`. Unit: m/s², shared likewise. Range `[0, 1e12]`.
     pub near_stiffness: f32,
     /// Linear viscosity `σ`. Unit: 1/s. Range `[0, 1e9]`. A pair of particles of two
     /// liquids uses the mean of their values.
