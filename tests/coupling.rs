@@ -448,6 +448,19 @@ fn a_floating_body_at_rest_stays_at_rest() {
     assert!(rms[1] <= 1.2 * rms[0] + 0.005, "jitter grows: {rms:?}");
 }
 
+/// The rms speed of body `b` over 2 s, after 4 s for it to settle.
+fn settled_rms_speed(scene: &mut Scene, b: RigidBodyHandle) -> f32 {
+    for _ in 0..240 {
+        scene.step();
+    }
+    let mut energy = 0.0f32;
+    for _ in 0..120 {
+        scene.step();
+        energy += scene.physics.bodies[b].linvel().length_squared() / 120.0;
+    }
+    energy.sqrt()
+}
+
 /// A body of two colliders answers the liquid as one (its colliders' impulses summed into
 /// one response), with the relaxation's boundary density or without it (then only the
 /// collisions push it, and the response is advanced in the collision pass).
@@ -478,15 +491,7 @@ fn a_compound_floating_body_rests_with_and_without_boundary_density() {
                 &mut p.bodies,
             );
         }
-        for _ in 0..240 {
-            scene.step();
-        }
-        let mut energy = 0.0f32;
-        for _ in 0..120 {
-            scene.step();
-            energy += scene.physics.bodies[b].linvel().length_squared() / 120.0;
-        }
-        let rms = energy.sqrt();
+        let rms = settled_rms_speed(&mut scene, b);
         let y = scene.physics.bodies[b].translation().y;
         eprintln!("boundary density {boundary_density}: rms speed {rms:.4} m/s, centre {y:.3}");
         assert!(
@@ -526,15 +531,7 @@ fn light_floating_box_rests_at_every_preset() {
                 .lock_rotations(),
             ColliderBuilder::cuboid(0.25, 0.15).density(300.0),
         );
-        for _ in 0..240 {
-            scene.step();
-        }
-        let mut energy = 0.0f32;
-        for _ in 0..120 {
-            scene.step();
-            energy += scene.physics.bodies[b].linvel().length_squared() / 120.0;
-        }
-        let rms = energy.sqrt();
+        let rms = settled_rms_speed(&mut scene, b);
         eprintln!("{q:?}: rms speed of the floating box {rms:.4} m/s");
         assert!(rms < 0.06, "{q:?}: the box buzzes at {rms} m/s rms");
     }

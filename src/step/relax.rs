@@ -375,7 +375,8 @@ impl RestStiffness {
 /// `Nᵢ` neighbours of the pair term's derivative with respect to the pair distance, i.e. an
 /// estimate of the largest eigenvalue of one update. A Jacobi step is stable below 2; the
 /// limiter keeps it at 1.5. With the default stiffnesses it is idle at rest (λ ≈ 0.43 per
-/// iteration at the default 4 substeps of 3 iterations, 0.65 at Fast's 2); it shrinks the update where it would overshoot (stiff parameters,
+/// iteration at the default 4 substeps of 3 iterations, 0.65 at Fast's 2); it shrinks the
+/// update where it would overshoot (stiff parameters,
 /// large time steps). Plus the incompressibility pressure `P_c`, which takes the rest of
 /// the budget. The pair term stays symmetric, so momentum is conserved exactly (unless the
 /// displacement clamp engages).
@@ -408,7 +409,8 @@ pub fn relax_jacobi(
 /// particles of the solid near it to its kernel sums, and they push it along the surface
 /// normal with its own pressures, `Δxᵢ += Δt²/2·(Pᵢ·push + Pⁿᵢ·near_push)·normal` (the pair
 /// term of eq. 6 with the virtual particles' pressures left out: see the comment in the
-/// displacement pass on why not the mirror). Like the liquid's own pairs this includes tension, so a thin film clings a
+/// displacement pass on why not the mirror). Like the liquid's own pairs this includes
+/// tension, so a thin film clings a
 /// little to a solid (wetting). The push of every iteration is summed in
 /// [`Boundary::push`], so the caller can give the solid the opposite momentum. In each
 /// iteration a sample follows its particle along `normal` (see [`Boundary::follow`]) once
