@@ -913,6 +913,147 @@ impl RandomBody {
     }
 }
 
+/// Whether the particle's motion `a → b` over a frame, relative to a thin body moving
+/// uniformly from pose `p0` to `p1` (translation linear, rotation at a constant rate by
+/// the shorter way round), crosses the body's midline within its half length `half`.
+///
+/// The frame-end test alone (off the body's middle half on one side before, on the other
+/// after) flags a particle that went round the body's end when the body also turns: 0.9 m
+/// behind a body turned by 0.3 rad, a particle's coordinate along the body shifts by 0.3 m.
+/// Found by the property test at 1 case in about 2,500: a thin box at 145 m/s, turning
+/// 19.5 rad/s, pushed a particle off its tip (local x 0.12 of a 0.1 half length) in its
+/// first substep; the particle passed the tip and ended 0.9 m behind, at local x 0.05.
+fn crosses_within(p0: &Pose, p1: &Pose, a: Vec2, b: Vec2, half: f32) -> bool {
+    let angle = |p: &Pose| p.rotation.im.atan2(p.rotation.re);
+    let (a0, mut turn) = (angle(p0), angle(p1) - angle(p0));
+    if turn > PI {
+        turn -= TAU;
+    } else if turn < -PI {
+        turn += TAU;
+    }
+    let local = |s: f32| {
+        let (c, x) = (p0.translation.lerp(p1.translation, s), a.lerp(b, s));
+        let (sin, cos) = (a0 + turn * s).sin_cos();
+        let d = x - c;
+        Vec2::new(cos * d.x + sin * d.y, -sin * d.x + cos * d.y)
+    };
+    const SAMPLES: usize = 256;
+    let mut last = local(0.0);
+    (1..=SAMPLES).any(|k| {
+        let l = local(k as f32 / SAMPLES as f32);
+        let cross = (last.y > 0.0) != (l.y > 0.0) && {
+            let f = last.y / (last.y - l.y);
+            (last.x + f * (l.x - last.x)).abs() < half
+        };
+        last = l;
+        cross
+    })
+}
+
+/// The checks of the property test below for one random body.
+fn run_random_body(body: RandomBody) -> Result<(), TestCaseError> {
+    let t = 0.05 * h();
+    let mut fluid = weightless_block(Vec2::new(-0.5, -0.3), Vec2::new(0.5, 0.3));
+    // Keep particle indices across frames.
+    let params = FluidParams {
+        reorder_interval: 0,
+        ..fluid.params().clone()
+    };
+    fluid.set_params(params).unwrap();
+    let mut scene = Scene::uncapped(fluid);
+    scene.fixed(ColliderBuilder::cuboid(0.5 * t, 50.0).translation(Vec2::new(5.0, 0.0)));
+    scene.fixed(ColliderBuilder::segment(
+        Vec2::new(-5.0, -50.0),
+        Vec2::new(-5.0, 50.0),
+    ));
+    let (x, y, a) = body.pose;
+    let b = scene.body(
+        RigidBodyBuilder::kinematic_velocity_based()
+            .translation(Vec2::new(x, y))
+            .rotation(a)
+            .linvel(Vec2::new(body.linvel.0, body.linvel.1))
+            .angvel(body.angvel),
+        body.collider(),
+    );
+    // The block starts clear of the body: remove the particles near or inside it.
+    {
+        let (_, c) = scene.physics.colliders.iter().last().unwrap();
+        let (shape, pose) = (c.shape(), *c.position());
+        scene
+            .fluid
+            .particles_mut()
+            .remove_where(|_, x, _| shape.distance_to_point(&pose, x, true) < 0.5 * h());
+    }
+    let thin = body.shape >= 3;
+    let half = 2.0 * body.size;
+    let pose = |scene: &Scene| {
+        let c = scene.physics.bodies[b].colliders()[0];
+        *scene.physics.colliders[c].position()
+    };
+    for frame in 0..8 {
+        let (p0, x0) = (pose(&scene), scene.fluid.particles().positions().to_vec());
+        scene.step();
+        if thin {
+            let p1 = pose(&scene);
+            let x1 = scene.fluid.particles().positions();
+            prop_assert_eq!(x0.len(), x1.len());
+            let crossed = x0
+                .iter()
+                .zip(x1)
+                .filter(|(a, b)| {
+                    let (l0, l1) = (
+                        p0.inverse_transform_point(**a),
+                        p1.inverse_transform_point(**b),
+                    );
+                    l0.x.abs() < 0.5 * half
+                        && l1.x.abs() < 0.5 * half
+                        && l0.y.abs() > 0.5 * t
+                        && l1.y.abs() > 0.5 * t
+                        && (l0.y > 0.0) != (l1.y > 0.0)
+                        && crosses_within(&p0, &p1, **a, **b, half)
+                })
+                .count();
+            prop_assert_eq!(
+                crossed,
+                0,
+                "frame {}: particles crossed the thin body",
+                frame
+            );
+        }
+        let depth = scene.max_penetration();
+        prop_assert!(
+            depth < 0.05 * h(),
+            "frame {}: a particle {} m inside",
+            frame,
+            depth
+        );
+        let beyond = scene
+            .fluid
+            .particles()
+            .positions()
+            .iter()
+            .filter(|p| p.x > 5.0 + 0.5 * t || p.x < -5.0)
+            .count();
+        prop_assert_eq!(beyond, 0, "frame {}: particles beyond a wall", frame);
+    }
+    Ok(())
+}
+
+/// The case the property test found (1 in about 2,500): a thin box at 145 m/s turning
+/// 19.5 rad/s pushes a particle off its tip, which then passes round it; the frame-end test
+/// alone counted it as crossing (see [`crosses_within`]).
+#[test]
+fn a_particle_pushed_round_a_spinning_thin_box_is_no_crossing() {
+    run_random_body(RandomBody {
+        shape: 3,
+        size: 0.05,
+        pose: (0.0, 0.0, 2.8404508),
+        linvel: (-17.827997, -144.26474),
+        angvel: 19.48258,
+    })
+    .unwrap();
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(16),
@@ -925,67 +1066,10 @@ proptest! {
     /// — a thin box at `x = 5` and a segment at `x = −5` — beyond its reach. After every
     /// frame no particle is inside a solid, none is beyond a wall, and none crossed the body
     /// when it is thin (a thin box or a segment: a particle in the middle half of its length,
-    /// off it on one side before the frame and on the other side after it).
+    /// off it on one side before the frame and on the other side after it, whose motion
+    /// relative to the body crosses it within its length: see [`crosses_within`]).
     #[test]
     fn no_particle_ends_inside_a_solid_or_beyond_a_thin_wall(body in random_body()) {
-        let t = 0.05 * h();
-        let mut fluid = weightless_block(Vec2::new(-0.5, -0.3), Vec2::new(0.5, 0.3));
-        // Keep particle indices across frames.
-        let params = FluidParams { reorder_interval: 0, ..fluid.params().clone() };
-        fluid.set_params(params).unwrap();
-        let mut scene = Scene::uncapped(fluid);
-        scene.fixed(ColliderBuilder::cuboid(0.5 * t, 50.0).translation(Vec2::new(5.0, 0.0)));
-        scene.fixed(ColliderBuilder::segment(Vec2::new(-5.0, -50.0), Vec2::new(-5.0, 50.0)));
-        let (x, y, a) = body.pose;
-        let b = scene.body(
-            RigidBodyBuilder::kinematic_velocity_based()
-                .translation(Vec2::new(x, y))
-                .rotation(a)
-                .linvel(Vec2::new(body.linvel.0, body.linvel.1))
-                .angvel(body.angvel),
-            body.collider(),
-        );
-        // The block starts clear of the body: remove the particles near or inside it.
-        {
-            let (_, c) = scene.physics.colliders.iter().last().unwrap();
-            let (shape, pose) = (c.shape(), *c.position());
-            scene.fluid.particles_mut().remove_where(|_, x, _| {
-                shape.distance_to_point(&pose, x, true) < 0.5 * h()
-            });
-        }
-        let thin = body.shape >= 3;
-        let half = 2.0 * body.size;
-        let pose = |scene: &Scene| {
-            let c = scene.physics.bodies[b].colliders()[0];
-            *scene.physics.colliders[c].position()
-        };
-        for frame in 0..8 {
-            let (p0, x0) = (pose(&scene), scene.fluid.particles().positions().to_vec());
-            scene.step();
-            if thin {
-                let p1 = pose(&scene);
-                let x1 = scene.fluid.particles().positions();
-                prop_assert_eq!(x0.len(), x1.len());
-                let crossed = x0.iter().zip(x1).filter(|(a, b)| {
-                    let (l0, l1) = (p0.inverse_transform_point(**a), p1.inverse_transform_point(**b));
-                    l0.x.abs() < 0.5 * half
-                        && l1.x.abs() < 0.5 * half
-                        && l0.y.abs() > 0.5 * t
-                        && l1.y.abs() > 0.5 * t
-                        && (l0.y > 0.0) != (l1.y > 0.0)
-                }).count();
-                prop_assert_eq!(crossed, 0, "frame {}: particles crossed the thin body", frame);
-            }
-            let depth = scene.max_penetration();
-            prop_assert!(depth < 0.05 * h(), "frame {}: a particle {} m inside", frame, depth);
-            let beyond = scene
-                .fluid
-                .particles()
-                .positions()
-                .iter()
-                .filter(|p| p.x > 5.0 + 0.5 * t || p.x < -5.0)
-                .count();
-            prop_assert_eq!(beyond, 0, "frame {}: particles beyond a wall", frame);
-        }
+        run_random_body(body)?;
     }
 }
