@@ -1054,6 +1054,22 @@ fn a_particle_pushed_round_a_spinning_thin_box_is_no_crossing() {
     .unwrap();
 }
 
+/// The second case the property test found (1 in about 6,000): a thin box at 130 m/s
+/// turning 27.5 rad/s. A still particle's chord relative to the box passed 2 mm beyond its
+/// tip where the particle's path crossed the box; the substep is now cut into sweeps that
+/// keep that chord within half the contact skin (`Motion::sweeps_within`).
+#[test]
+fn a_fast_spinning_thin_box_sweeps_along_its_curve() {
+    run_random_body(RandomBody {
+        shape: 3,
+        size: 0.12146489,
+        pose: (0.36103955, 0.376397, -0.18386734),
+        linvel: (11.37932, -129.47592),
+        angvel: 27.505154,
+    })
+    .unwrap();
+}
+
 proptest! {
     #![proptest_config(ProptestConfig {
         cases: std::env::var("PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(16),

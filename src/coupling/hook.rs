@@ -87,8 +87,10 @@ pub(super) struct Hook<'a> {
 
 impl State {
     /// World poses of every piece at the start and end of substep `index` of `count`:
-    /// rapier's motion, moved by its body's [`Response`] to the impulses so far.
-    fn substep_poses(&mut self, index: u32, count: u32) {
+    /// rapier's motion, moved by its body's [`Response`] to the impulses so far; a piece
+    /// that turns is cut into sweeps whose chords stray at most `tol` from the motion (see
+    /// [`Motion::sweeps_within`](super::motion::Motion::sweeps_within)).
+    fn substep_poses(&mut self, index: u32, count: u32, tol: f32) {
         let (t0, t1) = (
             index as f32 / count as f32,
             (index + 1) as f32 / count as f32,
@@ -107,7 +109,7 @@ impl State {
             };
             self.poses
                 .push((at(t0, 0.0) * piece.local, at(t1, 1.0) * piece.local));
-            let n = m.sweeps(t1 - t0);
+            let n = m.sweeps_within(t1 - t0, tol);
             self.sweeps.push((n, self.sweep_poses.len() as u32));
             for j in 1..n {
                 let f = j as f32 / n as f32;
@@ -166,7 +168,7 @@ impl Obstacles for Hook<'_> {
         if !state.table.is_for(h, spacing) {
             state.table = BoundaryTable::new(h, spacing);
         }
-        state.substep_poses(view.index, view.count);
+        state.substep_poses(view.index, view.count, 0.5 * state.params.skin * h);
         let travel = max_travel(view.positions, view.previous);
         state.travel = Some(travel);
         // A piece's box is rapier's motion; its body's response may move it further.
@@ -234,7 +236,7 @@ impl Obstacles for Hook<'_> {
                 before + MAX_DISPLACEMENT * h
             }
             _ => {
-                state.substep_poses(view.index, view.count);
+                state.substep_poses(view.index, view.count, 0.5 * skin);
                 max_travel(view.positions, view.previous)
             }
         };

@@ -121,9 +121,40 @@ impl Motion {
 
     /// How many sweeps of at most [`SWEEP_TURN`] a fraction `span` of the frame needs.
     pub(super) fn sweeps(&self, span: f32) -> u32 {
-        let n = (self.turn.abs() * span / SWEEP_TURN).ceil();
+        Self::count((self.turn.abs() * span / SWEEP_TURN).ceil())
+    }
+
+    /// [`sweeps`](Self::sweeps), and as many more as keep the chord of a still point's
+    /// motion relative to the collider within `tol` of its path when the collider both
+    /// moves and turns. In the collider's frame such a point moves on a curve whose
+    /// curvature has a Coriolis part `2ω·v` (turn rate `ω`, speed of the pivot `v`); over a
+    /// sweep of duration `τ` its chord strays from it by up to `2ω·v·τ²/8 = δ·D/4`, for the
+    /// sweep's turn `δ` and the pivot's travel `D` in it. With the frame's turn `θ` and
+    /// travel `D_f`, `n` sweeps of a fraction `s` of the frame keep that below `tol` when
+    /// `n ≥ s·√(θ·D_f/(4·tol))`.
+    ///
+    /// (Found by the random-scene tunnelling test: a thin box at 130 m/s turning 27.5 rad/s
+    /// strays 16 mm from a substep's chord; a still particle's chord passed 2 mm beyond the
+    /// box's tip where its path crossed the box.) A body at game speeds (2 m/s, 3 rad/s)
+    /// strays 0.03 mm in a substep of 1/240 s and keeps one sweep.
+    pub(super) fn sweeps_within(&self, span: f32, tol: f32) -> u32 {
+        let travel = (self.end.transform_point(self.pivot)
+            - self.start.transform_point(self.pivot))
+        .length();
+        let coriolis = span * (self.turn.abs() * travel / (4.0 * tol)).sqrt();
+        let n = self.sweeps(span);
+        if coriolis > n as f32 {
+            n.max(Self::count(coriolis.ceil()))
+        } else {
+            n
+        }
+    }
+
+    /// `n` (a whole number of sweeps, possibly NaN or infinite) as a count in
+    /// `1..=MAX_SWEEPS`; NaN gives 1.
+    fn count(n: f32) -> u32 {
         if n > 1.0 {
-            (n as u32).min(MAX_SWEEPS)
+            (n.min(MAX_SWEEPS as f32) as u32).min(MAX_SWEEPS)
         } else {
             1
         }
@@ -213,6 +244,23 @@ pub(super) fn swept_aabb(part: &dyn Shape, local: &Pose, motion: &Motion) -> Aab
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A body that moves and turns fast is cut into sweeps by the Coriolis bound as well as
+    /// by its turn; one at game speeds is not.
+    #[test]
+    fn sweeps_within_bound_the_coriolis_chord() {
+        let end = Pose::from_parts(Vec2::new(0.2, -2.16), Rotation::new(0.46));
+        let fast = Motion::new(Pose::IDENTITY, end, Vec2::ZERO, 0.46);
+        // A quarter of the frame: 0.25·√(0.46·2.169/(4·0.001)) = 3.95.
+        assert_eq!(fast.sweeps(0.25), 1);
+        assert_eq!(fast.sweeps_within(0.25, 0.001), 4);
+        let slow_end = Pose::from_parts(Vec2::new(0.033, 0.0), Rotation::new(0.05));
+        let slow = Motion::new(Pose::IDENTITY, slow_end, Vec2::ZERO, 0.05);
+        assert_eq!(slow.sweeps_within(0.25, 0.001), 1);
+        let nan = Motion::new(Pose::IDENTITY, end, Vec2::ZERO, f32::NAN);
+        assert_eq!(nan.sweeps_within(0.25, 0.001), 1);
+        assert_eq!(fast.sweeps_within(0.25, 0.0), MAX_SWEEPS);
+    }
 
     /// The whole turns are those nearest rapier's turn `n·atan(ω·dt/n)`: none for a body
     /// turning less than half a turn away from its shortest rotation, and never the
