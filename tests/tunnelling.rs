@@ -915,7 +915,10 @@ impl RandomBody {
 
 /// Whether the particle's motion `a → b` over a frame, relative to a thin body moving
 /// uniformly from pose `p0` to `p1` (translation linear, rotation at a constant rate by
-/// the shorter way round), crosses the body's midline within its half length `half`.
+/// the shorter way round), crosses the body's midline within `reach` of its centre (the
+/// test passes half the half length: the middle half, as for the frame-end test; a
+/// particle pushed along the body by its turn and off its tip crosses near the tip in
+/// this uniform model, 0.94 of the half length in a case the test found).
 ///
 /// The frame-end test alone (off the body's middle half on one side before, on the other
 /// after) flags a particle that went round the body's end when the body also turns: 0.9 m
@@ -923,7 +926,7 @@ impl RandomBody {
 /// Found by the property test at 1 case in about 2,500: a thin box at 145 m/s, turning
 /// 19.5 rad/s, pushed a particle off its tip (local x 0.12 of a 0.1 half length) in its
 /// first substep; the particle passed the tip and ended 0.9 m behind, at local x 0.05.
-fn crosses_within(p0: &Pose, p1: &Pose, a: Vec2, b: Vec2, half: f32) -> bool {
+fn crosses_within(p0: &Pose, p1: &Pose, a: Vec2, b: Vec2, reach: f32) -> bool {
     let angle = |p: &Pose| p.rotation.im.atan2(p.rotation.re);
     let (a0, mut turn) = (angle(p0), angle(p1) - angle(p0));
     if turn > PI {
@@ -943,7 +946,7 @@ fn crosses_within(p0: &Pose, p1: &Pose, a: Vec2, b: Vec2, half: f32) -> bool {
         let l = local(k as f32 / SAMPLES as f32);
         let cross = (last.y > 0.0) != (l.y > 0.0) && {
             let f = last.y / (last.y - l.y);
-            (last.x + f * (l.x - last.x)).abs() < half
+            (last.x + f * (l.x - last.x)).abs() < reach
         };
         last = l;
         cross
@@ -1010,7 +1013,7 @@ fn run_random_body(body: RandomBody) -> Result<(), TestCaseError> {
                         && l0.y.abs() > 0.5 * t
                         && l1.y.abs() > 0.5 * t
                         && (l0.y > 0.0) != (l1.y > 0.0)
-                        && crosses_within(&p0, &p1, **a, **b, half)
+                        && crosses_within(&p0, &p1, **a, **b, 0.5 * half)
                 })
                 .count();
             prop_assert_eq!(
@@ -1054,6 +1057,21 @@ fn a_particle_pushed_round_a_spinning_thin_box_is_no_crossing() {
     .unwrap();
 }
 
+/// The third case (1 in about 9,000): a thin box at 160 m/s turning 30.5 rad/s slides a
+/// particle it hit off its tip (local x 0.444 of a 0.440 half length), which then passes
+/// round it.
+#[test]
+fn a_particle_slid_off_a_spinning_tip_is_no_crossing() {
+    run_random_body(RandomBody {
+        shape: 3,
+        size: 0.2199021,
+        pose: (-0.37170032, 0.16752115, -2.7136445),
+        linvel: (2.4608095, -160.07483),
+        angvel: -30.539915,
+    })
+    .unwrap();
+}
+
 /// The second case the property test found (1 in about 6,000): a thin box at 130 m/s
 /// turning 27.5 rad/s. A still particle's chord relative to the box passed 2 mm beyond its
 /// tip where the particle's path crossed the box; the substep is now cut into sweeps that
@@ -1083,7 +1101,7 @@ proptest! {
     /// frame no particle is inside a solid, none is beyond a wall, and none crossed the body
     /// when it is thin (a thin box or a segment: a particle in the middle half of its length,
     /// off it on one side before the frame and on the other side after it, whose motion
-    /// relative to the body crosses it within its length: see [`crosses_within`]).
+    /// relative to the body crosses it within its middle half: see [`crosses_within`]).
     #[test]
     fn no_particle_ends_inside_a_solid_or_beyond_a_thin_wall(body in random_body()) {
         run_random_body(body)?;
