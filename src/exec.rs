@@ -122,6 +122,41 @@ where
     }
 }
 
+/// `f(base, a, b, c, d)` for the chunks of [`CHUNK`] items of four slices of the same
+/// length, `base` being the index of the chunk's first item; in parallel where the
+/// `parallel` feature is on. For chunk jobs whose outputs do not depend on the chunking.
+pub(crate) fn for_each_chunk4<A, B, C, D, F>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    d: &mut [D],
+    f: F,
+) where
+    A: Send,
+    B: Send,
+    C: Send,
+    D: Send,
+    F: Fn(usize, &mut [A], &mut [B], &mut [C], &mut [D]) + Sync + Send,
+{
+    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
+    #[cfg(feature = "parallel")]
+    if a.len() > CHUNK {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .zip(c.par_chunks_mut(CHUNK))
+            .zip(d.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(n, (((a, b), c), d))| f(n * CHUNK, a, b, c, d));
+        return;
+    }
+    let chunks = a.chunks_mut(CHUNK).zip(b.chunks_mut(CHUNK));
+    let chunks = chunks.zip(c.chunks_mut(CHUNK)).zip(d.chunks_mut(CHUNK));
+    for (n, (((a, b), c), d)) in chunks.enumerate() {
+        f(n * CHUNK, a, b, c, d);
+    }
+}
+
 /// `max(0, max_i f(i, &items[i]))`, or NaN if any `f` is NaN (a NaN must not pass for
 /// small). Exact for any thread count (a maximum does not depend on the order it is taken
 /// in).
@@ -193,52 +228,6 @@ pub(crate) fn map_kernel<K: Kernel>(out: &mut [K::Out], kernel: &K) {
     });
 }
 
-/// `(a[i], b[i], c[i], d[i]) = kernel.run(i)` for every `i`, like [`map_kernel`] with four outputs; the slices
-/// have the same length.
-pub(crate) fn map_kernel4<A, B, C, D, K>(
-    a: &mut [A],
-    b: &mut [B],
-    c: &mut [C],
-    d: &mut [D],
-    kernel: &K,
-) where
-    A: Send,
-    B: Send,
-    C: Send,
-    D: Send,
-    K: Kernel<Out = (A, B, C, D)>,
-{
-    debug_assert!(a.len() == b.len() && b.len() == c.len() && c.len() == d.len());
-    #[cfg(feature = "parallel")]
-    if a.len() > CHUNK {
-        use rayon::prelude::*;
-        a.par_chunks_mut(CHUNK)
-            .zip(b.par_chunks_mut(CHUNK))
-            .zip(c.par_chunks_mut(CHUNK))
-            .zip(d.par_chunks_mut(CHUNK))
-            .enumerate()
-            .for_each(|(n, (((a, b), c), d))| {
-                dispatch(Assign4 {
-                    kernel,
-                    base: n * CHUNK,
-                    a,
-                    b,
-                    c,
-                    d,
-                })
-            });
-        return;
-    }
-    dispatch(Assign4 {
-        kernel,
-        base: 0,
-        a,
-        b,
-        c,
-        d,
-    });
-}
-
 /// `(a[i], x) = kernel.run(i); b[i] += x` for every `i`; the slices have the same length.
 pub(crate) fn map_kernel_add<A, P, K>(a: &mut [A], b: &mut [P], kernel: &K)
 where
@@ -289,29 +278,6 @@ impl<K: Kernel> ChunkJob for Assign<'_, K> {
     fn run<L: Lanes>(self, lanes: L) {
         for (k, o) in self.out.iter_mut().enumerate() {
             *o = self.kernel.run(lanes, self.base + k);
-        }
-    }
-}
-
-struct Assign4<'a, A, B, C, D, K> {
-    kernel: &'a K,
-    base: usize,
-    a: &'a mut [A],
-    b: &'a mut [B],
-    c: &'a mut [C],
-    d: &'a mut [D],
-}
-
-impl<A, B, C, D, K: Kernel<Out = (A, B, C, D)>> ChunkJob for Assign4<'_, A, B, C, D, K> {
-    #[inline(always)]
-    fn run<L: Lanes>(self, lanes: L) {
-        let outs = self
-            .a
-            .iter_mut()
-            .zip(self.b.iter_mut())
-            .zip(self.c.iter_mut());
-        for (k, (((a, b), c), d)) in outs.zip(self.d.iter_mut()).enumerate() {
-            (*a, *b, *c, *d) = self.kernel.run(lanes, self.base + k);
         }
     }
 }

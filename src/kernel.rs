@@ -231,6 +231,11 @@ impl Floats for f32 {
         self
     }
 
+    #[inline(always)]
+    fn store(self, out: &mut [f32]) {
+        out[0] = self;
+    }
+
     #[cfg(test)]
     fn to_vec(self) -> Vec<f32> {
         vec![self]

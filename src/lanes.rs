@@ -68,6 +68,11 @@ pub(crate) trait Floats:
     fn select(mask: Self::M, if_true: Self, if_false: Self) -> Self;
     /// Whether any lane of `mask` is set.
     fn any(mask: Self::M) -> bool;
+    /// Writes the lanes to `out[..WIDTH]` (one lane for the scalar `f32`).
+    ///
+    /// # Panics
+    /// If `out` is shorter than the lanes.
+    fn store(self, out: &mut [f32]);
     /// `Σ` of the lanes as [`sum4`] adds four; eight lanes are first folded to four as
     /// `lᵢ + lᵢ₊₄`, so both builds sum a row alike.
     fn sum(self) -> f32;
@@ -84,6 +89,11 @@ pub(crate) trait Lanes: Copy + 'static {
     type F: Floats;
     /// `x` in every lane.
     fn splat(self, x: f32) -> Self::F;
+    /// The first `WIDTH` values of `v`, one per lane.
+    ///
+    /// # Panics
+    /// If `v` is shorter than the lanes.
+    fn load(self, v: &[f32]) -> Self::F;
     /// The mask of the lanes below `n` (`n ≤ WIDTH`).
     fn first(self, n: usize) -> <Self::F as Floats>::M;
     /// The four fields of `packed[j[l]]`, one lane per `l < WIDTH`.
@@ -407,6 +417,10 @@ impl Floats for Quad {
         Quad(Vec4::select(m, a.0, b.0))
     }
     #[inline(always)]
+    fn store(self, out: &mut [f32]) {
+        self.0.write_to_slice(&mut out[..4]);
+    }
+    #[inline(always)]
     fn any(m: QuadMask) -> bool {
         m.any()
     }
@@ -424,6 +438,10 @@ impl Lanes for Portable {
     const WIDTH: usize = 4;
     type F = Quad;
 
+    #[inline(always)]
+    fn load(self, v: &[f32]) -> Quad {
+        Quad(Vec4::from_slice(&v[..4]))
+    }
     #[inline(always)]
     fn splat(self, x: f32) -> Quad {
         Quad(Vec4::splat(x))
@@ -699,6 +717,12 @@ mod avx2 {
             Avx8(unsafe { _mm256_blendv_ps(b.0, a.0, m.0) })
         }
         #[inline(always)]
+        fn store(self, out: &mut [f32]) {
+            let out = &mut out[..8];
+            // SAFETY: AVX2 present (as for every `Avx8` method); `out` is 32 writable bytes.
+            unsafe { _mm256_storeu_ps(out.as_mut_ptr(), self.0) };
+        }
+        #[inline(always)]
         fn any(m: AvxMask) -> bool {
             unsafe { _mm256_movemask_ps(m.0) != 0 }
         }
@@ -738,6 +762,12 @@ mod avx2 {
         const WIDTH: usize = 8;
         type F = Avx8;
 
+        #[inline(always)]
+        fn load(self, v: &[f32]) -> Avx8 {
+            let v = &v[..8];
+            // SAFETY: AVX2 present; `v` is 32 readable bytes.
+            Avx8(unsafe { _mm256_loadu_ps(v.as_ptr()) })
+        }
         #[inline(always)]
         fn splat(self, x: f32) -> Avx8 {
             Avx8(unsafe { _mm256_set1_ps(x) })

@@ -308,6 +308,49 @@ fn scaled_pressures(law: [f32; 4], s: &KernelSums, gain_scale: f32, k_c: f32) ->
     [p * clavet + stiff, pn * clavet, stiff]
 }
 
+/// `max(x, c)` per lane with [`f32::max`]'s rule for a NaN `x`: `c`.
+#[inline(always)]
+fn max_lanes<F: Floats>(x: F, c: F) -> F {
+    F::select(x.gt(c), x, c)
+}
+
+/// [`scaled_pressures`] of `L::WIDTH` particles at once, one per lane: the same IEEE
+/// operations in the same order (and `max` with [`f32::max`]'s rule for NaN), so the same
+/// bits. The pressure laws come as lanes `[base, k, k_near, ρ₀]`, the kernel sums as
+/// `[ρ, ρⁿ, Σa, count, bound_rho, bound_a4]` (see [`KernelSums`]).
+///
+/// A particle's pressures are a chain of four dependent divisions (the limiter's two, the
+/// incompressibility budget's, and `1/N` before them), and the profile of the density pass
+/// put a third of its time there; in lanes the chain is paid once for eight particles.
+#[inline(always)]
+fn scaled_pressures_lanes<L: Lanes>(
+    l: L,
+    law: [L::F; 4],
+    sums: [L::F; 6],
+    gain_scale: f32,
+    k_c: f32,
+) -> [L::F; 3] {
+    let [base, k, k_near, rho0] = law;
+    let [rho, near, sum_a, count, bound_rho, bound_a4] = sums;
+    let c = |x: f32| l.splat(x);
+    let (zero, one) = (c(0.0), c(1.0));
+    let p = k * rho - base;
+    let pn = k_near * near;
+    let self_term = one + one / max_lanes(count, one);
+    let gain = c(2.0) * count * max_lanes(p, zero)
+        + c(4.0) * k_near * near * sum_a
+        + c(4.0) * k * bound_rho
+        + c(6.0) * k_near * bound_a4;
+    let lambda = gain * self_term * c(gain_scale);
+    let clavet = one / max_lanes(lambda / c(LIMITER_TARGET), one);
+    let k_c = c(k_c);
+    let stiff = k_c * max_lanes(rho - rho0, zero);
+    let unit = (c(2.0) * count * stiff + c(4.0) * k_c * bound_rho) * self_term * c(gain_scale);
+    let budget = max_lanes(c(LIMITER_TARGET) - lambda * clavet, zero);
+    let stiff = L::F::select(unit.gt(budget), stiff * (budget / unit), stiff);
+    [p * clavet + stiff, pn * clavet, stiff]
+}
+
 /// What the incompressibility pressure's stiffness depends on, from the rest lattice
 /// (computed once per parameter set: it costs a few microseconds).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -560,22 +603,29 @@ impl Jacobi<'_> {
         coeffs.packed.resize(n, [0.0; 4]);
         coeffs.pressure.resize(n, [0.0; 2]);
         for _ in 0..params.relaxation_iterations {
-            let density = DensityPass {
-                pos: &particles.pos,
-                neighbors,
-                samples,
-                material: &material,
-                h2,
-                inv_h,
-                gain_scale: scale * inv_h,
-                stiff_k,
-            };
-            exec::map_kernel4(
+            let pos = &particles.pos;
+            exec::for_each_chunk4(
                 &mut particles.density,
                 &mut particles.near_density,
                 &mut coeffs.packed,
                 &mut coeffs.pressure,
-                &density,
+                |base, density, near, packed, pressure| {
+                    exec::dispatch(DensityChunk {
+                        pos,
+                        neighbors,
+                        samples,
+                        material: &material,
+                        h2,
+                        inv_h,
+                        gain_scale: scale * inv_h,
+                        stiff_k,
+                        base,
+                        density,
+                        near,
+                        packed,
+                        pressure,
+                    })
+                },
             );
             let displace = DisplacePass {
                 packed: &coeffs.packed,
@@ -631,10 +681,13 @@ impl<const B: bool, const W: bool> Samples<'_, B, W> {
     }
 }
 
-/// First pass of a Jacobi iteration: each particle's density, near-density, pressures and
-/// incompressibility pressure, as `(ρ, ρⁿ, [x, y, P, Pⁿ], [P, P_c])` (see
-/// [`scaled_pressures`]).
-struct DensityPass<'a, M, const B: bool, const W: bool> {
+/// First pass of a Jacobi iteration over one chunk of particles (from `base`): each
+/// particle's density, near-density, pressures and incompressibility pressure, written as
+/// `ρ`, `ρⁿ`, `[x, y, P, Pⁿ]` and `[P, P_c]` (see [`scaled_pressures`]). The kernel sums
+/// are taken row by row, eight particles at a time, and the eight particles' pressures
+/// then in lanes ([`scaled_pressures_lanes`]): bitwise what [`scaled_pressures`] gives each
+/// alone.
+struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
     pos: &'a [Vec2],
     neighbors: &'a Neighbors,
     samples: Samples<'a, B, W>,
@@ -644,15 +697,21 @@ struct DensityPass<'a, M, const B: bool, const W: bool> {
     gain_scale: f32,
     /// The incompressibility pressure's stiffness ([`RestStiffness::at`]).
     stiff_k: f32,
+    base: usize,
+    density: &'o mut [f32],
+    near: &'o mut [f32],
+    packed: &'o mut [[f32; 4]],
+    pressure: &'o mut [[f32; 2]],
 }
 
-impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
-    for DensityPass<'_, M, B, W>
-{
-    type Out = (f32, f32, [f32; 4], [f32; 2]);
+/// Particles per group of [`DensityChunk`]: a whole number of registers of either build.
+const GROUP: usize = 8;
 
+impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJob
+    for DensityChunk<'_, '_, M, B, W>
+{
     #[inline(always)]
-    fn run<L: Lanes>(&self, lanes: L, i: usize) -> Self::Out {
+    fn run<L: Lanes>(self, lanes: L) {
         let Self {
             pos,
             neighbors,
@@ -662,20 +721,63 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
             inv_h,
             gain_scale,
             stiff_k,
-        } = *self;
-        #[allow(unused_mut)]
-        let mut sums = kernel_sums(lanes, pos, neighbors, i, h2, inv_h);
-        if let Some(b) = samples.of(i, pos[i]) {
-            sums.add_solid(b.rho, b.near, b.sum_a, b.count, b.push, b.near_push);
+            base,
+            density,
+            near,
+            packed,
+            pressure,
+        } = self;
+        debug_assert!(GROUP.is_multiple_of(L::WIDTH));
+        let n = density.len();
+        let mut start = 0;
+        while start < n {
+            let len = (n - start).min(GROUP);
+            // Lanes past `len` stay zero: their pressures are finite and unused.
+            let mut sums = [[0.0f32; GROUP]; 6];
+            let mut law = [[0.0f32; GROUP]; 4];
+            for k in 0..len {
+                let i = base + start + k;
+                #[allow(unused_mut)]
+                let mut s = kernel_sums(lanes, pos, neighbors, i, h2, inv_h);
+                if let Some(b) = samples.of(i, pos[i]) {
+                    s.add_solid(b.rho, b.near, b.sum_a, b.count, b.push, b.near_push);
+                }
+                if let Some(w) = samples.wall(i, pos[i]) {
+                    let (push, near_push) = (w.push.length(), w.near_push.length());
+                    s.add_solid(w.rho, w.near, w.sum_a, w.count, push, near_push);
+                }
+                let row = [s.rho, s.near, s.sum_a, s.count, s.bound_rho, s.bound_a4];
+                for (lane, v) in sums.iter_mut().zip(row) {
+                    lane[k] = v;
+                }
+                for (lane, v) in law.iter_mut().zip(material(i)) {
+                    lane[k] = v;
+                }
+            }
+            let mut out = [[0.0f32; GROUP]; 3];
+            for off in (0..GROUP).step_by(L::WIDTH) {
+                let load = |v: &[f32; GROUP]| lanes.load(&v[off..]);
+                let r = scaled_pressures_lanes(
+                    lanes,
+                    law.each_ref().map(load),
+                    sums.each_ref().map(load),
+                    gain_scale,
+                    stiff_k,
+                );
+                for (o, v) in out.iter_mut().zip(r) {
+                    v.store(&mut o[off..]);
+                }
+            }
+            for k in 0..len {
+                let (i, c) = (base + start + k, start + k);
+                let [p, pn, ph] = [out[0][k], out[1][k], out[2][k]];
+                density[c] = sums[0][k];
+                near[c] = sums[1][k];
+                packed[c] = [pos[i].x, pos[i].y, p, pn];
+                pressure[c] = [p, ph];
+            }
+            start += len;
         }
-        if let Some(w) = samples.wall(i, pos[i]) {
-            let (push, near_push) = (w.push.length(), w.near_push.length());
-            sums.add_solid(w.rho, w.near, w.sum_a, w.count, push, near_push);
-        }
-        let (rho, near) = (sums.rho, sums.near);
-        let [p, pn, ph] = scaled_pressures(material(i), &sums, gain_scale, stiff_k);
-        let xi = pos[i];
-        (rho, near, [xi.x, xi.y, p, pn], [p, ph])
     }
 }
 
@@ -909,6 +1011,109 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
                 dx += (push + friction).clamp_length_max(max_d);
             }
             pos[i] += dx;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Awkward and ordinary kernel sums and laws: every lane of the lanes pressures has the
+    /// bits of the scalar [`scaled_pressures`] of its particle, on every build this CPU
+    /// runs (the portable one, and AVX2 where present).
+    #[test]
+    fn pressures_in_lanes_are_the_scalar_ones_bit_for_bit() {
+        let mut seed = 0x9e37_79b9u32;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 17;
+            seed ^= seed << 5;
+            (seed % 10_000) as f32 / 10_000.0
+        };
+        let special = [0.0f32, -0.0, 1.0, f32::NAN, f32::INFINITY, 1e-30, 1e6];
+        let mut cases: Vec<([f32; 4], KernelSums)> = Vec::new();
+        for c in 0..400 {
+            let pick = |r: f32, scale: f32| {
+                if c % 7 == 0 {
+                    special[(r * 7.0) as usize % 7]
+                } else {
+                    r * scale
+                }
+            };
+            let law = [
+                pick(next(), 4000.0),
+                300.0 * next(),
+                540.0 * next(),
+                10.0 + next(),
+            ];
+            let sums = KernelSums {
+                rho: pick(next(), 20.0),
+                near: pick(next(), 10.0),
+                sum_a: 8.0 * next(),
+                count: (30.0 * next()).floor(),
+                bound_rho: pick(next(), 20.0),
+                bound_a4: 3.0 * next(),
+            };
+            cases.push((law, sums));
+        }
+        let (gain_scale, k_c) = (0.5 * (1.0f32 / 240.0).powi(2) / 0.1, 2.0e4);
+        type Lanes8<'a> = dyn Fn(&[[f32; 8]; 4], &[[f32; 8]; 6]) -> [[f32; 8]; 3] + 'a;
+        let check = |l: &Lanes8<'_>| {
+            for group in cases.chunks(8) {
+                let mut law = [[0.0f32; 8]; 4];
+                let mut sums = [[0.0f32; 8]; 6];
+                for (k, (m, s)) in group.iter().enumerate() {
+                    for f in 0..4 {
+                        law[f][k] = m[f];
+                    }
+                    let row = [s.rho, s.near, s.sum_a, s.count, s.bound_rho, s.bound_a4];
+                    for f in 0..6 {
+                        sums[f][k] = row[f];
+                    }
+                }
+                let out = l(&law, &sums);
+                for (k, (m, s)) in group.iter().enumerate() {
+                    let want = scaled_pressures(*m, s, gain_scale, k_c);
+                    for f in 0..3 {
+                        assert_eq!(
+                            out[f][k].to_bits(),
+                            want[f].to_bits(),
+                            "law {m:?}, output {f}"
+                        );
+                    }
+                }
+            }
+        };
+        fn run<L: Lanes>(
+            l: L,
+            law: &[[f32; 8]; 4],
+            sums: &[[f32; 8]; 6],
+            gain_scale: f32,
+            k_c: f32,
+        ) -> [[f32; 8]; 3] {
+            let mut out = [[0.0f32; 8]; 3];
+            for off in (0..8).step_by(L::WIDTH) {
+                let load = |v: &[f32; 8]| l.load(&v[off..]);
+                let r = scaled_pressures_lanes(
+                    l,
+                    law.each_ref().map(load),
+                    sums.each_ref().map(load),
+                    gain_scale,
+                    k_c,
+                );
+                for (o, v) in out.iter_mut().zip(r) {
+                    v.store(&mut o[off..]);
+                }
+            }
+            out
+        }
+        check(&|law, sums| run(Portable, law, sums, gain_scale, k_c));
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: AVX2 checked just above.
+            let avx = unsafe { crate::lanes::Avx2::new_unchecked() };
+            check(&|law, sums| run(avx, law, sums, gain_scale, k_c));
         }
     }
 }
