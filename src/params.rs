@@ -77,6 +77,14 @@ pub struct FluidParams {
     /// Dimensionless. Range `[0, 1]`. With `1`, a pool at rest compresses by about
     /// `g·Δt²/h²` times its depth, so more substeps (or iterations) make it stiffer, while
     /// `stiffness` and `near_stiffness` set the tension and droplets at any substep.
+    ///
+    /// Known limitation: with more substeps than the presets' (4 at the reference radius),
+    /// this pressure takes more of the stability budget than the presets were tuned at, and
+    /// a deep pool no longer comes to rest. Measured on a pool 1 m wide released at rest
+    /// (`accuracy::hydrostatic`): 2 m deep at 8 substeps of 3 iterations it kept 0.065 m/s
+    /// rms from 10 s to 40 s after release (0.0009 at the default 4), 1 m deep 0.030. With
+    /// `incompressibility = 0.6` both came to rest (0.005 and 0.0013 m/s) and settled
+    /// 0.25% and 0.14% lower. Lower it when you raise `substeps` above the preset's.
     pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
     /// particles from clustering. Unit: m/s², shared by the iterations as

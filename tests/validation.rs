@@ -57,6 +57,36 @@ fn released_block_stays_at_rest_density_at_every_preset() {
     }
 }
 
+/// A pool four times the test block's depth (2 m, 46 rows) comes to rest at the default
+/// preset, compressed by about 3% (deep pools compress in proportion to their depth at a
+/// given substep: measured 0.8%, 1.9%, 3.3% and 6.2% at 0.5, 1, 2 and 4 m); and with twice
+/// the substeps it comes to rest with the lower `incompressibility` that
+/// `FluidParams::incompressibility` documents (at `1` it kept 0.065 m/s rms for 40 s).
+#[test]
+fn deep_pool_comes_to_rest_at_the_defaults_and_with_more_substeps() {
+    let r = hydrostatic(&FluidParams::default(), 1.0, 2.0, 15.0, 1.0).unwrap();
+    eprintln!("defaults: {r:?}");
+    assert!(r.residual_speed < 0.01, "not at rest: {r:?}");
+    assert!(
+        (r.height_ratio - 1.0).abs() <= 0.04,
+        "settled at {}",
+        r.height_ratio
+    );
+    let p = FluidParams {
+        substeps: 8,
+        incompressibility: 0.6,
+        ..FluidParams::default()
+    };
+    let r = hydrostatic(&p, 1.0, 2.0, 15.0, 1.0).unwrap();
+    eprintln!("8 substeps, incompressibility 0.6: {r:?}");
+    assert!(r.residual_speed < 0.01, "not at rest: {r:?}");
+    assert!(
+        (r.height_ratio - 1.0).abs() <= 0.02,
+        "settled at {}",
+        r.height_ratio
+    );
+}
+
 #[test]
 fn resting_pool_touches_its_walls_with_hydrostatic_pressure() {
     let p = FluidParams::default();
