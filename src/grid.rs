@@ -280,13 +280,8 @@ mod tests {
 
     #[test]
     fn renumbering_equals_a_rebuild_of_the_reordered_particles() {
-        let mut seed = 0x9e37_79b9u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            (seed % 10_000) as f32 / 10_000.0
-        };
+        let mut rng = crate::test_rng(0x9e37_79b9);
+        let mut next = move || (rng() % 10_000) as f32 / 10_000.0;
         for n in [0, 1, 2, 5, 300, 4000] {
             // A clump too, so some buckets hold many particles.
             let pos: Vec<Vec2> = (0..n)

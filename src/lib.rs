@@ -105,6 +105,18 @@ pub mod render;
 pub mod step;
 mod world;
 
+/// Xorshift32 (Marsaglia 2003) for the unit tests' random inputs: the same stream from
+/// the same seed on every platform.
+#[cfg(test)]
+pub(crate) fn test_rng(mut seed: u32) -> impl FnMut() -> u32 {
+    move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 17;
+        seed ^= seed << 5;
+        seed
+    }
+}
+
 pub use container::{Container, HalfPlane};
 pub use error::Error;
 #[doc(hidden)]

@@ -322,13 +322,7 @@ mod tests {
     fn every_accept_matches_a_plain_filter() {
         let (h, p, me) = (0.1f32, Vec2::new(0.31, -0.17), 7u32);
         let h2 = h * h;
-        let mut seed = 0x2545_f491u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
+        let mut next = crate::test_rng(0x2545_f491);
         let mut g = Gathered::new();
         for m in (0..=GATHER)
             .step_by(13)

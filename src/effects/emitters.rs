@@ -211,13 +211,8 @@ mod tests {
         let radius = 0.02;
         cells.begin(radius);
         let mut spawned: Vec<Vec2> = Vec::new();
-        let mut seed = 7u32;
-        let mut rand = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed as f32 / u32::MAX as f32
-        };
+        let mut rng = crate::test_rng(7);
+        let mut rand = || rng() as f32 / u32::MAX as f32;
         let (mut kept, mut refused) = (0, 0);
         for _ in 0..2000 {
             let p = Vec2::new(rand() - 0.5, rand() - 0.5) * 0.6;

@@ -707,6 +707,34 @@ struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
 /// Particles per group of [`DensityChunk`]: a whole number of registers of either build.
 const GROUP: usize = 8;
 
+/// [`scaled_pressures_lanes`] of a group of [`GROUP`] particles, the laws and kernel sums
+/// given one array per quantity (lane `k` is particle `k`), `L::WIDTH` lanes at a time;
+/// as `[P, Pⁿ, P_c]` per particle.
+#[inline(always)]
+fn group_pressures<L: Lanes>(
+    lanes: L,
+    law: &[[f32; GROUP]; 4],
+    sums: &[[f32; GROUP]; 6],
+    gain_scale: f32,
+    k_c: f32,
+) -> [[f32; GROUP]; 3] {
+    let mut out = [[0.0f32; GROUP]; 3];
+    for off in (0..GROUP).step_by(L::WIDTH) {
+        let load = |v: &[f32; GROUP]| lanes.load(&v[off..]);
+        let r = scaled_pressures_lanes(
+            lanes,
+            law.each_ref().map(load),
+            sums.each_ref().map(load),
+            gain_scale,
+            k_c,
+        );
+        for (o, v) in out.iter_mut().zip(r) {
+            v.store(&mut o[off..]);
+        }
+    }
+    out
+}
+
 impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJob
     for DensityChunk<'_, '_, M, B, W>
 {
@@ -754,20 +782,7 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
                     lane[k] = v;
                 }
             }
-            let mut out = [[0.0f32; GROUP]; 3];
-            for off in (0..GROUP).step_by(L::WIDTH) {
-                let load = |v: &[f32; GROUP]| lanes.load(&v[off..]);
-                let r = scaled_pressures_lanes(
-                    lanes,
-                    law.each_ref().map(load),
-                    sums.each_ref().map(load),
-                    gain_scale,
-                    stiff_k,
-                );
-                for (o, v) in out.iter_mut().zip(r) {
-                    v.store(&mut o[off..]);
-                }
-            }
+            let out = group_pressures(lanes, &law, &sums, gain_scale, stiff_k);
             for k in 0..len {
                 let (i, c) = (base + start + k, start + k);
                 let [p, pn, ph] = [out[0][k], out[1][k], out[2][k]];
@@ -1024,13 +1039,8 @@ mod tests {
     /// runs (the portable one, and AVX2 where present).
     #[test]
     fn pressures_in_lanes_are_the_scalar_ones_bit_for_bit() {
-        let mut seed = 0x9e37_79b9u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            (seed % 10_000) as f32 / 10_000.0
-        };
+        let mut rng = crate::test_rng(0x9e37_79b9);
+        let mut next = move || (rng() % 10_000) as f32 / 10_000.0;
         let special = [0.0f32, -0.0, 1.0, f32::NAN, f32::INFINITY, 1e-30, 1e6];
         let mut cases: Vec<([f32; 4], KernelSums)> = Vec::new();
         for c in 0..400 {
@@ -1058,11 +1068,11 @@ mod tests {
             cases.push((law, sums));
         }
         let (gain_scale, k_c) = (0.5 * (1.0f32 / 240.0).powi(2) / 0.1, 2.0e4);
-        type Lanes8<'a> = dyn Fn(&[[f32; 8]; 4], &[[f32; 8]; 6]) -> [[f32; 8]; 3] + 'a;
-        let check = |l: &Lanes8<'_>| {
-            for group in cases.chunks(8) {
-                let mut law = [[0.0f32; 8]; 4];
-                let mut sums = [[0.0f32; 8]; 6];
+        type GroupFn<'a> = dyn Fn(&[[f32; GROUP]; 4], &[[f32; GROUP]; 6]) -> [[f32; GROUP]; 3] + 'a;
+        let check = |l: &GroupFn<'_>| {
+            for group in cases.chunks(GROUP) {
+                let mut law = [[0.0f32; GROUP]; 4];
+                let mut sums = [[0.0f32; GROUP]; 6];
                 for (k, (m, s)) in group.iter().enumerate() {
                     for f in 0..4 {
                         law[f][k] = m[f];
@@ -1085,35 +1095,12 @@ mod tests {
                 }
             }
         };
-        fn run<L: Lanes>(
-            l: L,
-            law: &[[f32; 8]; 4],
-            sums: &[[f32; 8]; 6],
-            gain_scale: f32,
-            k_c: f32,
-        ) -> [[f32; 8]; 3] {
-            let mut out = [[0.0f32; 8]; 3];
-            for off in (0..8).step_by(L::WIDTH) {
-                let load = |v: &[f32; 8]| l.load(&v[off..]);
-                let r = scaled_pressures_lanes(
-                    l,
-                    law.each_ref().map(load),
-                    sums.each_ref().map(load),
-                    gain_scale,
-                    k_c,
-                );
-                for (o, v) in out.iter_mut().zip(r) {
-                    v.store(&mut o[off..]);
-                }
-            }
-            out
-        }
-        check(&|law, sums| run(Portable, law, sums, gain_scale, k_c));
+        check(&|law, sums| group_pressures(Portable, law, sums, gain_scale, k_c));
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 checked just above.
             let avx = unsafe { crate::lanes::Avx2::new_unchecked() };
-            check(&|law, sums| run(avx, law, sums, gain_scale, k_c));
+            check(&|law, sums| group_pressures(avx, law, sums, gain_scale, k_c));
         }
     }
 }
