@@ -263,12 +263,15 @@ impl WallSamples {
     /// frictionless. Unit: m.
     #[inline]
     pub fn friction(&self, push: Vec2, along: Vec2, slide: Vec2) -> Vec2 {
-        let length = push.length();
         let load = push.dot(self.up);
         if self.friction <= 0.0 || push.dot(along) <= 0.0 || load <= 0.0 {
             return Vec2::ZERO;
         }
-        let n = push / length;
+        // A push so small that its length underflows (a decaying pressure) has no
+        // direction: no friction rather than a NaN.
+        let Some(n) = push.try_normalize() else {
+            return Vec2::ZERO;
+        };
         let tangential = slide - slide.dot(n) * n;
         -tangential.clamp_length_max(self.friction * load)
     }
@@ -289,5 +292,29 @@ impl WallSamples {
             + self.flag.capacity()
             + self.planes.capacity() * std::mem::size_of::<crate::container::HalfPlane>()
             + self.table.rows.capacity() * std::mem::size_of::<BoundarySample>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Regression (warm-started pressure): a push whose components are tiny but positive
+    /// (a decayed pressure, about 1e-24 m) has a length that underflows to zero; the
+    /// friction took its direction as `push / 0` and a resting particle became NaN.
+    #[test]
+    fn a_push_too_small_to_have_a_length_gives_no_nan() {
+        let walls = WallSamples {
+            friction: 0.5,
+            up: Vec2::Y,
+            ..WallSamples::default()
+        };
+        let push = Vec2::new(1e-25, 1e-24);
+        assert_eq!(push.length(), 0.0, "the case needs an underflowing length");
+        let f = walls.friction(push, Vec2::Y, Vec2::new(0.01, 0.0));
+        assert!(f.is_finite(), "{f}");
+        // An ordinary push still takes the tangential slide away, up to μ times the load.
+        let f = walls.friction(Vec2::new(0.0, 0.02), Vec2::Y, Vec2::new(0.004, 0.001));
+        assert!((f - Vec2::new(-0.004, 0.0)).length() < 1e-7, "{f}");
     }
 }
