@@ -259,9 +259,11 @@ fn main_1t() {
          iterations removes it. The cheap settings on the front get there by being \
          compressible (a liquid that gives under the column slumps more slowly), which \
          shows in their pool volume error. The presets share 4 substeps (at 3 the pool \
-         loses 4–6% of its volume) and differ in iterations, which are cheaper than \
-         substeps: from Fast to Accurate the pool's volume error falls and \
-         the front moves towards the converged run, not away from the experiments.\n"
+         loses more of its volume) and differ in iterations, which are cheaper than \
+         substeps: from Fast to Accurate the pool's volume error falls and the front moves \
+         towards the converged run, which is a little further from the experiments than \
+         Fast (more time does not buy accuracy against experiment here: issue 17's bar, \
+         not met).\n"
     )
     .unwrap();
     writeln!(md, "![error against cost](accuracy.svg)").unwrap();

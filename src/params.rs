@@ -74,17 +74,22 @@ pub struct FluidParams {
     /// exceeds `ρ₀`, an extra pressure as stiff as the relaxation's stability allows, the
     /// same for every particle: Macklin & Müller 2013's density constraint as a stiff
     /// pressure; see the README's Numerics).
-    /// Dimensionless. Range `[0, 1]`. With `1`, a pool at rest compresses by about
-    /// `g·Δt²/h²` times its depth, so more substeps (or iterations) make it stiffer, while
-    /// `stiffness` and `near_stiffness` set the tension and droplets at any substep.
+    /// Dimensionless. Range `[0, 1]`. Each particle carries half of this pressure into
+    /// the next substep as a warm start ([`step::PRESSURE_CARRY`](crate::step::PRESSURE_CARRY)),
+    /// so only the other half must be rebuilt from compression: with `1`, a pool at rest
+    /// compresses by about `g·Δt²/h²` times its depth, half what a pressure rebuilt from
+    /// zero needs, and more substeps (or iterations) make it stiffer, while `stiffness` and
+    /// `near_stiffness` set the tension and droplets at any substep. Measured at the
+    /// defaults on pools 1 m wide released at rest (`accuracy::hydrostatic`): 0.5, 1, 2
+    /// and 4 m deep settle at 0.996, 0.987, 0.977 and 0.957 of their height (0.992, 0.981,
+    /// 0.967 and 0.938 without the carry).
     ///
     /// Known limitation: with more substeps than the presets' (4 at the reference radius),
     /// this pressure takes more of the stability budget than the presets were tuned at, and
-    /// a deep pool no longer comes to rest. Measured on a pool 1 m wide released at rest
-    /// (`accuracy::hydrostatic`): 2 m deep at 8 substeps of 3 iterations it kept 0.065 m/s
-    /// rms from 10 s to 40 s after release (0.0009 at the default 4), 1 m deep 0.030. With
-    /// `incompressibility = 0.6` both came to rest (0.005 and 0.0013 m/s) and settled
-    /// 0.25% and 0.14% lower. Lower it when you raise `substeps` above the preset's.
+    /// a deep pool no longer comes to rest: 2 m deep at 8 substeps of 3 iterations it kept
+    /// 0.076 m/s rms 15 s after release (0.0017 at the default 4; 0.065 before the carry,
+    /// from 10 s to 40 s). With `incompressibility = 0.6` it came to rest (0.0037 m/s) at
+    /// 0.989 of its height. Lower it when you raise `substeps` above the preset's.
     pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
     /// particles from clustering. Unit: m/s², shared by the iterations as

@@ -53,6 +53,10 @@ pub struct Particles {
     pub(crate) vel: Vec<Vec2>,
     pub(crate) density: Vec<f32>,
     pub(crate) near_density: Vec<f32>,
+    /// The incompressibility pressure each particle carried out of the last substep's
+    /// relaxation, its warm start in the next (see [`FluidParams::incompressibility`]
+    /// (crate::FluidParams::incompressibility)). Unit: m/s². Zero for a new particle.
+    pub(crate) carried_pressure: Vec<f32>,
     /// Optional columns, allocated on first use (see [`Template`]).
     pub(crate) kind: Option<Vec<u8>>,
     pub(crate) temperature: Option<Vec<f32>>,
@@ -218,6 +222,7 @@ impl Particles {
         self.vel.try_reserve(additional).map_err(oom)?;
         self.density.try_reserve(additional).map_err(oom)?;
         self.near_density.try_reserve(additional).map_err(oom)?;
+        self.carried_pressure.try_reserve(additional).map_err(oom)?;
         Ok(())
     }
 
@@ -229,6 +234,7 @@ impl Particles {
         self.vel.push(v);
         self.density.push(0.0);
         self.near_density.push(0.0);
+        self.carried_pressure.push(0.0);
     }
 
     /// Brings the optional columns to the new length with the template's values, enabling
@@ -574,6 +580,7 @@ impl Particles {
         self.vel.clear();
         self.density.clear();
         self.near_density.clear();
+        self.carried_pressure.clear();
         fn clear_opt<T>(c: &mut Option<Vec<T>>) {
             if let Some(v) = c {
                 v.clear();
@@ -638,6 +645,7 @@ impl Particles {
         compact(&mut self.vel, &keep);
         compact(&mut self.density, &keep);
         compact(&mut self.near_density, &keep);
+        compact(&mut self.carried_pressure, &keep);
         fn compact_opt<T: Copy>(c: &mut Option<Vec<T>>, keep: &impl Fn(usize) -> bool) {
             if let Some(v) = c {
                 compact(v, keep);
@@ -736,6 +744,11 @@ impl Particles {
             scratch.extend(order.iter().map(|&i| field[i as usize]));
             std::mem::swap(field, scratch);
         }
+        let carried: Vec<f32> = order
+            .iter()
+            .map(|&i| self.carried_pressure[i as usize])
+            .collect();
+        self.carried_pressure = carried;
         fn permute_opt<T: Copy>(c: &mut Option<Vec<T>>, order: &[u32]) {
             if let Some(v) = c {
                 let permuted: Vec<T> = order.iter().map(|&i| v[i as usize]).collect();

@@ -311,13 +311,13 @@ impl FluidWorld {
     /// (see [`PairScratch::pressures`](step::PairScratch::pressures)): in a liquid at rest it
     /// grows linearly with depth. Indexed like [`particles`](Self::particles) after the
     /// step; empty before the first Jacobi relaxation.
-    pub fn pressures(&self) -> &[[f32; 2]] {
+    pub fn pressures(&self) -> Vec<[f32; 2]> {
         let n = self.particles.len();
         let p = self.pair_scratch.pressures();
         if p.len() == n {
             p
         } else {
-            &[]
+            Vec::new()
         }
     }
 

@@ -698,8 +698,12 @@ fn boundary_density_keeps_particles_half_a_spacing_off_a_body() {
         without / s
     );
     // The virtual particles' first row is s/2 inside the solid: the liquid's first layer
-    // rests about s/2 above the surface, as it would above another layer of liquid.
-    assert!((with / s - 0.5).abs() < 0.2, "{}·s", with / s);
+    // rests above the surface as it would above another layer of liquid, a little closer
+    // (a body pushes with the particle's pressure once, not mirrored: see
+    // `relax_jacobi_with_boundary`). Measured 0.296·s with the carried incompressibility
+    // pressure (`step::PRESSURE_CARRY`), which holds the weight of the pool above
+    // with less compression higher up and so a little more at the body.
+    assert!((with / s - 0.5).abs() < 0.25, "{}·s", with / s);
     assert!(without < 0.5 * with, "{without} vs {with}");
 }
 

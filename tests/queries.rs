@@ -227,7 +227,9 @@ fn particle_ray_casts_find_the_first_disc_a_scan_finds() {
         let max = if rng.unit() < 0.5 { f32::INFINITY } else { 1.5 };
         let got = world.ray_cast_particles(origin, dir, max, radius);
         let pos = world.particles().positions();
-        let mut best: Option<(f32, usize)> = None;
+        // With the condition of `t` for a grazing ray: `b² − c` cancels digits, and an
+        // error of an ulp of `b²` in it moves `t` by that over `2√(b² − c)`.
+        let mut best: Option<(f32, usize, f32)> = None;
         for (i, p) in pos.iter().enumerate() {
             let m = *p - origin;
             let b = dir.dot(m);
@@ -237,22 +239,23 @@ fn particle_ray_casts_find_the_first_disc_a_scan_finds() {
                 continue;
             }
             let t = if c <= 0.0 { 0.0 } else { b - disc.sqrt() };
-            if t >= 0.0 && t <= max && best.is_none_or(|(bt, bi)| t < bt || (t == bt && i < bi)) {
-                best = Some((t, i));
+            if t >= 0.0 && t <= max && best.is_none_or(|(bt, bi, _)| t < bt || (t == bt && i < bi))
+            {
+                let slack = 4.0 * f32::EPSILON * (b * b).max(c.abs()) / disc.sqrt().max(1e-12);
+                best = Some((t, i, slack.min(radius)));
             }
         }
         match (got, best) {
             (None, None) => {}
-            (Some(h), Some((t, i))) => {
+            (Some(h), Some((t, i, slack))) => {
                 hits += 1;
-                // Grazing rays cancel digits in b² − c: equal to a few ulps of the scene.
                 assert_eq!(h.particle, i, "{origin} {dir}");
                 assert!(
-                    (h.distance - t).abs() <= 1e-4,
+                    (h.distance - t).abs() <= 1e-4 + slack,
                     "{origin} {dir}: {} vs {t}",
                     h.distance
                 );
-                assert!((h.point - (origin + dir * t)).length() < 2e-4);
+                assert!((h.point - (origin + dir * t)).length() < 2e-4 + slack);
                 assert!((h.normal.length() - 1.0).abs() < 1e-4);
             }
             (g, b) => panic!("{origin} {dir} {max}: got {g:?}, scan {b:?}"),

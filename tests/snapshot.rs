@@ -110,6 +110,45 @@ fn a_loaded_world_with_every_effect_continues_bitwise() {
     continues_bitwise(world, 60);
 }
 
+/// A file of the first format (no carried pressure) still loads, and the world goes on
+/// from it as it would from a pressure of zero: close to the saved world, not bitwise.
+#[test]
+fn a_version_1_file_loads_without_carried_pressure() {
+    let mut old = saved_value();
+    old["version"] = 1.into();
+    let carried = old["particles"]
+        .as_object_mut()
+        .unwrap()
+        .remove("carried_pressure")
+        .unwrap();
+    assert!(
+        carried
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|p| p.as_f64() != Some(0.0)),
+        "the case needs a pressure to lose"
+    );
+    let mut loaded: FluidWorld = serde_json::from_value(old).unwrap();
+    let mut saved: FluidWorld = serde_json::from_value(saved_value()).unwrap();
+    for _ in 0..30 {
+        loaded.step(1.0 / 60.0).unwrap();
+        saved.step(1.0 / 60.0).unwrap();
+    }
+    let (a, b) = (
+        loaded.particles().positions(),
+        saved.particles().positions(),
+    );
+    assert_eq!(a.len(), b.len());
+    let worst = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| x.distance(*y))
+        .fold(0.0, f32::max);
+    assert!(worst > 0.0, "a lost pressure must change something");
+    assert!(worst < 0.5, "moved {worst} m from the saved world's path");
+}
+
 /// A way to corrupt saved data.
 type Corruption = Box<dyn Fn(&mut serde_json::Value)>;
 
@@ -126,7 +165,29 @@ fn bad_saved_data_is_an_error() {
     assert!(serde_json::from_value::<FluidWorld>(good.clone()).is_ok());
     let n = good["particles"]["pos"].as_array().unwrap().len();
     let cases: Vec<(&str, Corruption)> = vec![
-        ("version", Box::new(|v| v["version"] = 2.into())),
+        ("version", Box::new(|v| v["version"] = 3.into())),
+        (
+            "short carried pressure",
+            Box::new(|v| {
+                v["particles"]["carried_pressure"]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            }),
+        ),
+        (
+            "negative carried pressure",
+            Box::new(|v| v["particles"]["carried_pressure"][0] = serde_json::json!(-1.0)),
+        ),
+        (
+            "version 2 without carried pressure",
+            Box::new(|v| {
+                v["particles"]
+                    .as_object_mut()
+                    .unwrap()
+                    .remove("carried_pressure");
+            }),
+        ),
         (
             "short column",
             Box::new(|v| {

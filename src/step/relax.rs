@@ -27,6 +27,23 @@ pub const MAX_DISPLACEMENT: f32 = 0.2;
 /// still decays by half per iteration.
 const LIMITER_TARGET: f32 = 1.5;
 
+/// How much of its incompressibility pressure a particle carries into the next substep,
+/// as the warm start of that substep's relaxation (ours; Ihmsen et al. 2014, "Implicit
+/// Incompressible SPH", §4, start each step's pressure solve from half the last step's
+/// pressure too).
+///
+/// Without a warm start the incompressibility pressure is a penalty: it builds up from
+/// zero in every substep, so a pool must stay compressed by `∝ g·Δt²/n` to hold its weight
+/// (a released 0.5 m block settled at 0.984 of its height at `Fast`'s 4 × 2). Carrying a
+/// share `β` of it leaves only `1 − β` to rebuild: the same block settles at 0.990, a 2 m
+/// pool at the defaults at 0.977 instead of 0.967. Above a half, the carry is unstable for
+/// the slow modes the few iterations barely correct: for a mode that one substep's
+/// iterations shrink by a factor `r`, the linear map of (position, velocity, carried
+/// pressure) has a spectral radius above 1 for `r` near 1 once `β > 1/2` (1.004 at `β =
+/// 0.55`, 1.15 at `β = 1`), and `β = 1/2` is the largest share that never grows. Measured
+/// the same way: at 0.6 a 4 m pool kept 0.05 m/s rms, at 1 every pool boiled at 0.3 m/s.
+pub const PRESSURE_CARRY: f32 = 0.5;
+
 /// The pair passes' one per-particle scratch, reused between calls (it allocates only when
 /// the particle count grows): the Jacobi relaxation's packed positions and pressures, and
 /// the packed positions and velocities of [`apply_viscosity`](crate::step::apply_viscosity),
@@ -39,9 +56,12 @@ pub struct PairScratch {
     /// `[x, y, P, Pⁿ]` of each particle in the relaxation, `[x, y, vx, vy]` in the
     /// viscosity pass: what a neighbour reads of it, in one 16-byte load.
     packed: Vec<[f32; 4]>,
-    /// Each particle's pressure in the last relaxation iteration, as the displacement used
-    /// it (see [`PairScratch::pressures`]).
-    pressure: Vec<[f32; 2]>,
+    /// Each particle's pressure and incompressibility pressure in the last relaxation
+    /// iteration, as the displacement used them, and the substep's total incompressibility
+    /// pressure so far (see [`PairScratch::pressures`]).
+    pressure: Vec<[f32; 3]>,
+    /// `1/n` for the `n` iterations of the last relaxation.
+    share: f32,
 }
 
 impl PairScratch {
@@ -52,19 +72,28 @@ impl PairScratch {
 
     /// Heap bytes held (capacities).
     pub fn heap_bytes(&self) -> usize {
-        self.packed.capacity() * 16 + self.pressure.capacity() * 8
+        self.packed.capacity() * 16 + self.pressure.capacity() * 12
     }
 
-    /// Each particle's `[P, P_c]` in the last Jacobi relaxation iteration: its pressure
-    /// `P` as the displacement used it (already scaled for stability, and including the
-    /// incompressibility pressure `P_c`, see [`FluidParams::incompressibility`]), and
-    /// `P_c` alone. In a liquid at rest `P` grows linearly with depth, by
+    /// Each particle's `[P, P_c]` in the last Jacobi relaxation iteration, per iteration:
+    /// its Clavet pressure as the displacement used it (already scaled for stability) plus
+    /// the incompressibility pressure `P_c` (see [`FluidParams::incompressibility`]), and
+    /// `P_c` alone, where `P_c` is the substep's whole incompressibility pressure divided
+    /// evenly among its `n` iterations (the displacement applies it as it accumulates).
+    /// In a liquid at rest `P` grows linearly with depth, by
     /// `4g/(h·Σq(1−q)·n)` per unit depth for `n` relaxation iterations (the hydrostatic
     /// balance of the pair displacements with gravity; `Σq(1−q)` is
     /// [`LatticeSums::stress`](crate::LatticeSums::stress) of the rest lattice). Unit:
     /// m/s². Empty before the first Jacobi relaxation; not updated by Gauss–Seidel.
-    pub fn pressures(&self) -> &[[f32; 2]] {
-        &self.pressure
+    pub fn pressures(&self) -> Vec<[f32; 2]> {
+        let share = self.share;
+        self.pressure
+            .iter()
+            .map(|&[p, applied, total]| {
+                let held = total * share;
+                [p - applied + held, held]
+            })
+            .collect()
     }
 
     /// The packed buffer, `n` long (contents unspecified).
@@ -269,8 +298,11 @@ pub const BOUNDARY_STIFF_MIRROR: f32 = 0.3;
 /// Particle `i`'s pressures for one relaxation iteration, each already multiplied by the
 /// factor that keeps the iteration stable, from its pressure law `[k·ρ₀ + Pₜ, k, k_near,
 /// ρ₀]` (see [`pressure_law`](crate::pressure_law)), its kernel sums, `Δt²/(2h)` and the incompressibility
-/// stiffness `k_c` ([`RestStiffness::at`]); as `[P, Pⁿ, P_c]`, where `P` includes
-/// `P_c`:
+/// stiffness `k_c` ([`RestStiffness::at`]) and `carried = [C, T]`: the pressure carried
+/// from the last substep that this iteration applies (`C`, in the first iteration only)
+/// and the substep's incompressibility pressure so far (`T`, which is `C` in the first
+/// iteration); as `[P, Pⁿ, P_c, T']`, where `P` includes the `P_c` this iteration applies
+/// and `T'` is the substep's incompressibility pressure after it:
 ///
 /// - Clavet's pressures `P = k(ρ − ρ₀) − Pₜ`, `Pⁿ = k_near·ρⁿ`, shrunk by
 ///   `1/max(1, λ/1.5)` where their stiffness bound `λ` (see [`relax_jacobi`]) exceeds 1.5;
@@ -286,26 +318,46 @@ pub const BOUNDARY_STIFF_MIRROR: f32 = 0.3;
 ///   rest lattice, and it makes the compression of a deep pool fall with the substep
 ///   (`∝ g·Δt²/h²`), while Clavet's pressures, below their bound, give the same tension and
 ///   droplets at any substep.
+/// - The substep's incompressibility pressure accumulates over its iterations, from the
+///   share [`PRESSURE_CARRY`] of the last substep's that the particle carries: each
+///   iteration moves it by `k_c·(ρ − ρ₀)` (down, too, where the liquid has expanded), never
+///   below zero, and applies that step; the first also applies the carried pressure. The
+///   carried pressure's geometric term (`2N·C`) takes its share of the budget first, the
+///   step the rest.
 #[inline(always)]
-fn scaled_pressures(law: [f32; 4], s: &KernelSums, gain_scale: f32, k_c: f32) -> [f32; 3] {
+fn scaled_pressures(
+    law: [f32; 4],
+    s: &KernelSums,
+    gain_scale: f32,
+    k_c: f32,
+    carried: [f32; 2],
+) -> [f32; 4] {
     let [base, k, k_near, rho0] = law;
+    let [carry, before] = carried;
     let p = k * s.rho - base;
     let pn = k_near * s.near;
     let lambda = stiffness_bound(p, k, k_near, s) * gain_scale;
     let clavet = limiter(lambda);
-    let stiff = k_c * (s.rho - rho0).max(0.0);
-    // The incompressibility pressure's own bound (geometric and density terms, as in
-    // `stiffness_bound`), against what Clavet's pressures left of the budget.
-    let unit = (2.0 * s.count * stiff + 4.0 * k_c * s.bound_rho)
-        * (1.0 + 1.0 / s.count.max(1.0))
-        * gain_scale;
+    let self_term = 1.0 + 1.0 / s.count.max(1.0);
+    // The substep's incompressibility pressure after this iteration, never below zero,
+    // and the step it takes from `before`.
+    let total = (before + k_c * (s.rho - rho0)).max(0.0);
+    let step = total - before;
     let budget = (LIMITER_TARGET - lambda * clavet).max(0.0);
-    let stiff = if unit > budget {
-        stiff * (budget / unit)
-    } else {
-        stiff
-    };
-    [p * clavet + stiff, pn * clavet, stiff]
+    // The carried pressure's own bound (its geometric term, as in `stiffness_bound`)
+    // comes first; what it leaves bounds the step (geometric and density terms).
+    let held = 2.0 * s.count * carry * self_term * gain_scale;
+    let carry_scale = if held > budget { budget / held } else { 1.0 };
+    let left = (budget - held).max(0.0);
+    let unit = (2.0 * s.count * step.max(0.0) + 4.0 * k_c * s.bound_rho) * self_term * gain_scale;
+    let step_scale = if unit > left { left / unit } else { 1.0 };
+    let applied = carry * carry_scale + step * step_scale;
+    [
+        p * clavet + applied,
+        pn * clavet,
+        applied,
+        (before - carry) + applied,
+    ]
 }
 
 /// `max(x, c)` per lane with [`f32::max`]'s rule for a NaN `x`: `c`.
@@ -327,11 +379,13 @@ fn scaled_pressures_lanes<L: Lanes>(
     l: L,
     law: [L::F; 4],
     sums: [L::F; 6],
+    carried: [L::F; 2],
     gain_scale: f32,
     k_c: f32,
-) -> [L::F; 3] {
+) -> [L::F; 4] {
     let [base, k, k_near, rho0] = law;
     let [rho, near, sum_a, count, bound_rho, bound_a4] = sums;
+    let [carry, before] = carried;
     let c = |x: f32| l.splat(x);
     let (zero, one) = (c(0.0), c(1.0));
     let p = k * rho - base;
@@ -344,11 +398,22 @@ fn scaled_pressures_lanes<L: Lanes>(
     let lambda = gain * self_term * c(gain_scale);
     let clavet = one / max_lanes(lambda / c(LIMITER_TARGET), one);
     let k_c = c(k_c);
-    let stiff = k_c * max_lanes(rho - rho0, zero);
-    let unit = (c(2.0) * count * stiff + c(4.0) * k_c * bound_rho) * self_term * c(gain_scale);
+    let gs = c(gain_scale);
+    let total = max_lanes(before + k_c * (rho - rho0), zero);
+    let step = total - before;
     let budget = max_lanes(c(LIMITER_TARGET) - lambda * clavet, zero);
-    let stiff = L::F::select(unit.gt(budget), stiff * (budget / unit), stiff);
-    [p * clavet + stiff, pn * clavet, stiff]
+    let held = c(2.0) * count * carry * self_term * gs;
+    let carry_scale = L::F::select(held.gt(budget), budget / held, one);
+    let left = max_lanes(budget - held, zero);
+    let unit = (c(2.0) * count * max_lanes(step, zero) + c(4.0) * k_c * bound_rho) * self_term * gs;
+    let step_scale = L::F::select(unit.gt(left), left / unit, one);
+    let applied = carry * carry_scale + step * step_scale;
+    [
+        p * clavet + applied,
+        pn * clavet,
+        applied,
+        (before - carry) + applied,
+    ]
 }
 
 /// What the incompressibility pressure's stiffness depends on, from the rest lattice
@@ -601,9 +666,11 @@ impl Jacobi<'_> {
         );
         scratch.resize(n, Vec2::ZERO);
         coeffs.packed.resize(n, [0.0; 4]);
-        coeffs.pressure.resize(n, [0.0; 2]);
-        for _ in 0..params.relaxation_iterations {
+        coeffs.pressure.resize(n, [0.0; 3]);
+        coeffs.share = iteration_share(params);
+        for iteration in 0..params.relaxation_iterations {
             let pos = &particles.pos;
+            let carried = &particles.carried_pressure;
             exec::for_each_chunk4(
                 &mut particles.density,
                 &mut particles.near_density,
@@ -619,6 +686,8 @@ impl Jacobi<'_> {
                         inv_h,
                         gain_scale: scale * inv_h,
                         stiff_k,
+                        carried,
+                        first: iteration == 0,
                         base,
                         density,
                         near,
@@ -645,6 +714,10 @@ impl Jacobi<'_> {
                 exec::map_kernel(scratch, &FirstOf(&displace));
             }
             std::mem::swap(&mut particles.pos, scratch);
+        }
+        if params.relaxation_iterations > 0 {
+            let pressure = &coeffs.pressure;
+            exec::map_cheap(&mut particles.carried_pressure, |i| pressure[i][2]);
         }
         if let (Some(b), Some(push)) = (solids, pushed) {
             b.push = push;
@@ -697,11 +770,15 @@ struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
     gain_scale: f32,
     /// The incompressibility pressure's stiffness ([`RestStiffness::at`]).
     stiff_k: f32,
+    /// Each particle's incompressibility pressure carried from the last substep, read in
+    /// the substep's first iteration (`first`); later iterations go on from their last.
+    carried: &'a [f32],
+    first: bool,
     base: usize,
     density: &'o mut [f32],
     near: &'o mut [f32],
     packed: &'o mut [[f32; 4]],
-    pressure: &'o mut [[f32; 2]],
+    pressure: &'o mut [[f32; 3]],
 }
 
 /// Particles per group of [`DensityChunk`]: a whole number of registers of either build.
@@ -709,22 +786,24 @@ const GROUP: usize = 8;
 
 /// [`scaled_pressures_lanes`] of a group of [`GROUP`] particles, the laws and kernel sums
 /// given one array per quantity (lane `k` is particle `k`), `L::WIDTH` lanes at a time;
-/// as `[P, Pⁿ, P_c]` per particle.
+/// as `[P, Pⁿ, P_c, P_c total]` per particle.
 #[inline(always)]
 fn group_pressures<L: Lanes>(
     lanes: L,
     law: &[[f32; GROUP]; 4],
     sums: &[[f32; GROUP]; 6],
+    carried: &[[f32; GROUP]; 2],
     gain_scale: f32,
     k_c: f32,
-) -> [[f32; GROUP]; 3] {
-    let mut out = [[0.0f32; GROUP]; 3];
+) -> [[f32; GROUP]; 4] {
+    let mut out = [[0.0f32; GROUP]; 4];
     for off in (0..GROUP).step_by(L::WIDTH) {
         let load = |v: &[f32; GROUP]| lanes.load(&v[off..]);
         let r = scaled_pressures_lanes(
             lanes,
             law.each_ref().map(load),
             sums.each_ref().map(load),
+            carried.each_ref().map(load),
             gain_scale,
             k_c,
         );
@@ -749,6 +828,8 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
             inv_h,
             gain_scale,
             stiff_k,
+            carried,
+            first,
             base,
             density,
             near,
@@ -763,6 +844,7 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
             // Lanes past `len` stay zero: their pressures are finite and unused.
             let mut sums = [[0.0f32; GROUP]; 6];
             let mut law = [[0.0f32; GROUP]; 4];
+            let mut carry = [[0.0f32; GROUP]; 2];
             for k in 0..len {
                 let i = base + start + k;
                 #[allow(unused_mut)]
@@ -781,15 +863,22 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
                 for (lane, v) in law.iter_mut().zip(material(i)) {
                     lane[k] = v;
                 }
+                let held = if first {
+                    carried[i] * PRESSURE_CARRY
+                } else {
+                    0.0
+                };
+                let before = if first { held } else { pressure[start + k][2] };
+                [carry[0][k], carry[1][k]] = [held, before];
             }
-            let out = group_pressures(lanes, &law, &sums, gain_scale, stiff_k);
+            let out = group_pressures(lanes, &law, &sums, &carry, gain_scale, stiff_k);
             for k in 0..len {
                 let (i, c) = (base + start + k, start + k);
-                let [p, pn, ph] = [out[0][k], out[1][k], out[2][k]];
+                let [p, pn, ph, total] = [out[0][k], out[1][k], out[2][k], out[3][k]];
                 density[c] = sums[0][k];
                 near[c] = sums[1][k];
                 packed[c] = [pos[i].x, pos[i].y, p, pn];
-                pressure[c] = [p, ph];
+                pressure[c] = [p, ph, total];
             }
             start += len;
         }
@@ -804,8 +893,8 @@ struct DisplacePass<'a, M, const B: bool, const W: bool> {
     material: &'a M,
     /// Positions at the start of the substep, for the walls' friction.
     prev: &'a [Vec2],
-    /// `[P, P_c]` of each particle (see [`scaled_pressures`]).
-    pressure: &'a [[f32; 2]],
+    /// `[P, P_c, _]` of each particle (see [`scaled_pressures`]).
+    pressure: &'a [[f32; 3]],
     neighbors: &'a Neighbors,
     samples: Samples<'a, B, W>,
     h2: f32,
@@ -864,7 +953,7 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
         if let Some(w) = samples.wall(i, xi) {
             // The walls' virtual particles, with the mirrored pressure (`Pⱼ = Pᵢ`) but only
             // part of the incompressibility pressure (see `BOUNDARY_STIFF_MIRROR`).
-            let [p, p_c] = pressure[i];
+            let [p, p_c, _] = pressure[i];
             let p_w = 2.0 * wall_mirror(p - p_c, material(i)) + (1.0 + BOUNDARY_STIFF_MIRROR) * p_c;
             let wall = p_w * w.push + 2.0 * pn_i * w.near_push;
             dx += wall;
@@ -989,7 +1078,7 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
         pos.len(),
         "relax_gauss_seidel: the neighbour lists were built for a different number of particles"
     );
-    for _ in 0..params.relaxation_iterations {
+    for iteration in 0..params.relaxation_iterations {
         for i in 0..pos.len() {
             let mut sums = kernel_sums(Portable, pos, neighbors, i, h2, inv_h);
             let wall = walls
@@ -1002,7 +1091,16 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
             let (rho, near) = (sums.rho, sums.near);
             particles.density[i] = rho;
             particles.near_density[i] = near;
-            let [p, pn, pc] = scaled_pressures(material(i), &sums, gain_scale, stiff_k);
+            let carried = &mut particles.carried_pressure[i];
+            let held = if iteration == 0 {
+                *carried * PRESSURE_CARRY
+            } else {
+                0.0
+            };
+            let before = if iteration == 0 { held } else { *carried };
+            let [p, pn, pc, total] =
+                scaled_pressures(material(i), &sums, gain_scale, stiff_k, [held, before]);
+            *carried = total;
             let xi = pos[i];
             let mut dx = Vec2::ZERO;
             for &j in neighbors.of(i) {
@@ -1042,7 +1140,7 @@ mod tests {
         let mut rng = crate::test_rng(0x9e37_79b9);
         let mut next = move || (rng() % 10_000) as f32 / 10_000.0;
         let special = [0.0f32, -0.0, 1.0, f32::NAN, f32::INFINITY, 1e-30, 1e6];
-        let mut cases: Vec<([f32; 4], KernelSums)> = Vec::new();
+        let mut cases: Vec<([f32; 4], KernelSums, [f32; 2])> = Vec::new();
         for c in 0..400 {
             let pick = |r: f32, scale: f32| {
                 if c % 7 == 0 {
@@ -1065,15 +1163,25 @@ mod tests {
                 bound_rho: pick(next(), 20.0),
                 bound_a4: 3.0 * next(),
             };
-            cases.push((law, sums));
+            // The first iteration (carried pressure and total alike), a later one (none
+            // carried), and none at all.
+            let before = pick(next(), 2.0e5);
+            let carried = match c % 3 {
+                0 => [before, before],
+                1 => [0.0, before],
+                _ => [0.0, 0.0],
+            };
+            cases.push((law, sums, carried));
         }
         let (gain_scale, k_c) = (0.5 * (1.0f32 / 240.0).powi(2) / 0.1, 2.0e4);
-        type GroupFn<'a> = dyn Fn(&[[f32; GROUP]; 4], &[[f32; GROUP]; 6]) -> [[f32; GROUP]; 3] + 'a;
+        type GroupFn<'a> = dyn Fn(&[[f32; GROUP]; 4], &[[f32; GROUP]; 6], &[[f32; GROUP]; 2]) -> [[f32; GROUP]; 4]
+            + 'a;
         let check = |l: &GroupFn<'_>| {
             for group in cases.chunks(GROUP) {
                 let mut law = [[0.0f32; GROUP]; 4];
                 let mut sums = [[0.0f32; GROUP]; 6];
-                for (k, (m, s)) in group.iter().enumerate() {
+                let mut carried = [[0.0f32; GROUP]; 2];
+                for (k, (m, s, c)) in group.iter().enumerate() {
                     for f in 0..4 {
                         law[f][k] = m[f];
                     }
@@ -1081,26 +1189,29 @@ mod tests {
                     for f in 0..6 {
                         sums[f][k] = row[f];
                     }
+                    for f in 0..2 {
+                        carried[f][k] = c[f];
+                    }
                 }
-                let out = l(&law, &sums);
-                for (k, (m, s)) in group.iter().enumerate() {
-                    let want = scaled_pressures(*m, s, gain_scale, k_c);
-                    for f in 0..3 {
+                let out = l(&law, &sums, &carried);
+                for (k, (m, s, c)) in group.iter().enumerate() {
+                    let want = scaled_pressures(*m, s, gain_scale, k_c, *c);
+                    for f in 0..4 {
                         assert_eq!(
                             out[f][k].to_bits(),
                             want[f].to_bits(),
-                            "law {m:?}, output {f}"
+                            "law {m:?}, carried {c:?}, output {f}"
                         );
                     }
                 }
             }
         };
-        check(&|law, sums| group_pressures(Portable, law, sums, gain_scale, k_c));
+        check(&|law, sums, c| group_pressures(Portable, law, sums, c, gain_scale, k_c));
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: AVX2 checked just above.
             let avx = unsafe { crate::lanes::Avx2::new_unchecked() };
-            check(&|law, sums| group_pressures(avx, law, sums, gain_scale, k_c));
+            check(&|law, sums, c| group_pressures(avx, law, sums, c, gain_scale, k_c));
         }
     }
 }

@@ -23,8 +23,11 @@ use crate::error::Error;
 use crate::params::FluidParams;
 use crate::particles::{Particles, Template, MAX_PARTICLES};
 
-/// The format version written by this crate; loading refuses any other.
-const SNAPSHOT_VERSION: u32 = 1;
+/// The format version written by this crate. Loading also takes version 1 (before the
+/// carried pressure was saved): such a world starts its next substep with no carried
+/// pressure, so it continues close to, but not bitwise as, the saved one. Any other
+/// version is refused.
+const SNAPSHOT_VERSION: u32 = 2;
 
 /// The saved form of a world (borrowed to save, owned to load).
 #[derive(Serialize, Deserialize)]
@@ -60,6 +63,9 @@ struct SavedParticles {
     vel: Vec<Vec2>,
     density: Vec<f32>,
     near_density: Vec<f32>,
+    /// The incompressibility pressure carried into the next substep (version 2 on).
+    #[serde(default)]
+    carried_pressure: Vec<f32>,
     kind: Option<Vec<u8>>,
     temperature: Option<Vec<f32>>,
     color: Option<Vec<[u8; 4]>>,
@@ -92,6 +98,7 @@ impl Serialize for FluidWorld {
             vel: p.vel.clone(),
             density: p.density.clone(),
             near_density: p.near_density.clone(),
+            carried_pressure: p.carried_pressure.clone(),
             kind: p.kind.clone(),
             temperature: p.temperature.clone(),
             color: p.color.clone(),
@@ -163,8 +170,8 @@ impl FluidWorld {
     fn from_saved(
         s: Saved<FluidParams, Vec<Emitter>, Vec<Drain>, SavedParticles>,
     ) -> Result<Self, Error> {
-        if s.version != SNAPSHOT_VERSION {
-            return Err(invalid("version", "1 (the format this crate writes)"));
+        if !(s.version == SNAPSHOT_VERSION || s.version == 1) {
+            return Err(invalid("version", "2 (the format this crate writes) or 1"));
         }
         s.container.validate()?;
         for e in &s.emitters {
@@ -176,7 +183,7 @@ impl FluidWorld {
         for d in &s.drains {
             Drain::new(d.min, d.max)?;
         }
-        let particles = load_particles(s.particles)?;
+        let particles = load_particles(s.particles, s.version)?;
         let n = particles.len();
         let lists = s.lists;
         if !(lists.positions.is_empty() || lists.positions.len() == n) {
@@ -223,7 +230,7 @@ impl FluidWorld {
     }
 }
 
-fn load_particles(s: SavedParticles) -> Result<Particles, Error> {
+fn load_particles(s: SavedParticles, version: u32) -> Result<Particles, Error> {
     let n = s.pos.len();
     if n > MAX_PARTICLES {
         return Err(invalid("particles.pos", "at most MAX_PARTICLES particles"));
@@ -237,6 +244,26 @@ fn load_particles(s: SavedParticles) -> Result<Particles, Error> {
         if len != n {
             return Err(invalid(what, "one entry per particle"));
         }
+    }
+    let carried_pressure = if version == 1 && s.carried_pressure.is_empty() {
+        vec![0.0; n]
+    } else if s.carried_pressure.len() == n {
+        s.carried_pressure
+    } else {
+        return Err(invalid(
+            "particles.carried_pressure",
+            "one entry per particle",
+        ));
+    };
+    // A pressure, not below zero: what the relaxation could have carried.
+    if !carried_pressure
+        .iter()
+        .all(|p| p.is_finite() && *p >= 0.0 && *p <= crate::MAX_STATE_MAGNITUDE)
+    {
+        return Err(invalid(
+            "particles.carried_pressure",
+            "finite pressures >= 0 within the state limit",
+        ));
     }
     check_len("particles.kind", &s.kind, n)?;
     check_len("particles.temperature", &s.temperature, n)?;
@@ -315,6 +342,7 @@ fn load_particles(s: SavedParticles) -> Result<Particles, Error> {
         vel: s.vel,
         density: s.density,
         near_density: s.near_density,
+        carried_pressure,
         kind: s.kind,
         temperature: s.temperature,
         color: s.color,
