@@ -54,8 +54,9 @@ pub struct Particles {
     pub(crate) density: Vec<f32>,
     pub(crate) near_density: Vec<f32>,
     /// The incompressibility pressure each particle carried out of the last substep's
-    /// relaxation, its warm start in the next (see [`FluidParams::incompressibility`]
-    /// (crate::FluidParams::incompressibility)). Unit: m/s². Zero for a new particle.
+    /// relaxation, its warm start in the next (see
+    /// [`FluidParams::incompressibility`](crate::FluidParams::incompressibility)).
+    /// Unit: m/s². Zero for a new particle.
     pub(crate) carried_pressure: Vec<f32>,
     /// Optional columns, allocated on first use (see [`Template`]).
     pub(crate) kind: Option<Vec<u8>>,
