@@ -801,6 +801,7 @@ impl FluidWorld {
             // A substep's relaxation moves a particle by at most MAX_DISPLACEMENT·h.
             let reach = step::MAX_DISPLACEMENT * h;
             walls.build(&particles.pos, container, h, spacing, reach, params.gravity);
+            walls.set_wet_ceilings(effects.stickiness.is_some());
             let walls = (!walls.is_empty()).then_some(&*walls);
             let per_particle = if effects.per_particle_pressure() {
                 let kinds = particles.kind.as_deref();

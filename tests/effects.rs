@@ -294,10 +294,10 @@ fn stickiness_holds_liquid_to_the_ceiling() {
     let free = on_ceiling(None);
     let sticky = on_ceiling(Some(Stickiness::default()));
     eprintln!("particles still at the ceiling after 1 s: {free} without, {sticky} with stickiness");
-    // The container's walls wet: their virtual particles mirror the liquid's rest tension
-    // (see `step::WallSamples`), which holds a few particles of a film under a ceiling
-    // (3 of 28 here); stickiness holds most of the film.
-    assert!(free <= 5, "{free} particles cling without stickiness");
+    // A ceiling mirrors none of the liquid's tension unless the liquid is sticky (see
+    // `step::WallSamples::tension_share`): without stickiness the whole film falls (it kept
+    // 3 of 28 while ceilings mirrored the tension); stickiness holds most of it (20).
+    assert!(free <= 1, "{free} particles cling without stickiness");
     assert!(
         sticky > 10 && sticky >= 4 * free,
         "{sticky} with, {free} without"

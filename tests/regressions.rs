@@ -110,6 +110,11 @@
 //! - `render.rs::non_finite_positions_are_not_drawn`, `render.rs::zero_size_target_skips_the_frame` — a NaN or infinite particle and a zero-size target draw nothing instead of failing.
 //! - `shaders.rs::every_entry_point_translates_to_glsl_es_300`, `render.rs::vulkan_and_gl_agree` — guards of the WebGL2 / GLES 3 path: every shader translates to GLSL ES 3.00, and GL draws what Vulkan draws.
 //!
+//! ## Walls
+//!
+//! - `regressions.rs::drops_do_not_hang_from_a_ceiling` — a ceiling mirrored the liquid's tension like a floor, and held a lone particle or a splashed drop of 16 against itself indefinitely (a line of liquid on the lid of a dam-break tank).
+//! - `src/step/boundary.rs::a_push_too_small_to_have_a_length_gives_no_nan` — the wall friction took a push of about 1e-24 m, whose length underflows, as `push / 0`, and a resting particle became NaN (found with the carried incompressibility pressure).
+//!
 //! ## The demo's input
 //!
 //! - `demo_input.rs::one_finger_pours_two_fingers_push_at_their_centroid` — a finger that pressed a button must not pour, even when it moves, until it lifts.
@@ -659,4 +664,38 @@ fn particle_colors_with_an_empty_liquid_list() {
     let mut out = Vec::new();
     params.effects.particle_colors(world.particles(), &mut out);
     assert_eq!(out.len(), world.particles().len());
+}
+
+/// A ceiling mirrors no tension (`WallSamples::tension_share`): a lone particle and drops
+/// of 4, 9 and 16 spawned touching the lid of a box fall, at the Fast and Balanced presets.
+/// Before the fix every one of them was still within 1.4 cm of the lid 2 s later.
+#[test]
+fn drops_do_not_hang_from_a_ceiling() {
+    for q in [sph2d::Quality::Fast, sph2d::Quality::Balanced] {
+        for side in 1..=4usize {
+            let p = FluidParams::default().with_quality(q);
+            let s = p.rest_spacing();
+            let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 1.0)).unwrap();
+            let mut w = FluidWorld::new(p, tank).unwrap();
+            for i in 0..side {
+                for j in 0..side {
+                    let x = Vec2::new(1.0 + i as f32 * s, 1.0 - (0.5 + j as f32) * s);
+                    w.particles_mut().spawn(x, Vec2::ZERO).unwrap();
+                }
+            }
+            for _ in 0..120 {
+                w.step(1.0 / 60.0).unwrap();
+            }
+            let top = w
+                .particles()
+                .positions()
+                .iter()
+                .fold(0.0f32, |m, x| m.max(x.y));
+            assert!(
+                top < 0.2,
+                "{q:?}, a drop of {}: still at {top} m",
+                side * side
+            );
+        }
+    }
 }

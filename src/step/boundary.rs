@@ -169,6 +169,9 @@ pub struct WallSamples {
     friction: f32,
     /// Against gravity (unit, or zero without gravity), for the friction's load.
     up: Vec2,
+    /// Whether ceilings mirror the liquid's tension like floors (see
+    /// [`tension_share`](Self::tension_share)).
+    wet_ceilings: bool,
     /// The lattice table, rebuilt when `h` or the spacing changes.
     table: BoundaryTable,
 }
@@ -218,6 +221,15 @@ impl WallSamples {
                 self.near.push(i as u32);
             }
         }
+    }
+
+    /// Makes ceilings and overhangs mirror the liquid's tension like floors and side walls
+    /// (`true`), or not (`false`, the default): the world turns it on with the
+    /// [`Stickiness`](crate::effects::Stickiness) effect, whose pull holds a film under a
+    /// ceiling only together with that tension (measured: a film of 28 particles under a
+    /// ceiling kept 0 after 1 s without it, 19 with it).
+    pub fn set_wet_ceilings(&mut self, wet: bool) {
+        self.wet_ceilings = wet;
     }
 
     /// Whether particle `i` was within reach of a wall when the set was built.
@@ -274,6 +286,25 @@ impl WallSamples {
         };
         let tangential = slide - slide.dot(n) * n;
         -tangential.clamp_length_max(self.friction * load)
+    }
+
+    /// How much of the tension floor ([`WALL_TENSION_FLOOR`](crate::step::WALL_TENSION_FLOOR))
+    /// the walls whose virtual particles push by `push` mirror: `1 + n·up` clamped to
+    /// `[0, 1]`, with `n` the push's direction (ours). Floors and side walls mirror the
+    /// whole floor (the rest lattice's spacing at the wall, and a resting pool's calm, need
+    /// it); a ceiling mirrors none, an overhang of 30° below the horizontal half. A ceiling
+    /// that mirrored the tension held a lone particle, or a splashed drop of 16, against
+    /// itself indefinitely (measured at Fast and Balanced: 2 s after release their highest
+    /// particle was still within 1.4 cm of a 1 m ceiling). 1 without gravity, for a push
+    /// without a direction, and on every wall while the ceilings are wet
+    /// ([`set_wet_ceilings`](Self::set_wet_ceilings)).
+    #[inline]
+    pub fn tension_share(&self, push: Vec2) -> f32 {
+        match push.try_normalize() {
+            Some(_) if self.wet_ceilings => 1.0,
+            Some(n) => (1.0 + n.dot(self.up)).clamp(0.0, 1.0),
+            None => 1.0,
+        }
     }
 
     /// The particles within reach of a wall, in index order.
