@@ -169,16 +169,17 @@ pub struct FluidParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
     /// 4 substeps, 2 iterations at the reference radius: about 0.8 of the cost of
-    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 1.6% below its
-    /// spawned height (the bar is 1%); the dam-break front is as close to
-    /// experiment as the others'.
+    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 1.0% below its
+    /// spawned height (0.990; the bar is 1%); the dam-break front is a little
+    /// closer to experiment than the others' (it is the most compressible: the column
+    /// slumps a little more slowly).
     Fast,
     /// 4 substeps, 3 iterations at the reference radius: the defaults. A resting pool
-    /// 0.5 m deep keeps its height within 0.8%, and its pressure grows with depth within 2%
-    /// of the hydrostatic slope.
+    /// 0.5 m deep keeps its height within 0.5%, and its pressure grows with depth within
+    /// 3.4% of the hydrostatic slope (a 0.8 m pool).
     Balanced,
     /// 4 substeps, 4 iterations at the reference radius: about 1.3× the cost of
-    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.5% of its height.
+    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.4% of its height.
     Accurate,
 }
 
