@@ -198,6 +198,9 @@ pub struct FluidWorld {
     query: query::QueryIndex,
     /// Scratch of the colour mixing.
     color_scratch: Vec<[u8; 4]>,
+    /// Frames of colour mixing so far: salts its stochastic rounding, which a hash of the
+    /// position alone would repeat every frame for a liquid at rest.
+    mix_rounds: u64,
     /// This frame's emitted particles, for the emitters' crowding check.
     burst: crate::effects::BurstCells,
 }
@@ -235,6 +238,7 @@ impl FluidWorld {
             lists: VerletLists::default(),
             query: Default::default(),
             color_scratch: Vec::new(),
+            mix_rounds: 0,
             burst: Default::default(),
         };
         world.derive_rest();
@@ -562,8 +566,10 @@ impl FluidWorld {
         };
         let (pos, neighbors) = (&self.particles.pos, &self.neighbors);
         let (h, out) = (self.params.interaction_radius, &mut self.color_scratch);
+        let round = self.mix_rounds;
+        self.mix_rounds = round.wrapping_add(1);
         timed(&mut self.stats, Stage::ColorMix, || {
-            mixing.mix(pos, colors, neighbors, h, frame_dt, out);
+            mixing.mix(pos, colors, neighbors, h, frame_dt, round, out);
             if out.len() == colors.len() {
                 std::mem::swap(colors, out);
             }

@@ -706,5 +706,8 @@ fn touching_colours_meet_in_the_middle() {
     let (lo, hi) = (reds.iter().min().unwrap(), reds.iter().max().unwrap());
     assert!(hi - lo < 60, "red levels still span {lo}..{hi}");
     let mean = reds.iter().map(|&r| r as f32).sum::<f32>() / reds.len() as f32;
+    eprintln!("red levels {lo}..{hi}, mean {mean}");
+    // The rounding is salted with the frame: salted by the position alone, a resting
+    // particle rounded the same way every frame and the mean drifted to 110.
     assert!((mean - 127.5).abs() < 15.0, "mean red {mean}");
 }

@@ -13,8 +13,11 @@ use crate::neighbors::Neighbors;
 /// towards its neighbours' by `cᵢ ← cᵢ + min(rate·Δt, 1/Σw)·Σⱼ wᵢⱼ·(cⱼ − cᵢ)`, with the
 /// kernel weight `wᵢⱼ = 1 − rᵢⱼ/h` over the neighbours within `h`. Each channel's change is
 /// rounded to a whole one of the 256 levels stochastically (up with the probability of its
-/// fraction, from a hash of the particle's position bits: the same on any thread count), so
-/// changes of less than a level still happen on average and two touching colours do meet.
+/// fraction, from a hash of the particle's position bits and the frame's number: the same
+/// on any thread count, and different from frame to frame even where the liquid is at
+/// rest), so changes of less than a level still happen on average and two touching colours
+/// do meet. (With the position alone, a resting particle rounded the same way every frame:
+/// two resting blocks of red and blue drifted to a mean red of 110 instead of 127.5.)
 /// The pair term is antisymmetric, so the liquid's total colour is kept on average, up to
 /// that rounding and where the `1/Σw` cap or a capped neighbour row makes it one-sided. It acts on the colour column only (see
 /// [`Particles::colors_mut`](crate::Particles::colors_mut)); without one it does nothing.
@@ -64,8 +67,10 @@ impl ColorMixing {
     }
 
     /// One frame of `dt` of mixing of `colors` (one per position in `pos`) over the
-    /// neighbour lists `neighbors` (the pairs within `h` count), into `out`. Deterministic
-    /// on any thread count: each particle gathers from its own row.
+    /// neighbour lists `neighbors` (the pairs within `h` count), into `out`; `round`
+    /// numbers the frame, for the rounding. Deterministic on any thread count: each
+    /// particle gathers from its own row.
+    #[allow(clippy::too_many_arguments)]
     pub(crate) fn mix(
         &self,
         pos: &[Vec2],
@@ -73,12 +78,14 @@ impl ColorMixing {
         neighbors: &Neighbors,
         h: f32,
         dt: f32,
+        round: u64,
         out: &mut Vec<[u8; 4]>,
     ) {
         let n = pos.len().min(colors.len()).min(neighbors.len());
         out.clear();
         out.resize(n, [0; 4]);
         let (h2, inv_h, k) = (h * h, 1.0 / h, self.rate * dt);
+        let salt = unit_hash_bits((round as u32) ^ ((round >> 32) as u32).rotate_left(7));
         exec::map_into(out, |i| {
             let ci = colors[i].map(f32::from);
             let (mut sum, mut wsum) = ([0.0f32; 4], 0.0f32);
@@ -103,7 +110,7 @@ impl ColorMixing {
             }
             // No overshoot: at most the full way to the neighbours' weighted mean.
             let f = k.min(1.0 / wsum);
-            let seed = pos[i].x.to_bits() ^ pos[i].y.to_bits().rotate_left(16);
+            let seed = pos[i].x.to_bits() ^ pos[i].y.to_bits().rotate_left(16) ^ salt;
             let mut c = [0u8; 4];
             for ch in 0..4 {
                 let d = f * sum[ch];
@@ -117,11 +124,17 @@ impl ColorMixing {
 
 /// A deterministic value in `[0, 1)` from `x` (an integer hash, for stochastic rounding).
 #[inline]
-fn unit_hash(mut x: u32) -> f32 {
+fn unit_hash(x: u32) -> f32 {
+    (unit_hash_bits(x) >> 8) as f32 / (1u32 << 24) as f32
+}
+
+/// The integer hash of [`unit_hash`] (a 32-bit finaliser).
+#[inline]
+fn unit_hash_bits(mut x: u32) -> u32 {
     x ^= x >> 16;
     x = x.wrapping_mul(0x7feb_352d);
     x ^= x >> 15;
     x = x.wrapping_mul(0x846c_a68b);
     x ^= x >> 16;
-    (x >> 8) as f32 / (1u32 << 24) as f32
+    x
 }

@@ -2,8 +2,8 @@
 //!
 //! A world serialises as its parameters, walls, emitters, drains, every particle column
 //! (springs included), and what the step carries from one frame to the next: the positions
-//! the neighbour lists were built from, with their radius and skin, and the substeps since
-//! the last reorder. Loading rebuilds the lists from those positions exactly as the step
+//! the neighbour lists were built from, with their radius and skin, the substeps since
+//! the last reorder, and the frames of colour mixing so far. Loading rebuilds the lists from those positions exactly as the step
 //! built them, so a loaded world continues **bitwise** as the saved one would have (see
 //! `tests/snapshot.rs`). What is derived (caches, scratch, statistics) is not saved.
 //!
@@ -39,6 +39,9 @@ struct Saved<P, E, D, L> {
     emitters: E,
     drains: D,
     lists: SavedLists,
+    /// Frames of colour mixing so far (version 2 on; 0 when absent).
+    #[serde(default)]
+    mix_rounds: u64,
 }
 
 /// An `f32` that may be `+∞` (a speed cap or lifetime meaning "none"), saved as an
@@ -126,6 +129,7 @@ impl Serialize for FluidWorld {
                 skin: self.lists.skin,
                 since_reorder: self.lists.since_reorder,
             },
+            mix_rounds: self.mix_rounds,
         }
         .serialize(serializer)
     }
@@ -205,6 +209,7 @@ impl FluidWorld {
         world.emitters = s.emitters;
         world.drains = s.drains;
         world.lists.since_reorder = lists.since_reorder;
+        world.mix_rounds = s.mix_rounds;
         // Lists built for another radius or skin than the parameters' are not reused by the
         // step (it rebuilds them at the next substep), so they need not be rebuilt here;
         // this also bounds the work a loaded file can ask for.
