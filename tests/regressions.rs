@@ -112,7 +112,7 @@
 //!
 //! ## Walls
 //!
-//! - `regressions.rs::drops_do_not_hang_from_a_ceiling` — a ceiling mirrored the liquid's tension like a floor, and held a lone particle or a splashed drop of 16 against itself indefinitely (a line of liquid on the lid of a dam-break tank).
+//! - `regressions.rs::drops_do_not_hang_from_a_ceiling`, `regressions.rs::drops_do_not_hang_in_a_top_corner` — a ceiling mirrored the liquid's tension like a floor, and held a lone particle or a splashed drop of 16 against itself indefinitely (a line of liquid on the lid of a dam-break tank); with the share taken for a corner's two walls together, a top corner still held three particles.
 //! - `src/step/boundary.rs::a_push_too_small_to_have_a_length_gives_no_nan` — the wall friction took a push of about 1e-24 m, whose length underflows, as `push / 0`, and a resting particle became NaN (found with the carried incompressibility pressure).
 //!
 //! ## The demo's input
@@ -696,6 +696,48 @@ fn drops_do_not_hang_from_a_ceiling() {
                 "{q:?}, a drop of {}: still at {top} m",
                 side * side
             );
+        }
+    }
+}
+
+/// Each wall mirrors its own share of the tension (`WallSample::tension_push`): drops
+/// spawned in the top corners of a box fall. With one share for the corner's two walls
+/// together (their summed push, 45° below the horizontal: 0.29 of the tension), a top
+/// corner of a dam-break tank held three particles for 25 s.
+#[test]
+fn drops_do_not_hang_in_a_top_corner() {
+    for q in [sph2d::Quality::Fast, sph2d::Quality::Balanced] {
+        for side in 1..=3usize {
+            for right in [false, true] {
+                let p = FluidParams::default().with_quality(q);
+                let s = p.rest_spacing();
+                let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 1.0)).unwrap();
+                let mut w = FluidWorld::new(p, tank).unwrap();
+                for i in 0..side {
+                    for j in 0..side {
+                        let x = (0.5 + i as f32) * s;
+                        let x = if right { 2.0 - x } else { x };
+                        let y = 1.0 - (0.5 + j as f32) * s;
+                        w.particles_mut()
+                            .spawn(Vec2::new(x, y), Vec2::ZERO)
+                            .unwrap();
+                    }
+                }
+                for _ in 0..120 {
+                    w.step(1.0 / 60.0).unwrap();
+                }
+                let top = w
+                    .particles()
+                    .positions()
+                    .iter()
+                    .fold(0.0f32, |m, x| m.max(x.y));
+                assert!(
+                    top < 0.2,
+                    "{q:?}, a drop of {} in the {} corner: still at {top} m",
+                    side * side,
+                    if right { "right" } else { "left" }
+                );
+            }
         }
     }
 }

@@ -140,6 +140,11 @@ pub struct WallSample {
     pub push: Vec2,
     /// `Σ_walls near_push·normal`: the near-pressure push per unit near-pressure.
     pub near_push: Vec2,
+    /// `Σ_walls share·push·normal`: the push per unit of mirrored *tension*, each wall's
+    /// part weighted by its [`tension_share`](WallSamples::tension_share) (a side wall
+    /// whole, a ceiling none), so that in a corner under a ceiling only the side wall
+    /// mirrors the liquid's tension.
+    pub tension_push: Vec2,
 }
 
 /// The container walls as the relaxation sees them in one substep: the particles within
@@ -257,6 +262,7 @@ impl WallSamples {
                 sample.count += t.count;
                 sample.push += t.push * wall.normal;
                 sample.near_push += t.near_push * wall.normal;
+                sample.tension_push += (self.tension_share(wall.normal) * t.push) * wall.normal;
             }
         }
         any.then_some(sample)
@@ -288,14 +294,16 @@ impl WallSamples {
         -tangential.clamp_length_max(self.friction * load)
     }
 
-    /// How much of the tension floor ([`WALL_TENSION_FLOOR`](crate::step::WALL_TENSION_FLOOR))
-    /// the walls whose virtual particles push by `push` mirror: `1 + n·up` clamped to
-    /// `[0, 1]`, with `n` the push's direction (ours). Floors and side walls mirror the
+    /// How much of the liquid's tension a wall whose virtual particles push along `push`
+    /// mirrors (see [`WallSample::tension_push`]): `1 + n·up` clamped to `[0, 1]`, with `n`
+    /// the push's direction (ours). Floors and side walls mirror the
     /// whole floor (the rest lattice's spacing at the wall, and a resting pool's calm, need
     /// it); a ceiling mirrors none, an overhang of 30° below the horizontal half. A ceiling
     /// that mirrored the tension held a lone particle, or a splashed drop of 16, against
     /// itself indefinitely (measured at Fast and Balanced: 2 s after release their highest
-    /// particle was still within 1.4 cm of a 1 m ceiling). 1 without gravity, for a push
+    /// particle was still within 1.4 cm of a 1 m ceiling); taken for the two walls of a
+    /// corner together, it still held three particles in the top corner of a dam-break
+    /// tank, so each wall takes its own. 1 without gravity, for a push
     /// without a direction, and on every wall while the ceilings are wet
     /// ([`set_wet_ceilings`](Self::set_wet_ceilings)).
     #[inline]

@@ -271,17 +271,18 @@ fn stiffness_bound(p: f32, k: f32, k_near: f32, s: &KernelSums) -> f32 {
 /// of a lone droplet (about 4 `Pₜ`) is still halved.
 pub const WALL_TENSION_FLOOR: f32 = 2.0;
 
-/// The Clavet pressure `p` that a wall's virtual particles mirror for a particle whose
-/// pressure law is `law`: no more tension than `share` times [`WALL_TENSION_FLOOR`] rest
-/// tensions `Pₜ` (ours), where `share` is the wall's
-/// [`tension_share`](WallSamples::tension_share) (1 on floors and side walls, 0 on
-/// ceilings). In the rest lattice the mirrored tension is what keeps the particle half a
-/// spacing off the wall; the much larger tension of a particle with few neighbours (a
-/// droplet, a thin film) is not mirrored whole, or splashed drops stick to the walls.
+/// The push of a wall's virtual particles mirroring the Clavet pressure `p` of a particle
+/// whose pressure law is `law` (ours): a pressure is mirrored along `w.push`, a tension
+/// along [`w.tension_push`](WallSample::tension_push) (so a ceiling mirrors none), and no
+/// more tension than [`WALL_TENSION_FLOOR`] rest tensions `Pₜ`. In the rest lattice the
+/// mirrored tension is what keeps the particle half a spacing off the wall; the much larger
+/// tension of a particle with few neighbours (a droplet, a thin film) is not mirrored
+/// whole, or splashed drops stick to the walls.
 #[inline(always)]
-fn wall_mirror(p: f32, law: [f32; 4], share: f32) -> f32 {
+fn wall_mirror(p: f32, law: [f32; 4], w: &WallSample) -> Vec2 {
     let [base, k, _, rho0] = law;
-    p.max(share * WALL_TENSION_FLOOR * (k * rho0 - base))
+    let tension = p.max(WALL_TENSION_FLOOR * (k * rho0 - base)).min(0.0);
+    p.max(0.0) * w.push + tension * w.tension_push
 }
 
 /// How much of the incompressibility pressure a solid's virtual particles mirror (ours).
@@ -956,10 +957,9 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
             // The walls' virtual particles, with the mirrored pressure (`Pⱼ = Pᵢ`) but only
             // part of the incompressibility pressure (see `BOUNDARY_STIFF_MIRROR`).
             let [p, p_c, _] = pressure[i];
-            let share = samples.walls.map_or(1.0, |ws| ws.tension_share(w.push));
-            let p_w = 2.0 * wall_mirror(p - p_c, material(i), share)
-                + (1.0 + BOUNDARY_STIFF_MIRROR) * p_c;
-            let wall = p_w * w.push + 2.0 * pn_i * w.near_push;
+            let wall = 2.0 * wall_mirror(p - p_c, material(i), &w)
+                + ((1.0 + BOUNDARY_STIFF_MIRROR) * p_c) * w.push
+                + 2.0 * pn_i * w.near_push;
             dx += wall;
             if let Some(walls) = samples.walls {
                 let along = w.push + w.near_push;
@@ -1119,10 +1119,9 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
                 }
             }
             if let Some(w) = &wall {
-                let share = walls.map_or(1.0, |ws| ws.tension_share(w.push));
-                let p_w = wall_mirror(p - pc, material(i), share)
-                    + 0.5 * (1.0 + BOUNDARY_STIFF_MIRROR) * pc;
-                let push = dt2 * (p_w * w.push + pn * w.near_push);
+                let mirrored = wall_mirror(p - pc, material(i), w)
+                    + (0.5 * (1.0 + BOUNDARY_STIFF_MIRROR) * pc) * w.push;
+                let push = dt2 * (mirrored + pn * w.near_push);
                 let along = w.push + w.near_push;
                 let slide = xi + dx - particles.prev[i];
                 let friction = walls.map_or(Vec2::ZERO, |s| s.friction(push, along, slide));
