@@ -81,14 +81,14 @@ pub struct FluidParams {
     /// zero needs, and more substeps (or iterations) make it stiffer, while `stiffness` and
     /// `near_stiffness` set the tension and droplets at any substep. Measured at the
     /// defaults on pools 1 m wide released at rest (`accuracy::hydrostatic`): 0.5, 1, 2
-    /// and 4 m deep settle at 0.996, 0.987, 0.977 and 0.957 of their height (0.992, 0.981,
+    /// and 4 m deep settle at 0.995, 0.986, 0.976 and 0.957 of their height (0.992, 0.981,
     /// 0.967 and 0.938 without the carry).
     ///
     /// Known limitation: with more substeps than the presets' (4 at the reference radius),
     /// this pressure takes more of the stability budget than the presets were tuned at, and
     /// a deep pool no longer comes to rest: 2 m deep at 8 substeps of 3 iterations it kept
-    /// 0.076 m/s rms 15 s after release (0.0017 at the default 4; 0.065 before the carry,
-    /// from 10 s to 40 s). With `incompressibility = 0.6` it came to rest (0.0037 m/s) at
+    /// 0.073 m/s rms 15 s after release (0.0023 at the default 4; 0.065 before the carry,
+    /// from 10 s to 40 s). With `incompressibility = 0.6` it came to rest (0.0024 m/s) at
     /// 0.989 of its height. Lower it when you raise `substeps` above the preset's.
     pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
@@ -169,14 +169,14 @@ pub struct FluidParams {
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
     /// 4 substeps, 2 iterations at the reference radius: about 0.8 of the cost of
-    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 1.0% below its
-    /// spawned height (0.990; the bar is 1%); the dam-break front is a little
+    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 0.8% below its
+    /// spawned height (0.992; the bar is 1%); the dam-break front is a little
     /// closer to experiment than the others' (it is the most compressible: the column
     /// slumps a little more slowly).
     Fast,
     /// 4 substeps, 3 iterations at the reference radius: the defaults. A resting pool
     /// 0.5 m deep keeps its height within 0.5%, and its pressure grows with depth within
-    /// 3.4% of the hydrostatic slope (a 0.8 m pool).
+    /// 4.3% of the hydrostatic slope (a 0.8 m pool).
     Balanced,
     /// 4 substeps, 4 iterations at the reference radius: about 1.3× the cost of
     /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.4% of its height.

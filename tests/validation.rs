@@ -40,7 +40,7 @@ fn released_block_stays_at_rest_density_at_every_preset() {
         let r = hydrostatic(&p, 1.0, 0.5, 12.0, 1.0).unwrap();
         eprintln!("{q:?}: {r:?}");
         assert!(r.max_height_ratio <= 1.01, "{q:?}: the block rose: {r:?}");
-        // Measured: Fast 0.9900 of its spawned height, Balanced 0.9956, Accurate 0.9967
+        // Measured: Fast 0.9916 of its spawned height, Balanced 0.9952, Accurate 0.9973
         // (before the carried pressure, `step::PRESSURE_CARRY`: 0.984, 0.992, 0.995).
         let tolerance = 0.01;
         assert!(
@@ -124,8 +124,8 @@ fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
     );
     // Every preset is within 5% of both experiments, and the presets lie within 0.6 of a
     // point of each other. The bar, that the error does not grow from Fast to
-    // Balanced to Accurate, is NOT met (see the ignored test below): measured Fast 4.38 /
-    // 3.86, Balanced 4.78 / 4.06, Accurate 4.89 / 4.14% against Martin & Moyce / Koshizuka
+    // Balanced to Accurate, is NOT met (see the ignored test below): measured Fast 4.49 /
+    // 3.91, Balanced 4.77 / 4.04, Accurate 4.87 / 4.11% against Martin & Moyce / Koshizuka
     // & Oka. The iterations converge the relaxation towards the solver's own frictionless
     // answer, which runs ahead of both experiments; Fast, the most compressible, is slowed
     // a little towards them.
@@ -183,7 +183,8 @@ fn same_scene_at_h_h2_h4_is_the_same_liquid() {
 
 /// The same at `h/8` (68,635 particles in the dam break, 32 substeps; about a minute on
 /// two cores, so not in the default run): `cargo test --release --test validation --
-/// --ignored`. Measured: settled height 0.9984 against 0.9921 at `h`, front within 1.2% RMS.
+/// --ignored`. Measured: settled height 1.0006 against 0.9951 at `h` (0.9984 against 0.9921
+/// before the carried pressure), front within 3% RMS.
 #[test]
 #[ignore = "about a minute in release; run with --ignored"]
 fn same_scene_at_h8_is_the_same_liquid() {

@@ -35,7 +35,7 @@ const LIMITER_TARGET: f32 = 1.5;
 /// Without a warm start the incompressibility pressure is a penalty: it builds up from
 /// zero in every substep, so a pool must stay compressed by `∝ g·Δt²/n` to hold its weight
 /// (a released 0.5 m block settled at 0.984 of its height at `Fast`'s 4 × 2). Carrying a
-/// share `β` of it leaves only `1 − β` to rebuild: the same block settles at 0.990, a 2 m
+/// share `β` of it leaves only `1 − β` to rebuild: the same block settles at 0.992, a 2 m
 /// pool at the defaults at 0.977 instead of 0.967. Above a half, the carry is unstable for
 /// the slow modes the few iterations barely correct: for a mode that one substep's
 /// iterations shrink by a factor `r`, the linear map of (position, velocity, carried
