@@ -336,7 +336,7 @@ impl FluidWorld {
         let v2 = std::mem::size_of::<Vec2>();
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
             + self.lists.heap_bytes()
-            + (p.density.capacity() + p.near_density.capacity()) * 4
+            + (p.density.capacity() + p.near_density.capacity() + p.carried_pressure.capacity()) * 4
             + self.pair_scratch.heap_bytes()
             + self.boundary.heap_bytes()
             + self.walls.heap_bytes()
@@ -836,9 +836,12 @@ impl FluidWorld {
                             walls,
                             $material,
                         ),
-                        Relaxation::GaussSeidel => step::relax_gauss_seidel_general(
-                            &ctx, particles, params, k_c, walls, $material,
-                        ),
+                        Relaxation::GaussSeidel => {
+                            pair_scratch.forget_pressures();
+                            step::relax_gauss_seidel_general(
+                                &ctx, particles, params, k_c, walls, $material,
+                            )
+                        }
                     }
                 };
             }

@@ -56,10 +56,10 @@ pub struct PairScratch {
     /// `[x, y, P, Pⁿ]` of each particle in the relaxation, `[x, y, vx, vy]` in the
     /// viscosity pass: what a neighbour reads of it, in one 16-byte load.
     packed: Vec<[f32; 4]>,
-    /// Each particle's pressure and incompressibility pressure in the last relaxation
-    /// iteration, as the displacement used them, and the substep's total incompressibility
-    /// pressure so far (see [`PairScratch::pressures`]).
-    pressure: Vec<[f32; 3]>,
+    /// Each particle's incompressibility pressure in the last relaxation iteration, as the
+    /// displacement used it, and the substep's total incompressibility pressure so far
+    /// (see [`PairScratch::pressures`]; the whole pressure is in `packed`).
+    pressure: Vec<[f32; 2]>,
     /// `1/n` for the `n` iterations of the last relaxation.
     share: f32,
 }
@@ -72,7 +72,7 @@ impl PairScratch {
 
     /// Heap bytes held (capacities).
     pub fn heap_bytes(&self) -> usize {
-        self.packed.capacity() * 16 + self.pressure.capacity() * 12
+        self.packed.capacity() * 16 + self.pressure.capacity() * 8
     }
 
     /// Each particle's `[P, P_c]` in the last Jacobi relaxation iteration, per iteration:
@@ -87,13 +87,24 @@ impl PairScratch {
     /// m/s². Empty before the first Jacobi relaxation; not updated by Gauss–Seidel.
     pub fn pressures(&self) -> Vec<[f32; 2]> {
         let share = self.share;
+        if self.packed.len() != self.pressure.len() {
+            return Vec::new();
+        }
         self.pressure
             .iter()
-            .map(|&[p, applied, total]| {
+            .zip(&self.packed)
+            .map(|(&[applied, total], q)| {
                 let held = total * share;
-                [p - applied + held, held]
+                [q[2] - applied + held, held]
             })
             .collect()
+    }
+
+    /// Forgets the last Jacobi relaxation's pressures, before a Gauss–Seidel relaxation:
+    /// it keeps none, and the viscosity pass overwrites the packed buffer they are read
+    /// from, so [`pressures`](Self::pressures) is empty after it.
+    pub(crate) fn forget_pressures(&mut self) {
+        self.pressure.clear();
     }
 
     /// The packed buffer, `n` long (contents unspecified).
@@ -317,7 +328,8 @@ pub const BOUNDARY_STIFF_MIRROR: f32 = 0.3;
 ///   the liquid (a per-particle normalised step did: measured, a resting pool kept a
 ///   jitter); only where that stiffness would be unstable (deep in a column, at a solid)
 ///   is it shrunk to `(1.5 − λ')/G_c`, with `λ' = min(λ, 1.5)` and `G_c` its own bound.
-///   It only pushes (a liquid below `ρ₀` is left to Clavet's tension), it is zero in the
+///   It only pushes over a substep (a liquid below `ρ₀` is left to Clavet's tension; a
+///   later iteration may take back part of what an earlier one pushed), it is zero in the
 ///   rest lattice, and it makes the compression of a deep pool fall with the substep
 ///   (`∝ g·Δt²/h²`), while Clavet's pressures, below their bound, give the same tension and
 ///   droplets at any substep.
@@ -359,7 +371,7 @@ fn scaled_pressures(
         p * clavet + applied,
         pn * clavet,
         applied,
-        (before - carry) + applied,
+        ((before - carry) + applied).max(0.0),
     ]
 }
 
@@ -415,7 +427,7 @@ fn scaled_pressures_lanes<L: Lanes>(
         p * clavet + applied,
         pn * clavet,
         applied,
-        (before - carry) + applied,
+        max_lanes((before - carry) + applied, zero),
     ]
 }
 
@@ -669,7 +681,7 @@ impl Jacobi<'_> {
         );
         scratch.resize(n, Vec2::ZERO);
         coeffs.packed.resize(n, [0.0; 4]);
-        coeffs.pressure.resize(n, [0.0; 3]);
+        coeffs.pressure.resize(n, [0.0; 2]);
         coeffs.share = iteration_share(params);
         for iteration in 0..params.relaxation_iterations {
             let pos = &particles.pos;
@@ -720,7 +732,7 @@ impl Jacobi<'_> {
         }
         if params.relaxation_iterations > 0 {
             let pressure = &coeffs.pressure;
-            exec::map_cheap(&mut particles.carried_pressure, |i| pressure[i][2]);
+            exec::map_cheap(&mut particles.carried_pressure, |i| pressure[i][1]);
         }
         if let (Some(b), Some(push)) = (solids, pushed) {
             b.push = push;
@@ -781,7 +793,7 @@ struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
     density: &'o mut [f32],
     near: &'o mut [f32],
     packed: &'o mut [[f32; 4]],
-    pressure: &'o mut [[f32; 3]],
+    pressure: &'o mut [[f32; 2]],
 }
 
 /// Particles per group of [`DensityChunk`]: a whole number of registers of either build.
@@ -871,7 +883,7 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
                 } else {
                     0.0
                 };
-                let before = if first { held } else { pressure[start + k][2] };
+                let before = if first { held } else { pressure[start + k][1] };
                 [carry[0][k], carry[1][k]] = [held, before];
             }
             let out = group_pressures(lanes, &law, &sums, &carry, gain_scale, stiff_k);
@@ -881,7 +893,7 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
                 density[c] = sums[0][k];
                 near[c] = sums[1][k];
                 packed[c] = [pos[i].x, pos[i].y, p, pn];
-                pressure[c] = [p, ph, total];
+                pressure[c] = [ph, total];
             }
             start += len;
         }
@@ -896,8 +908,8 @@ struct DisplacePass<'a, M, const B: bool, const W: bool> {
     material: &'a M,
     /// Positions at the start of the substep, for the walls' friction.
     prev: &'a [Vec2],
-    /// `[P, P_c, _]` of each particle (see [`scaled_pressures`]).
-    pressure: &'a [[f32; 3]],
+    /// `[P_c, _]` of each particle (see [`scaled_pressures`]).
+    pressure: &'a [[f32; 2]],
     neighbors: &'a Neighbors,
     samples: Samples<'a, B, W>,
     h2: f32,
@@ -956,8 +968,8 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
         if let Some(w) = samples.wall(i, xi) {
             // The walls' virtual particles, with the mirrored pressure (`Pⱼ = Pᵢ`) but only
             // part of the incompressibility pressure (see `BOUNDARY_STIFF_MIRROR`).
-            let [p, p_c, _] = pressure[i];
-            let wall = 2.0 * wall_mirror(p - p_c, material(i), &w)
+            let [p_c, _] = pressure[i];
+            let wall = 2.0 * wall_mirror(p_i - p_c, material(i), &w)
                 + ((1.0 + BOUNDARY_STIFF_MIRROR) * p_c) * w.push
                 + 2.0 * pn_i * w.near_push;
             dx += wall;

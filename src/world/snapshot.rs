@@ -24,9 +24,10 @@ use crate::params::FluidParams;
 use crate::particles::{Particles, Template, MAX_PARTICLES};
 
 /// The format version written by this crate. Loading also takes version 1 (before the
-/// carried pressure was saved): such a world starts its next substep with no carried
-/// pressure, so it continues close to, but not bitwise as, the saved one. Any other
-/// version is refused.
+/// carried pressure was saved) in a self-describing format such as JSON: such a world
+/// starts its next substep with no carried pressure, so it continues close to, but not
+/// bitwise as, the saved one. A version-1 file in a format without field names (bincode,
+/// postcard) does not load. Any other version is refused.
 const SNAPSHOT_VERSION: u32 = 2;
 
 /// The saved form of a world (borrowed to save, owned to load).
@@ -260,14 +261,12 @@ fn load_particles(s: SavedParticles, version: u32) -> Result<Particles, Error> {
             "one entry per particle",
         ));
     };
-    // A pressure, not below zero: what the relaxation could have carried.
-    if !carried_pressure
-        .iter()
-        .all(|p| p.is_finite() && *p >= 0.0 && *p <= crate::MAX_STATE_MAGNITUDE)
-    {
+    // A pressure, finite and not below zero: what the relaxation could have carried (it
+    // has no physical bound: the stiffness grows as 1/Δt²).
+    if !carried_pressure.iter().all(|p| p.is_finite() && *p >= 0.0) {
         return Err(invalid(
             "particles.carried_pressure",
-            "finite pressures >= 0 within the state limit",
+            "finite pressures >= 0",
         ));
     }
     check_len("particles.kind", &s.kind, n)?;
