@@ -36,7 +36,7 @@ const LIMITER_TARGET: f32 = 1.5;
 /// zero in every substep, so a pool must stay compressed by `∝ g·Δt²/n` to hold its weight
 /// (a released 0.5 m block settled at 0.984 of its height at `Fast`'s 4 × 2). Carrying a
 /// share `β` of it leaves only `1 − β` to rebuild: the same block settles at 0.992, a 2 m
-/// pool at the defaults at 0.977 instead of 0.967. Above a half, the carry is unstable for
+/// pool at the defaults at 0.976 instead of 0.967. Above a half, the carry is unstable for
 /// the slow modes the few iterations barely correct: for a mode that one substep's
 /// iterations shrink by a factor `r`, the linear map of (position, velocity, carried
 /// pressure) has a spectral radius above 1 for `r` near 1 once `β > 1/2` (1.004 at `β =
@@ -84,7 +84,8 @@ impl PairScratch {
     /// `4g/(h·Σq(1−q)·n)` per unit depth for `n` relaxation iterations (the hydrostatic
     /// balance of the pair displacements with gravity; `Σq(1−q)` is
     /// [`LatticeSums::stress`](crate::LatticeSums::stress) of the rest lattice). Unit:
-    /// m/s². Empty before the first Jacobi relaxation; not updated by Gauss–Seidel.
+    /// m/s². Empty before the first Jacobi relaxation, and after a world's Gauss–Seidel
+    /// relaxation (the standalone [`relax_gauss_seidel`] leaves it as it was).
     pub fn pressures(&self) -> Vec<[f32; 2]> {
         let share = self.share;
         if self.packed.len() != self.pressure.len() {
@@ -771,7 +772,8 @@ impl<const B: bool, const W: bool> Samples<'_, B, W> {
 
 /// First pass of a Jacobi iteration over one chunk of particles (from `base`): each
 /// particle's density, near-density, pressures and incompressibility pressure, written as
-/// `ρ`, `ρⁿ`, `[x, y, P, Pⁿ]` and `[P, P_c]` (see [`scaled_pressures`]). The kernel sums
+/// `ρ`, `ρⁿ`, `[x, y, P, Pⁿ]` and `[P_c, T]` (the incompressibility pressure this iteration
+/// applies and the substep's total so far; see [`scaled_pressures`]). The kernel sums
 /// are taken row by row, eight particles at a time, and the eight particles' pressures
 /// then in lanes ([`scaled_pressures_lanes`]): bitwise what [`scaled_pressures`] gives each
 /// alone.
