@@ -666,6 +666,31 @@ fn particle_colors_with_an_empty_liquid_list() {
     assert_eq!(out.len(), world.particles().len());
 }
 
+/// The highest particle 2 s after a square drop of `side × side` particles is spawned at
+/// rest in a 2 m × 1 m box, the particle of lattice cell `(i, j)` at `at(i, j, spacing)`.
+fn highest_after_two_seconds(
+    q: sph2d::Quality,
+    side: usize,
+    at: impl Fn(usize, usize, f32) -> Vec2,
+) -> f32 {
+    let p = FluidParams::default().with_quality(q);
+    let s = p.rest_spacing();
+    let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 1.0)).unwrap();
+    let mut w = FluidWorld::new(p, tank).unwrap();
+    for i in 0..side {
+        for j in 0..side {
+            w.particles_mut().spawn(at(i, j, s), Vec2::ZERO).unwrap();
+        }
+    }
+    for _ in 0..120 {
+        w.step(1.0 / 60.0).unwrap();
+    }
+    w.particles()
+        .positions()
+        .iter()
+        .fold(0.0f32, |m, x| m.max(x.y))
+}
+
 /// A ceiling mirrors no tension (`WallSamples::tension_share`): a lone particle and drops
 /// of 4, 9 and 16 spawned touching the lid of a box fall, at the Fast and Balanced presets.
 /// Before the fix every one of them was still within 1.4 cm of the lid 2 s later.
@@ -673,24 +698,9 @@ fn particle_colors_with_an_empty_liquid_list() {
 fn drops_do_not_hang_from_a_ceiling() {
     for q in [sph2d::Quality::Fast, sph2d::Quality::Balanced] {
         for side in 1..=4usize {
-            let p = FluidParams::default().with_quality(q);
-            let s = p.rest_spacing();
-            let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 1.0)).unwrap();
-            let mut w = FluidWorld::new(p, tank).unwrap();
-            for i in 0..side {
-                for j in 0..side {
-                    let x = Vec2::new(1.0 + i as f32 * s, 1.0 - (0.5 + j as f32) * s);
-                    w.particles_mut().spawn(x, Vec2::ZERO).unwrap();
-                }
-            }
-            for _ in 0..120 {
-                w.step(1.0 / 60.0).unwrap();
-            }
-            let top = w
-                .particles()
-                .positions()
-                .iter()
-                .fold(0.0f32, |m, x| m.max(x.y));
+            let top = highest_after_two_seconds(q, side, |i, j, s| {
+                Vec2::new(1.0 + i as f32 * s, 1.0 - (0.5 + j as f32) * s)
+            });
             assert!(
                 top < 0.2,
                 "{q:?}, a drop of {}: still at {top} m",
@@ -709,28 +719,11 @@ fn drops_do_not_hang_in_a_top_corner() {
     for q in [sph2d::Quality::Fast, sph2d::Quality::Balanced] {
         for side in 1..=3usize {
             for right in [false, true] {
-                let p = FluidParams::default().with_quality(q);
-                let s = p.rest_spacing();
-                let tank = Container::aabb(Vec2::ZERO, Vec2::new(2.0, 1.0)).unwrap();
-                let mut w = FluidWorld::new(p, tank).unwrap();
-                for i in 0..side {
-                    for j in 0..side {
-                        let x = (0.5 + i as f32) * s;
-                        let x = if right { 2.0 - x } else { x };
-                        let y = 1.0 - (0.5 + j as f32) * s;
-                        w.particles_mut()
-                            .spawn(Vec2::new(x, y), Vec2::ZERO)
-                            .unwrap();
-                    }
-                }
-                for _ in 0..120 {
-                    w.step(1.0 / 60.0).unwrap();
-                }
-                let top = w
-                    .particles()
-                    .positions()
-                    .iter()
-                    .fold(0.0f32, |m, x| m.max(x.y));
+                let top = highest_after_two_seconds(q, side, |i, j, s| {
+                    let x = (0.5 + i as f32) * s;
+                    let x = if right { 2.0 - x } else { x };
+                    Vec2::new(x, 1.0 - (0.5 + j as f32) * s)
+                });
                 assert!(
                     top < 0.2,
                     "{q:?}, a drop of {} in the {} corner: still at {top} m",
