@@ -177,6 +177,9 @@ pub struct WallSamples {
     /// Whether ceilings mirror the liquid's tension like floors (see
     /// [`tension_share`](Self::tension_share)).
     wet_ceilings: bool,
+    /// Each plane's [`tension_share`](Self::tension_share), taken when the planes or the
+    /// wetness change rather than for every particle in every iteration.
+    shares: Vec<f32>,
     /// The lattice table, rebuilt when `h` or the spacing changes.
     table: BoundaryTable,
 }
@@ -215,6 +218,7 @@ impl WallSamples {
         self.h = h;
         self.friction = container.friction();
         self.up = -gravity.normalize_or_zero();
+        self.refresh_shares();
         if !self.table.is_for(h, spacing) {
             self.table = BoundaryTable::new(h, spacing);
         }
@@ -234,7 +238,18 @@ impl WallSamples {
     /// ceiling only together with that tension (measured: a film of 28 particles under a
     /// ceiling kept 0 after 1 s without it, 19 with it).
     pub fn set_wet_ceilings(&mut self, wet: bool) {
-        self.wet_ceilings = wet;
+        if wet != self.wet_ceilings {
+            self.wet_ceilings = wet;
+            self.refresh_shares();
+        }
+    }
+
+    /// Each plane's tension share, for [`sample`](Self::sample).
+    fn refresh_shares(&mut self) {
+        let mut shares = std::mem::take(&mut self.shares);
+        shares.clear();
+        shares.extend(self.planes.iter().map(|w| self.tension_share(w.normal)));
+        self.shares = shares;
     }
 
     /// Whether particle `i` was within reach of a wall when the set was built.
@@ -250,7 +265,7 @@ impl WallSamples {
     pub fn sample(&self, x: Vec2) -> Option<WallSample> {
         let mut sample = WallSample::default();
         let mut any = false;
-        for wall in &self.planes {
+        for (wall, &share) in self.planes.iter().zip(&self.shares) {
             let d = wall.distance(x);
             if d < self.h {
                 any = true;
@@ -262,7 +277,7 @@ impl WallSamples {
                 sample.count += t.count;
                 sample.push += t.push * wall.normal;
                 sample.near_push += t.near_push * wall.normal;
-                sample.tension_push += (self.tension_share(wall.normal) * t.push) * wall.normal;
+                sample.tension_push += (share * t.push) * wall.normal;
             }
         }
         any.then_some(sample)
@@ -330,6 +345,7 @@ impl WallSamples {
         self.near.capacity() * 4
             + self.flag.capacity()
             + self.planes.capacity() * std::mem::size_of::<crate::container::HalfPlane>()
+            + self.shares.capacity() * 4
             + self.table.rows.capacity() * std::mem::size_of::<BoundarySample>()
     }
 }
