@@ -7,6 +7,8 @@ use crate::error::{check_finite_vec, check_range, check_state_vec, range, Error,
 
 /// The range of a friction coefficient `μ`, for the container and the rapier coupling.
 pub(crate) const FRICTION: Range = range!("a friction coefficient" in closed(0, 1));
+/// The walls' shear coefficient: the roughest natural channels give a few hundredths.
+pub(crate) const DRAG: Range = range!("a shear coefficient" in closed(0, 1));
 
 /// A wall: the liquid may occupy `{ x : normal · x ≥ offset }`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,6 +63,10 @@ pub struct Container {
     planes: Vec<HalfPlane>,
     friction: f32,
     boundary_density: bool,
+    /// The walls' shear coefficient (see [`with_drag`](Self::with_drag)); absent in
+    /// snapshots before version 3.
+    #[cfg_attr(feature = "serde", serde(default))]
+    drag: f32,
 }
 
 impl Default for Container {
@@ -69,6 +75,7 @@ impl Default for Container {
             planes: Vec::new(),
             friction: 0.0,
             boundary_density: true,
+            drag: 0.0,
         }
     }
 }
@@ -131,10 +138,10 @@ impl Container {
         self
     }
 
-    /// Checks every wall and the friction: each half-plane's normal finite and of unit
+    /// Checks every wall, the friction and the drag: each half-plane's normal finite and of unit
     /// length (within 1e-3, as [`HalfPlane::new`] makes it) and its offset within twice
     /// [`MAX_STATE_MAGNITUDE`](crate::MAX_STATE_MAGNITUDE) (a wall through a point within
-    /// the limit has at most √2 times it), the friction in `[0, 1]`. A
+    /// the limit has at most √2 times it), the friction and the drag in `[0, 1]`. A
     /// container built with [`aabb`](Self::aabb) and [`HalfPlane::new`] always passes; one
     /// loaded from saved data, or given a hand-made [`HalfPlane`], may not.
     ///
@@ -162,7 +169,8 @@ impl Container {
                 "a finite offset within twice the state limit (2e12)",
             )?;
         }
-        FRICTION.check("friction", self.friction)
+        FRICTION.check("friction", self.friction)?;
+        DRAG.check("drag", self.drag)
     }
 
     /// Sets the wall friction `μ` of the collision impulse (Clavet et al. 2005, §6):
@@ -174,6 +182,35 @@ impl Container {
         FRICTION.check("friction", friction)?;
         self.friction = friction;
         Ok(self)
+    }
+
+    /// Sets the walls' shear coefficient `c`: liquid flowing along a wall at speed `vₜ` feels
+    /// the stress `τ = ρ·c·vₜ²` against its motion, the bed friction of a real channel
+    /// (see [`step::apply_wall_drag`](crate::step::apply_wall_drag)). Default `0`: the
+    /// walls are frictionless, as in Clavet et al. 2005. Unlike
+    /// [`with_friction`](Self::with_friction), which is Coulomb's law and holds liquid at
+    /// rest in proportion to its weight, the drag only slows liquid that flows, most where
+    /// it is shallow: the tip of a surge, a film running down a wall. It is dimensionless
+    /// and the same at any resolution and length unit.
+    ///
+    /// From Manning's law, `c = g·n²/d^(1/3)` for a roughness `n` (s/m^⅓) and flow depth
+    /// `d` (m): a smooth glass floor (`n ≈ 0.010`, Chow 1959, *Open-Channel
+    /// Hydraulics*, Table 5-6) under 1–2 cm of water gives `c ≈ 0.004`, a concrete channel
+    /// (`n ≈ 0.013`) under 10 cm `0.0036`, a rough stone bed (`n ≈ 0.035`) under 10 cm
+    /// `0.026`. [`accuracy::dam_break`](crate::accuracy::dam_break) uses the glass value of
+    /// the experiments it is compared with.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] unless `0 ≤ drag ≤ 1`.
+    pub fn with_drag(mut self, drag: f32) -> Result<Self, Error> {
+        DRAG.check("drag", drag)?;
+        self.drag = drag;
+        Ok(self)
+    }
+
+    /// The walls' shear coefficient `c` in `[0, 1]` (see [`with_drag`](Self::with_drag)).
+    pub fn drag(&self) -> f32 {
+        self.drag
     }
 
     /// The walls.

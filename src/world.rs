@@ -883,12 +883,15 @@ impl FluidWorld {
         });
     }
 
-    /// [`Stage::Velocity`] (Algorithm 1, lines 16–18).
+    /// [`Stage::Velocity`] (Algorithm 1, lines 16–18), then the walls' shear
+    /// ([`Container::with_drag`]).
     fn update_velocities(&mut self, dt: f32) {
         let p = &mut self.particles;
         let max_speed = self.params.max_speed;
+        let (container, spacing) = (&self.container, self.rest_spacing);
         timed(&mut self.stats, Stage::Velocity, || {
-            step::update_velocities(&mut p.vel, &p.pos, &p.prev, dt, max_speed)
+            step::update_velocities(&mut p.vel, &p.pos, &p.prev, dt, max_speed);
+            step::apply_wall_drag(&mut p.vel, &p.pos, container, spacing, dt);
         });
     }
 }

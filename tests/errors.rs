@@ -203,6 +203,13 @@ fn bad_walls_are_rejected() {
         invalid(Container::unbounded().with_friction(-0.1)),
         "friction"
     );
+    for bad in [-0.01, 1.5, f32::NAN, f32::INFINITY] {
+        assert_eq!(invalid(Container::unbounded().with_drag(bad)), "drag");
+    }
+    assert_eq!(
+        Container::unbounded().with_drag(0.004).unwrap().drag(),
+        0.004
+    );
 }
 
 #[test]

@@ -149,6 +149,25 @@ fn a_version_1_file_loads_without_carried_pressure() {
     assert!(worst < 0.5, "moved {worst} m from the saved world's path");
 }
 
+/// The walls' drag is saved (a world whose floor slows its surge continues bitwise), and a
+/// file of version 2, written before the drag existed, loads with walls without drag.
+#[test]
+fn the_walls_drag_is_saved_and_a_version_2_file_loads_without_it() {
+    let mut world = common::dam_break(FluidParams::default(), 0.6);
+    let rough = world.container().clone().with_drag(0.02).unwrap();
+    world.set_container(rough).unwrap();
+    let copy = load(&save(&world)).unwrap();
+    assert_eq!(copy.container().drag(), 0.02);
+    continues_bitwise(world, 30);
+
+    let mut old = saved_value();
+    old["version"] = 2.into();
+    let drag = old["container"].as_object_mut().unwrap().remove("drag");
+    assert_eq!(drag, Some(serde_json::json!(0.0)));
+    let loaded: FluidWorld = serde_json::from_value(old).unwrap();
+    assert_eq!(loaded.container().drag(), 0.0);
+}
+
 /// A way to corrupt saved data.
 type Corruption = Box<dyn Fn(&mut serde_json::Value)>;
 
@@ -165,7 +184,12 @@ fn bad_saved_data_is_an_error() {
     assert!(serde_json::from_value::<FluidWorld>(good.clone()).is_ok());
     let n = good["particles"]["pos"].as_array().unwrap().len();
     let cases: Vec<(&str, Corruption)> = vec![
-        ("version", Box::new(|v| v["version"] = 3.into())),
+        ("version", Box::new(|v| v["version"] = 4.into())),
+        ("version 0", Box::new(|v| v["version"] = 0.into())),
+        (
+            "negative drag",
+            Box::new(|v| v["container"]["drag"] = serde_json::json!(-0.1)),
+        ),
         (
             "short carried pressure",
             Box::new(|v| {

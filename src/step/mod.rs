@@ -15,7 +15,7 @@ mod viscosity;
 
 pub use crate::obstacles::{Boundary, BoundarySample};
 pub use boundary::{BoundaryTable, WallSample, WallSamples};
-pub use collide::collide_container;
+pub use collide::{apply_wall_drag, collide_container};
 pub use gravity::apply_gravity;
 pub use predict::predict_positions;
 pub use relax::{

@@ -23,12 +23,14 @@ use crate::error::Error;
 use crate::params::FluidParams;
 use crate::particles::{Particles, Template, MAX_PARTICLES};
 
-/// The format version written by this crate. Loading also takes version 1 (before the
-/// carried pressure was saved) in a self-describing format such as JSON: such a world
-/// starts its next substep with no carried pressure, so it continues close to, but not
-/// bitwise as, the saved one. A version-1 file in a format without field names (bincode,
-/// postcard) does not load. Any other version is refused.
-const SNAPSHOT_VERSION: u32 = 2;
+/// The format version written by this crate. Loading also takes, in a self-describing
+/// format such as JSON, version 2 (before the walls' drag, [`Container::with_drag`], was
+/// saved: such a container has none, as every container had then) and version 1 (before
+/// the carried pressure was saved as well: such a world starts its next substep with no
+/// carried pressure, so it continues close to, but not bitwise as, the saved one). An older
+/// file in a format without field names (bincode, postcard) does not load. Any other
+/// version is refused.
+const SNAPSHOT_VERSION: u32 = 3;
 
 /// The saved form of a world (borrowed to save, owned to load).
 #[derive(Serialize, Deserialize)]
@@ -175,8 +177,11 @@ impl FluidWorld {
     fn from_saved(
         s: Saved<FluidParams, Vec<Emitter>, Vec<Drain>, SavedParticles>,
     ) -> Result<Self, Error> {
-        if !(s.version == SNAPSHOT_VERSION || s.version == 1) {
-            return Err(invalid("version", "2 (the format this crate writes) or 1"));
+        if !(1..=SNAPSHOT_VERSION).contains(&s.version) {
+            return Err(invalid(
+                "version",
+                "3 (the format this crate writes), 2 or 1",
+            ));
         }
         s.container.validate()?;
         for e in &s.emitters {
