@@ -13,7 +13,8 @@
 use std::fmt::Write as _;
 
 use sph2d::accuracy::{
-    dam_break, hydrostatic, parse_series, rms_relative_error, DamBreakReport, HydrostaticReport,
+    dam_break_ensemble, hydrostatic, mean_error, parse_series, rms_relative_error, DamBreakReport,
+    HydrostaticReport, DAM_BREAK_DRAG,
 };
 use sph2d::{FluidParams, Quality, Relaxation};
 
@@ -23,28 +24,58 @@ const A: f32 = 1.0;
 const DAM_SECONDS: f32 = 0.75;
 /// Errors against the fronts are taken up to this dimensionless time.
 const T_MAX: f32 = 3.0;
+/// Dam breaks per ensemble at `h` (columns 0.9a to 1.1a wide), and at `h/2` and for the
+/// converged run (fewer: each costs 8 to 20 times as much).
+const MEMBERS: usize = 21;
+const MEMBERS_FINE: usize = 7;
+/// The resting pool, width × depth (m): the released block of `tests/validation.rs`.
+const POOL: [f32; 2] = [1.0, 0.5];
+/// Seconds the pool settles before it is measured (the spawned lattice recrystallises).
+const POOL_SETTLE: f32 = 12.0;
+/// The rest bar a preset must meet: the pool settles within 1% of its spawned height.
+const REST_BAR: f32 = 0.01;
 
 struct Row {
     name: String,
     hydro: HydrostaticReport,
-    dam: DamBreakReport,
+    /// The dam-break ensemble (`accuracy::dam_break_ensemble`), its middle member the
+    /// experiments' 1 × 2 m column.
+    dams: Vec<DamBreakReport>,
 }
 
-/// Runs both scenes `repeats` times: the results are deterministic, the cost is the
-/// fastest run (the least disturbed by other load on a shared machine).
-fn run(name: &str, p: FluidParams, repeats: usize) -> Row {
-    eprintln!("running {name}");
-    let pool = |p: &FluidParams| hydrostatic(p, 1.2, 0.6, 10.0, 1.0).expect("pool scene");
-    let mut hydro = pool(&p);
-    let mut dam = dam_break(&p, A, DAM_SECONDS).expect("dam break scene");
-    for _ in 1..repeats {
-        hydro.cost = hydro.cost.min(pool(&p).cost);
-        dam.cost = dam.cost.min(dam_break(&p, A, DAM_SECONDS).unwrap().cost);
+impl Row {
+    /// The member whose column is `A` wide.
+    fn middle(&self) -> &DamBreakReport {
+        &self.dams[self.dams.len() / 2]
     }
+
+    /// Wall time per simulated second: the pool's, plus the dam break's at the middle
+    /// member's particle count from the ensemble's cheapest run per particle (the least
+    /// disturbed by other load on a shared machine).
+    fn cost(&self) -> f64 {
+        let per_particle = self
+            .dams
+            .iter()
+            .map(|d| d.cost / d.particles.max(1) as f64)
+            .fold(f64::INFINITY, f64::min);
+        self.hydro.cost + per_particle * self.middle().particles as f64
+    }
+}
+
+/// Runs the pool (three times: the results are deterministic, the cost is the fastest
+/// run's) and an ensemble of `members` dam breaks (odd, so that the middle one is `A` wide).
+fn run(name: &str, p: FluidParams, members: usize) -> Row {
+    eprintln!("running {name}");
+    let pool = || hydrostatic(&p, POOL[0], POOL[1], POOL_SETTLE, 1.0).expect("pool scene");
+    let mut hydro = pool();
+    for _ in 0..2 {
+        hydro.cost = hydro.cost.min(pool().cost);
+    }
+    let dams = dam_break_ensemble(&p, A, DAM_SECONDS, members).expect("dam break scene");
     Row {
         name: name.to_string(),
         hydro,
-        dam,
+        dams,
     }
 }
 
@@ -84,7 +115,7 @@ fn main_1t() {
             p.substeps = 32;
             p.relaxation_iterations = 8;
         }),
-        1,
+        MEMBERS_FINE,
     );
     let mut settings: Vec<(String, FluidParams, usize)> = Vec::new();
     for (label, q) in [
@@ -96,7 +127,7 @@ fn main_1t() {
         settings.push((
             format!("{label}: {} × {}", p.substeps, p.relaxation_iterations),
             p,
-            2,
+            MEMBERS,
         ));
     }
     for (sub, it) in [
@@ -105,15 +136,17 @@ fn main_1t() {
         (3, 2),
         (3, 3),
         (4, 1),
+        (4, 4),
         (5, 2),
         (5, 3),
         (5, 4),
         (6, 1),
         (6, 2),
-        (6, 3),
+        (6, 4),
         (8, 1),
         (8, 2),
         (8, 3),
+        (8, 4),
     ] {
         settings.push((
             format!("{sub} substeps × {it} iterations"),
@@ -121,19 +154,19 @@ fn main_1t() {
                 p.substeps = sub;
                 p.relaxation_iterations = it;
             }),
-            2,
+            MEMBERS,
         ));
     }
     let counts = format!("{} × {}", d.substeps, d.relaxation_iterations);
     settings.push((
         format!("Gauss–Seidel, {counts}"),
         with(&|p| p.relaxation = Relaxation::GaussSeidel),
-        2,
+        MEMBERS,
     ));
     settings.push((
         format!("no incompressibility pressure, {counts}"),
         with(&|p| p.incompressibility = 0.0),
-        2,
+        MEMBERS,
     ));
     settings.push((
         format!("Clavet stiffnesses ×2, {counts}"),
@@ -141,7 +174,7 @@ fn main_1t() {
             p.stiffness *= 2.0;
             p.near_stiffness *= 2.0;
         }),
-        2,
+        MEMBERS,
     ));
     for (label, q) in [
         ("Fast", Quality::Fast),
@@ -152,7 +185,7 @@ fn main_1t() {
         settings.push((
             format!("h/2, {label}: {} × {}", p.substeps, p.relaxation_iterations),
             p,
-            1,
+            MEMBERS_FINE,
         ));
     }
     let rows: Vec<Row> = settings
@@ -160,11 +193,13 @@ fn main_1t() {
         .map(|(n, p, k)| run(&n, p, k))
         .collect();
 
-    let ref_front = reference.dam.front_curve();
+    let ref_front = reference.middle().front_curve();
     struct Point {
         name: String,
         cost_ms: f64,
         error: f32,
+        /// Whether the setting meets the rest bar (only those may be presets).
+        eligible: bool,
     }
     let mut points = Vec::new();
     let mut md = String::new();
@@ -172,75 +207,101 @@ fn main_1t() {
     writeln!(
         md,
         "Generated by `cargo run --release --example accuracy` (one thread). Scenes, from \
-         `sph2d::accuracy`: a resting pool 1.2 m × 0.6 m ({} particles at the defaults), \
-         spawned at the rest spacing and settled for 10 s (the spawned lattice recrystallises and needs seconds to come to rest); and a dam break, a column a = {A} m \
-         wide and 2a high in a tank 4a wide ({} particles). Against experiment and analytic \
-         solutions: the surge front's RMS relative error against Martin & Moyce 1952 (Table \
-         2) and Koshizuka & Oka 1996 for T = t·√(2g/a) ≤ {T_MAX}, the residual column \
-         height's against Martin & Moyce (Table 6), the pool's volume error (its settled \
-         height against the spawned one; an incompressible liquid keeps it) and its \
-         pressure slope against the hydrostatic one. Second column: the front's RMS \
-         relative difference from the solver's own converged run (32 substeps, 8 \
-         iterations). Cost is wall time per simulated second over both scenes (fastest of \
-         two runs at h, one at h/2); the machine is shared, so compare ratios. The combined \
-         error is the larger of the front error against Martin & Moyce and the pool's \
-         volume error.\n",
-        reference.hydro.particles, reference.dam.particles
+         `sph2d::accuracy`: a resting pool, the released block of `tests/validation.rs` \
+         ({} m × {} m, {} particles at the defaults), spawned at the rest spacing and \
+         settled for {POOL_SETTLE} s (the spawned lattice recrystallises and needs seconds \
+         to come to rest); and a dam break, a column a = \
+         {A} m wide and 2a high in a tank 4a wide ({} particles), whose floor has the \
+         shear of the experiments' glass (`accuracy::DAM_BREAK_DRAG` = {DAM_BREAK_DRAG}, \
+         from Manning's law). A single dam break is chaotic at the particle scale, so each \
+         setting runs an ensemble of columns 0.9a to 1.1a wide ({MEMBERS} at h, \
+         {MEMBERS_FINE} at h/2 and for the converged run; `accuracy::dam_break_ensemble`) \
+         and the table gives the mean error ± its standard deviation over the ensemble. \
+         Against experiment and analytic solutions: the surge front's RMS relative error \
+         against Martin & Moyce 1952 (Table 2) and Koshizuka & Oka 1996 for T = t·√(2g/a) \
+         ≤ {T_MAX}, the residual column height's against Martin & Moyce (Table 6), the \
+         pool's volume error (its settled height against the spawned one; an \
+         incompressible liquid keeps it) and its pressure slope against the hydrostatic \
+         one. Second column: the front's RMS relative difference from the solver's own \
+         converged run (32 substeps, 8 iterations; the middle member of each ensemble). \
+         Cost is wall time per simulated second, the pool's (fastest of three runs) plus \
+         the dam break's (from the ensemble's fastest run per particle); the machine is \
+         shared, so compare ratios. A preset must meet the rest bar \
+         (the pool within {}% of its spawned height, issue 17); among the settings that \
+         do, the Pareto front is taken on the mean front error against Martin & Moyce.\n",
+        POOL[0],
+        POOL[1],
+        reference.hydro.particles,
+        reference.middle().particles,
+        100.0 * REST_BAR
     )
     .unwrap();
     writeln!(
         md,
-        "| setting | particles (dam) | cost (ms / sim s) | front vs Martin & Moyce | front vs Koshizuka & Oka | height vs Martin & Moyce | pool volume error | pressure slope / ρg | front vs converged run | combined |"
+        "| setting | particles (dam) × runs | cost (ms / sim s) | front vs Martin & Moyce | front vs Koshizuka & Oka | height vs Martin & Moyce | pool volume error | pressure slope / ρg | front vs converged run | meets the rest bar |"
     )
     .unwrap();
     writeln!(md, "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|").unwrap();
     let pct = |e: Option<f32>| e.map_or("–".to_string(), |e| format!("{:.1}%", 100.0 * e));
     for r in std::iter::once(&reference).chain(rows.iter()) {
-        let cost_ms = 500.0 * (r.hydro.cost + r.dam.cost);
-        let front = r.dam.front_curve();
-        let mm = rms_relative_error(&front, &mm_front, T_MAX);
-        let ko = rms_relative_error(&front, &ko_front, T_MAX);
-        let height = rms_relative_error(&r.dam.height_curve(), &mm_height, T_MAX);
-        let converged = rms_relative_error(&front, &ref_front, T_MAX);
+        let cost_ms = 500.0 * r.cost();
+        let fronts: Vec<_> = r.dams.iter().map(|d| d.front_curve()).collect();
+        let heights: Vec<_> = r.dams.iter().map(|d| d.height_curve()).collect();
+        let mm = mean_error(&fronts, &mm_front, T_MAX);
+        let ko = mean_error(&fronts, &ko_front, T_MAX);
+        let height = mean_error(&heights, &mm_height, T_MAX);
+        let converged = rms_relative_error(&r.middle().front_curve(), &ref_front, T_MAX);
         let volume = (r.hydro.height_ratio - 1.0).abs();
-        let combined = mm.unwrap_or(1.0).max(volume);
+        let error = mm.map_or(1.0, |e| e[0]);
+        let eligible = volume <= REST_BAR;
+        let spread = |e: Option<[f32; 2]>| {
+            e.map_or("–".to_string(), |[m, sd]| {
+                format!("{:.2}% ± {:.2}", 100.0 * m, 100.0 * sd)
+            })
+        };
         writeln!(
             md,
-            "| {} | {} | {:.0} | {} | {} | {} | {:.1}% | {:.2} | {} | {:.1}% |",
+            "| {} | {} × {} | {:.0} | {} | {} | {} | {:.2}% | {:.2} | {} | {} |",
             r.name,
-            r.dam.particles,
+            r.middle().particles,
+            r.dams.len(),
             cost_ms,
-            pct(mm),
-            pct(ko),
-            pct(height),
+            spread(mm),
+            spread(ko),
+            pct(height.map(|e| e[0])),
             100.0 * volume,
             r.hydro.pressure_slope_ratio,
             pct(converged),
-            100.0 * combined,
+            if eligible { "yes" } else { "no" },
         )
         .unwrap();
         if !std::ptr::eq(r, &reference) {
             points.push(Point {
                 name: r.name.clone(),
                 cost_ms,
-                error: combined.max(1e-4),
+                error: error.max(1e-4),
+                eligible,
             });
         }
     }
-    // Pareto front: no other setting is both cheaper and more accurate.
+    // Pareto front among the settings that meet the rest bar: no other is both cheaper and
+    // closer to experiment.
     let pareto: Vec<bool> = points
         .iter()
         .map(|p| {
-            !points.iter().any(|q| {
-                q.cost_ms <= p.cost_ms
-                    && q.error <= p.error
-                    && (q.cost_ms < p.cost_ms || q.error < p.error)
-            })
+            p.eligible
+                && !points.iter().any(|q| {
+                    q.eligible
+                        && q.cost_ms <= p.cost_ms
+                        && q.error <= p.error
+                        && (q.cost_ms < p.cost_ms || q.error < p.error)
+                })
         })
         .collect();
     writeln!(
         md,
-        "\nPareto front (combined error against cost): {}.\n",
+        "\nPareto front (mean front error against Martin & Moyce against cost, among the \
+         settings that meet the rest bar): {}.\n",
         points
             .iter()
             .zip(&pareto)
@@ -252,18 +313,29 @@ fn main_1t() {
     .unwrap();
     writeln!(
         md,
-        "How the presets were chosen. Every setting that converges (front within about 1% \
-         of the converged run) lies about 5% from Martin & Moyce and 4% from Koshizuka & \
-         Oka: that is the model's own distance from the experiments (an inviscid liquid on \
-         frictionless walls, against small-scale tanks), and no count of substeps or \
-         iterations removes it. The cheap settings on the front get there by being \
-         compressible (a liquid that gives under the column slumps more slowly), which \
-         shows in their pool volume error. The presets share 4 substeps (at 3 the pool \
-         loses more of its volume) and differ in iterations, which are cheaper than \
-         substeps: from Fast to Accurate the pool's volume error falls and the front moves \
-         towards the converged run, which is a little further from the experiments than \
-         Fast (more time does not buy accuracy against experiment here: issue 17's bar, \
-         not met).\n"
+        "How the presets were chosen. A preset must keep a released block within 1% of \
+         its height, which rules out every setting of fewer than 4 substeps (3 × 3 settles \
+         1.3% low) and of one iteration at 4. Among the rest, iterations buy rest density \
+         and substeps buy the front: at 4 substeps a 4th iteration leaves the front where \
+         it was (4.10% at 3 and at 4 iterations), a 6th substep moves it to 3.75%. The \
+         presets are points of that front (the costs of one setting move by 10–30% from \
+         run to run on this shared machine, and with them its neighbours on the front): \
+         Fast 4 × 2, Balanced 4 × 3 (the defaults) and Accurate 6 × 3, and the front's \
+         mean error \
+         falls from one to the next against both experiments (4.15%, 4.10%, 3.75% against \
+         Martin & Moyce; 3.95%, 3.78%, 3.52% against Koshizuka & Oka), towards the \
+         converged run's 4.00% / 3.61%. The first step, 0.05 of a point, is within the \
+         ensemble's scatter; without the floor's shear it went the other way (4.29%, 4.33%, \
+         4.02%). Two findings are not presets. Doubling Clavet's stiffnesses at 4 × 3 comes \
+         about as close to the experiments as Accurate (3.79%) at Balanced's counts, but \
+         those set the liquid's tension and droplets, its look, which a preset does not \
+         change. And at \
+         h/2 the order is not kept (4.58%, 4.82%, 4.94%): the finer liquid's thinner surge \
+         tip runs further ahead with every step of convergence, towards the inviscid limit. \
+         Most of the remaining error is the model's, where the experiment is least \
+         certain: at T = 0.41 every setting is 7–10% behind Martin & Moyce, from T = 1.2 \
+         to 1.6 4–8% ahead (their column was held by a paper diaphragm, and their clock is \
+         offset).\n"
     )
     .unwrap();
     writeln!(md, "![error against cost](accuracy.svg)").unwrap();
@@ -284,11 +356,11 @@ fn main_1t() {
     let mut svg = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"11\">\n\
          <rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n\
-         <text x=\"{}\" y=\"24\" font-size=\"15\" text-anchor=\"middle\">Error against experiment vs cost (log–log); Pareto front in red</text>\n\
+         <text x=\"{}\" y=\"24\" font-size=\"15\" text-anchor=\"middle\">Front error against Martin &amp; Moyce vs cost (log–log); Pareto front in red, grey: misses the rest bar</text>\n\
          <line x1=\"{m}\" y1=\"{}\" x2=\"{}\" y2=\"{}\" stroke=\"black\"/>\n\
          <line x1=\"{m}\" y1=\"{m}\" x2=\"{m}\" y2=\"{}\" stroke=\"black\"/>\n\
          <text x=\"{}\" y=\"{}\" text-anchor=\"middle\">wall time per simulated second (ms, one thread)</text>\n\
-         <text x=\"18\" y=\"{}\" transform=\"rotate(-90 18 {})\" text-anchor=\"middle\">combined error vs experiment (fraction)</text>\n",
+         <text x=\"18\" y=\"{}\" transform=\"rotate(-90 18 {})\" text-anchor=\"middle\">mean front error vs Martin &amp; Moyce (fraction)</text>\n",
         w / 2.0, h - m, plot_w, h - m, h - m, (m + plot_w) / 2.0, h - 25.0, h / 2.0, h / 2.0
     );
     for decade in (lx0.floor() as i32)..=(lx1.ceil() as i32) {
@@ -326,7 +398,11 @@ fn main_1t() {
     );
     for (k, (p, &on)) in points.iter().zip(&pareto).enumerate() {
         let (x, y) = (px(p.cost_ms), py(p.error as f64));
-        let colour = if on { "red" } else { "#246" };
+        let colour = match (on, p.eligible) {
+            (true, _) => "red",
+            (false, true) => "#246",
+            (false, false) => "#aaa",
+        };
         // Numbered dots, named in a legend beside the plot (names would overlap).
         svg += &format!(
             "<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"4\" fill=\"{colour}\"/><text x=\"{:.1}\" y=\"{:.1}\" fill=\"{colour}\">{}</text>\n\

@@ -307,6 +307,16 @@ pub fn dam_break(params: &FluidParams, a: f32, seconds: f32) -> Result<DamBreakR
 /// holds the collapsing column up, 18% above Martin & Moyce's residual heights).
 pub const DAM_BREAK_FRICTION: f32 = 0.0;
 
+/// The walls' shear coefficient of [`dam_break`]'s tank (see [`Container::with_drag`]):
+/// Manning's law `c = g·n²/d^(1/3)` for the experiments' glass floor (`n = 0.010 s/m^⅓`,
+/// Chow 1959, Table 5-6) under their surge, about `d = 1.4 cm` deep (a quarter of Martin &
+/// Moyce's `a = 5.7 cm`): `c = 0.0041`. The scene is run at `a = 1 m` and compared in
+/// Froude-scaled units, so it takes the experiment's coefficient, not that of a 1 m
+/// column. Measured on the ensemble of [`dam_break_ensemble`] at the defaults: the front's
+/// RMS error against Martin & Moyce 4.33% without it, 4.10% with it; the drag slows the
+/// surge's thin tip and leaves the column's collapse as it was.
+pub const DAM_BREAK_DRAG: f32 = 0.004;
+
 /// [`dam_break`] in a tank whose walls have friction `friction`.
 ///
 /// # Errors
@@ -317,8 +327,9 @@ pub fn dam_break_with_friction(
     seconds: f32,
     friction: f32,
 ) -> Result<DamBreakReport, Error> {
-    let walls =
-        Container::aabb(Vec2::ZERO, Vec2::new(4.0 * a, 3.0 * a))?.with_friction(friction)?;
+    let walls = Container::aabb(Vec2::ZERO, Vec2::new(4.0 * a, 3.0 * a))?
+        .with_friction(friction)?
+        .with_drag(DAM_BREAK_DRAG)?;
     let mut world = FluidWorld::new(params.clone(), walls)?;
     world
         .particles_mut()
@@ -361,6 +372,60 @@ pub fn dam_break_with_friction(
     }
     report.cost = elapsed / seconds as f64;
     Ok(report)
+}
+
+/// [`dam_break`] for `members` columns whose widths are spread evenly over `a·[0.9, 1.1]`
+/// (one member: `a` itself), each run for `seconds·√(width/a)` so that every member reaches
+/// the same dimensionless time.
+///
+/// A single dam break is chaotic at the scale of a particle: columns 1% apart in width,
+/// whose lattices meet the walls differently, give fronts whose RMS error against
+/// experiment scatters by about 0.3 of a point (measured at 1k particles), more than the
+/// presets differ by. [`mean_error`] over an ensemble compares settings by their mean.
+///
+/// # Errors
+/// Invalid parameters or geometry; `members` of zero.
+pub fn dam_break_ensemble(
+    params: &FluidParams,
+    a: f32,
+    seconds: f32,
+    members: usize,
+) -> Result<Vec<DamBreakReport>, Error> {
+    if members == 0 {
+        return Err(Error::InvalidParameter {
+            name: "members",
+            value: 0.0,
+            expected: "at least one member",
+        });
+    }
+    (0..members)
+        .map(|k| {
+            let f = if members == 1 {
+                1.0
+            } else {
+                0.9 + 0.2 * k as f32 / (members - 1) as f32
+            };
+            dam_break(params, a * f, seconds * f.sqrt())
+        })
+        .collect()
+}
+
+/// The mean and the standard deviation over `curves` of each one's
+/// [`rms_relative_error`] against `reference` up to `x_max`. `None` if any curve covers no
+/// reference point.
+pub fn mean_error(
+    curves: &[Vec<[f32; 2]>],
+    reference: &[[f32; 2]],
+    x_max: f32,
+) -> Option<[f32; 2]> {
+    let errors = curves
+        .iter()
+        .map(|c| rms_relative_error(c, reference, x_max).map(f64::from))
+        .collect::<Option<Vec<f64>>>()?;
+    let n = errors.len().max(1) as f64;
+    let mean = errors.iter().sum::<f64>() / n;
+    let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
+    (!errors.is_empty()).then_some([mean as f32, var.sqrt() as f32])
 }
 
 /// Mean absolute difference of two curves over their common length.

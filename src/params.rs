@@ -84,12 +84,13 @@ pub struct FluidParams {
     /// and 4 m deep settle at 0.995, 0.986, 0.976 and 0.957 of their height (0.992, 0.981,
     /// 0.967 and 0.938 without the carry).
     ///
-    /// Known limitation: with more substeps than the presets' (4 at the reference radius),
-    /// this pressure takes more of the stability budget than the presets were tuned at, and
-    /// a deep pool no longer comes to rest: 2 m deep at 8 substeps of 3 iterations it kept
-    /// 0.073 m/s rms 15 s after release (0.0023 at the default 4; 0.065 before the carry,
-    /// from 10 s to 40 s). With `incompressibility = 0.6` it came to rest (0.0024 m/s) at
-    /// 0.989 of its height. Lower it when you raise `substeps` above the preset's.
+    /// Known limitation: with more substeps than the presets' (at most 6 at the reference
+    /// radius), this pressure takes more of the stability budget than the presets were
+    /// tuned at, and a deep pool may not come to rest: 2 m deep at 8 substeps of 3
+    /// iterations it kept 0.073 m/s rms 15 s after release (0.0023 at the default 4, 0.0042
+    /// at `Accurate`'s 6; 0.065 before the carry, from 10 s to 40 s). With
+    /// `incompressibility = 0.6` it came to rest (0.0024 m/s) at 0.989 of its height.
+    /// Lower it when you raise `substeps` above the presets'.
     pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
     /// particles from clustering. Unit: m/s², shared by the iterations as
@@ -166,20 +167,27 @@ pub struct FluidParams {
 /// reference radius (0.1 m, see [`FluidParams::reference_radius`]), and the substep count
 /// grows as the radius shrinks, so that a preset gives the same liquid at any resolution
 /// (see [`FluidParams::with_resolution`]).
+///
+/// From `Fast` to `Accurate` the error against experiment falls: the dam-break front's
+/// mean RMS error against Martin & Moyce 1952 over the ensemble of
+/// [`accuracy::dam_break_ensemble`](crate::accuracy::dam_break_ensemble) is 4.15%, 4.10%
+/// and 3.75% (against Koshizuka & Oka 1996: 3.95%, 3.78%, 3.52%), and a released block
+/// keeps its height better. Iterations buy rest density; substeps buy the front: at 4
+/// substeps a 4th iteration leaves the front where it was, a 6th substep moves it 0.35 of a
+/// point closer to the experiments.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
     /// 4 substeps, 2 iterations at the reference radius: about 0.8 of the cost of
     /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 0.8% below its
-    /// spawned height (0.992; the bar is 1%); the dam-break front is a little
-    /// closer to experiment than the others' (it is the most compressible: the column
-    /// slumps a little more slowly).
+    /// spawned height (0.992; the bar is 1%).
     Fast,
     /// 4 substeps, 3 iterations at the reference radius: the defaults. A resting pool
     /// 0.5 m deep keeps its height within 0.5%, and its pressure grows with depth within
     /// 4.3% of the hydrostatic slope (a 0.8 m pool).
     Balanced,
-    /// 4 substeps, 4 iterations at the reference radius: about 1.3× the cost of
-    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.4% of its height.
+    /// 6 substeps, 3 iterations at the reference radius: about 1.5× the cost of
+    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.1% of its height, a 4 m pool
+    /// within 2% (the defaults: 4.3%).
     Accurate,
 }
 
@@ -189,7 +197,7 @@ impl Quality {
         match self {
             Quality::Fast => (4, 2),
             Quality::Balanced => (4, 3),
-            Quality::Accurate => (4, 4),
+            Quality::Accurate => (6, 3),
         }
     }
 }

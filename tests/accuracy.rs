@@ -45,12 +45,13 @@ fn presets_set_substeps_and_iterations() {
     assert_eq!(d.with_quality(Quality::Balanced), d);
     let fast = d.with_quality(Quality::Fast);
     let accurate = d.with_quality(Quality::Accurate);
-    // The presets share the substep count and differ in their iterations (iterations are
-    // cheaper than substeps, and with Clavet's pressures shared among the iterations they
-    // change only how far the relaxation converges; see `docs/accuracy.md`).
-    assert_eq!((fast.substeps, accurate.substeps), (d.substeps, d.substeps));
+    // Fast spends fewer iterations than the defaults (iterations buy rest density), and
+    // Accurate more substeps (substeps buy the front's agreement with experiment; see
+    // `docs/accuracy.md`).
+    assert_eq!(fast.substeps, d.substeps);
     assert!(fast.relaxation_iterations < d.relaxation_iterations);
-    assert!(accurate.relaxation_iterations > d.relaxation_iterations);
+    assert!(accurate.substeps > d.substeps);
+    assert!(accurate.relaxation_iterations >= d.relaxation_iterations);
     fast.validate().unwrap();
     accurate.validate().unwrap();
 }

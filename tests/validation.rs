@@ -3,7 +3,10 @@
 //! hydrostatic pressure, the dam break follows Martin & Moyce 1952 and Koshizuka & Oka
 //! 1996 (`tests/data/`), and the same scene at `h`, `h/2`, `h/4` (and, with `--ignored`, `h/8`) is the same liquid.
 
-use sph2d::accuracy::{dam_break, hydrostatic, parse_series, ritter_front, rms_relative_error};
+use sph2d::accuracy::{
+    dam_break, dam_break_ensemble, hydrostatic, mean_error, parse_series, ritter_front,
+    rms_relative_error,
+};
 use sph2d::{FluidParams, Quality};
 
 const PRESETS: [Quality; 3] = [Quality::Fast, Quality::Balanced, Quality::Accurate];
@@ -14,19 +17,22 @@ fn data(name: &str) -> Vec<[f32; 2]> {
     parse_series(&text).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
-/// Front error of a dam break (a = 1 m, the experiments' 1 × 2 m column for Koshizuka &
-/// Oka) against both data sets, up to T = 3 (before the surge reaches the far wall).
-fn front_errors(params: &FluidParams) -> [f32; 2] {
-    let r = dam_break(params, 1.0, 0.75).unwrap();
-    let sim = r.front_curve();
-    for [t, z] in &sim {
-        assert!(
-            *z <= ritter_front(*t) + 0.05,
-            "front {z} ahead of Ritter at T = {t}"
-        );
+/// Mean front error of the dam-break ensemble (21 columns of width 0.9–1.1 m, the
+/// experiments' 1 × 2 m column in the middle, see `accuracy::dam_break_ensemble`) against
+/// both data sets, up to T = 3 (before the surge reaches the far wall): `[[mean, sd]; 2]`.
+fn front_errors(params: &FluidParams) -> [[f32; 2]; 2] {
+    let runs = dam_break_ensemble(params, 1.0, 0.75, 21).unwrap();
+    let curves: Vec<Vec<[f32; 2]>> = runs.iter().map(|r| r.front_curve()).collect();
+    for sim in &curves {
+        for [t, z] in sim {
+            assert!(
+                *z <= ritter_front(*t) + 0.05,
+                "front {z} ahead of Ritter at T = {t}"
+            );
+        }
     }
-    let mm = rms_relative_error(&sim, &data("martin_moyce_1952_front.csv"), 3.0).unwrap();
-    let ko = rms_relative_error(&sim, &data("koshizuka_oka_1996_front.csv"), 3.0).unwrap();
+    let mm = mean_error(&curves, &data("martin_moyce_1952_front.csv"), 3.0).unwrap();
+    let ko = mean_error(&curves, &data("koshizuka_oka_1996_front.csv"), 3.0).unwrap();
     [mm, ko]
 }
 
@@ -108,12 +114,12 @@ fn resting_pool_touches_its_walls_with_hydrostatic_pressure() {
 
 #[test]
 fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
-    let errors: Vec<[f32; 2]> = PRESETS
+    let errors: Vec<[[f32; 2]; 2]> = PRESETS
         .iter()
         .map(|q| front_errors(&FluidParams::default().with_quality(*q)))
         .collect();
-    eprintln!("front RMS error against [Martin & Moyce, Koshizuka & Oka]: {errors:?}");
-    let [balanced_mm, balanced_ko] = errors[1];
+    eprintln!("front RMS error [mean, sd] against [Martin & Moyce, Koshizuka & Oka]: {errors:?}");
+    let [[balanced_mm, _], [balanced_ko, _]] = errors[1];
     assert!(
         balanced_mm <= 0.10,
         "Balanced: {balanced_mm} against Martin & Moyce"
@@ -122,44 +128,29 @@ fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
         balanced_ko <= 0.10,
         "Balanced: {balanced_ko} against Koshizuka & Oka"
     );
-    // Every preset is within 5% of both experiments, and the presets lie within 0.6 of a
-    // point of each other. The issue's bar, that the error does not grow from Fast to
-    // Balanced to Accurate, is NOT met (see the ignored test below): measured Fast 4.49 /
-    // 3.91, Balanced 4.77 / 4.04, Accurate 4.87 / 4.11% against Martin & Moyce / Koshizuka
-    // & Oka. The iterations converge the relaxation towards the solver's own frictionless
-    // answer, which runs ahead of both experiments; Fast, the most compressible, is slowed
-    // a little towards them.
-    for (k, e) in errors.iter().enumerate() {
-        assert!(e[0] <= 0.05 && e[1] <= 0.05, "{:?}: {e:?}", PRESETS[k]);
-        for d in 0..2 {
-            assert!(
-                (e[d] - errors[0][d]).abs() <= 0.006,
-                "{:?} is far from Fast: {errors:?}",
-                PRESETS[k]
-            );
-        }
-    }
-}
-
-/// The issue's bar as it stands: more time must not move the front away from experiment.
-/// Not met (see above); kept, ignored, so that the gap is visible and checked when the
-/// solver changes.
-#[test]
-#[ignore = "issue 17: not met, the error grows from Fast to Accurate by 0.5 of a point"]
-fn more_time_buys_accuracy_against_experiment() {
-    let errors: Vec<[f32; 2]> = PRESETS
-        .iter()
-        .map(|q| front_errors(&FluidParams::default().with_quality(*q)))
-        .collect();
+    // The issue's bar: the error does not grow from Fast to Balanced to Accurate. Measured
+    // (means over the ensemble, against Martin & Moyce / Koshizuka & Oka): Fast 4.15 /
+    // 3.95%, Balanced 4.10 / 3.78%, Accurate 3.75 / 3.52%; a single run scatters by 0.3 of
+    // a point (the standard deviation over the ensemble), more than Fast and Balanced
+    // differ by, which is why the test compares ensembles. Without the floor's shear
+    // (`accuracy::DAM_BREAK_DRAG`) Balanced was 0.04 of a point behind Fast.
     for k in 1..errors.len() {
         for d in 0..2 {
             assert!(
-                errors[k][d] <= errors[k - 1][d],
+                errors[k][d][0] <= errors[k - 1][d][0],
                 "{:?} is further from experiment than {:?}: {errors:?}",
                 PRESETS[k],
                 PRESETS[k - 1]
             );
         }
+    }
+    // And every preset is within 5% of both experiments.
+    for (k, e) in errors.iter().enumerate() {
+        assert!(
+            e[0][0] <= 0.05 && e[1][0] <= 0.05,
+            "{:?}: {e:?}",
+            PRESETS[k]
+        );
     }
 }
 
@@ -216,4 +207,59 @@ fn same_scene_at(factors: &[f32]) {
         let d = rms_relative_error(&fronts[k], &fronts[0], 3.0).unwrap();
         assert!(d <= 0.03, "front at h×{} differs by {d} RMS", factors[k]);
     }
+}
+
+/// Mean horizontal velocity of a slab `depth` deep and 6 m long, launched at `u0` along a
+/// long floor of shear coefficient `drag`, after `seconds`.
+fn sliding_slab_speed(params: &FluidParams, depth: f32, u0: f32, drag: f32, seconds: f32) -> f32 {
+    use sph2d::glam::Vec2;
+    use sph2d::{Container, FluidWorld};
+    let floor = Container::aabb(Vec2::new(-1.0, 0.0), Vec2::new(14.0, 2.0))
+        .unwrap()
+        .with_drag(drag)
+        .unwrap();
+    let mut world = FluidWorld::new(params.clone(), floor).unwrap();
+    let s = params.rest_spacing();
+    world
+        .particles_mut()
+        .spawn_block(Vec2::ZERO, Vec2::new(6.0, depth), s)
+        .unwrap();
+    for v in world.particles_mut().velocities_mut() {
+        *v = Vec2::new(u0, 0.0);
+    }
+    for _ in 0..(seconds * 60.0).round() as usize {
+        world.step(1.0 / 60.0).unwrap();
+    }
+    let v = world.particles().velocities();
+    v.iter().map(|v| v.x).sum::<f32>() / v.len() as f32
+}
+
+/// The walls' drag is the bed friction of open-channel hydraulics, `τ = ρ·c·u²`: a slab of
+/// depth `D` sliding at `u` slows as `du/dt = −c·u²/D`, so `u(t) = u₀/(1 + c·u₀·t/D)`, and
+/// it is the same stress at any resolution. The loss is measured against the same slab on a
+/// frictionless floor. Measured: 0.137 m/s at `h` and 0.133 at `h/2` against the law's
+/// 0.125 (the slab's ends slump, and a thinner layer slows faster; a 2 m slab lost 0.18).
+#[test]
+fn a_slab_on_a_rough_floor_slows_as_the_bed_friction_law_at_any_resolution() {
+    let (depth, u0, c, t) = (0.3, 2.0, 0.02, 0.5);
+    let analytic = u0 - u0 / (1.0 + c * u0 * t / depth);
+    let mut losses = Vec::new();
+    for f in [1.0, 0.5] {
+        let p = FluidParams::default().with_resolution(f);
+        let free = sliding_slab_speed(&p, depth, u0, 0.0, t);
+        let rough = sliding_slab_speed(&p, depth, u0, c, t);
+        let loss = free - rough;
+        eprintln!("h×{f}: free {free:.4} m/s, rough {rough:.4} m/s, loss {loss:.4} (analytic {analytic:.4})");
+        losses.push(loss);
+    }
+    for (k, loss) in losses.iter().enumerate() {
+        assert!(
+            (loss / analytic - 1.0).abs() <= 0.15,
+            "resolution {k}: lost {loss} m/s, the law {analytic}"
+        );
+    }
+    assert!(
+        (losses[1] / losses[0] - 1.0).abs() <= 0.1,
+        "h and h/2 differ: {losses:?}"
+    );
 }
