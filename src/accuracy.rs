@@ -304,20 +304,24 @@ pub fn dam_break(params: &FluidParams, a: f32, seconds: f32) -> Result<DamBreakR
 
 /// The wall friction of [`dam_break`]'s tank (see [`Container::with_friction`]): none, as
 /// for water on the experiments' smooth walls (Coulomb friction of 0.1 on the back wall
-/// holds the collapsing column up, 18% above Martin & Moyce's residual heights).
+/// held the collapsing column up, 18% above Martin & Moyce's residual heights, measured
+/// before the walls' drag).
 pub const DAM_BREAK_FRICTION: f32 = 0.0;
 
-/// The walls' shear coefficient of [`dam_break`]'s tank (see [`Container::with_drag`]):
-/// Manning's law `c = g·n²/d^(1/3)` for the experiments' glass floor (`n = 0.010 s/m^⅓`,
-/// Chow 1959, Table 5-6) under their surge, about `d = 1.4 cm` deep (a quarter of Martin &
-/// Moyce's `a = 5.7 cm`): `c = 0.0041`. The scene is run at `a = 1 m` and compared in
-/// Froude-scaled units, so it takes the experiment's coefficient, not that of a 1 m
-/// column. Measured on the ensemble of [`dam_break_ensemble`] at the defaults: the front's
-/// RMS error against Martin & Moyce 4.33% without it, 4.10% with it; the drag slows the
-/// surge's thin tip and leaves the column's collapse as it was.
+/// The walls' shear coefficient of [`dam_break`]'s tank (see [`Container::with_drag`]; all
+/// its walls have it): Manning's law `c = g·n²/d^(1/3)` for the experiments' glass
+/// (`n = 0.010 s/m^⅓`, Chow 1959, Table 5-6) under Martin & Moyce's surge, about
+/// `d = 1.4 cm` deep (a quarter of their `a = 5.7 cm`): `c = 0.0041`. (Koshizuka & Oka's
+/// column, `a = 0.146 m`, gives `c ≈ 0.0030`; one value serves both.) The scene is run at
+/// `a = 1 m` and compared in Froude-scaled units, so it takes the experiment's
+/// coefficient, not that of a 1 m column. Measured on the ensemble of
+/// [`dam_break_ensemble`] at the defaults: the front's mean RMS error against Martin &
+/// Moyce 4.33% without it, 4.10% with it; the residual column height's error against
+/// Martin & Moyce is 2.2% with it.
 pub const DAM_BREAK_DRAG: f32 = 0.004;
 
-/// [`dam_break`] in a tank whose walls have friction `friction`.
+/// [`dam_break`] in a tank whose walls have friction `friction` (and the drag
+/// [`DAM_BREAK_DRAG`]).
 ///
 /// # Errors
 /// Invalid parameters, geometry or friction.
@@ -375,8 +379,9 @@ pub fn dam_break_with_friction(
 }
 
 /// [`dam_break`] for `members` columns whose widths are spread evenly over `a·[0.9, 1.1]`
-/// (one member: `a` itself), each run for `seconds·√(width/a)` so that every member reaches
-/// the same dimensionless time.
+/// (one member: `a` itself): each member's whole scene (column, tank) is scaled with its
+/// width at the same rest spacing, and run for `seconds·√(width/a)` so that every member
+/// reaches the same dimensionless time.
 ///
 /// A single dam break is chaotic at the scale of a particle: columns 1% apart in width,
 /// whose lattices meet the walls differently, give fronts whose RMS error against
@@ -410,9 +415,9 @@ pub fn dam_break_ensemble(
         .collect()
 }
 
-/// The mean and the standard deviation over `curves` of each one's
-/// [`rms_relative_error`] against `reference` up to `x_max`. `None` if any curve covers no
-/// reference point.
+/// The mean and the (population) standard deviation over `curves` of each one's
+/// [`rms_relative_error`] against `reference` up to `x_max`, as `[mean, sd]`. `None` if
+/// `curves` is empty or any curve covers no reference point.
 pub fn mean_error(
     curves: &[Vec<[f32; 2]>],
     reference: &[[f32; 2]],
@@ -543,6 +548,36 @@ impl DamBreakReport {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn mean_error_gives_the_mean_and_spread_of_the_members() {
+        let reference = [[1.0, 1.0], [2.0, 1.0]];
+        let close = vec![[0.0, 1.1], [3.0, 1.1]];
+        let far = vec![[0.0, 1.3], [3.0, 1.3]];
+        let [mean, sd] = mean_error(&[close, far], &reference, 5.0).unwrap();
+        assert!(
+            (mean - 0.2).abs() < 1e-6 && (sd - 0.1).abs() < 1e-6,
+            "{mean} {sd}"
+        );
+        assert!(mean_error(&[], &reference, 5.0).is_none());
+        assert!(mean_error(&[vec![[5.0, 1.0], [6.0, 1.0]]], &reference, 5.0).is_none());
+    }
+
+    #[test]
+    fn an_ensemble_spreads_its_columns_around_the_width_asked_for() {
+        let p = FluidParams::default();
+        assert!(dam_break_ensemble(&p, 1.0, 0.05, 0).is_err());
+        let one = dam_break_ensemble(&p, 0.5, 0.05, 1).unwrap();
+        assert_eq!(one.len(), 1);
+        assert_eq!(one[0].front, dam_break(&p, 0.5, 0.05).unwrap().front);
+        let three = dam_break_ensemble(&p, 0.5, 0.05, 3).unwrap();
+        let n: Vec<usize> = three.iter().map(|r| r.particles).collect();
+        assert!(n[0] < n[1] && n[1] < n[2], "{n:?}");
+        assert_eq!(n[1], one[0].particles);
+        // Every member reaches the same dimensionless time.
+        let end: Vec<f32> = three.iter().map(|r| *r.time.last().unwrap()).collect();
+        assert!(end.iter().all(|t| (t - end[1]).abs() < 0.1), "{end:?}");
+    }
 
     #[test]
     fn series_parse_and_bad_data_is_an_error() {

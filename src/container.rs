@@ -48,7 +48,7 @@ impl HalfPlane {
     }
 }
 
-/// Walls that keep the liquid in, with one friction coefficient.
+/// Walls that keep the liquid in, with one friction coefficient and one drag.
 ///
 /// Half-planes are intersected: a particle must be on the liquid side of all of them. An
 /// axis-aligned box is four half-planes.
@@ -199,6 +199,12 @@ impl Container {
     /// (`n ≈ 0.013`) under 10 cm `0.0036`, a rough stone bed (`n ≈ 0.035`) under 10 cm
     /// `0.026`. [`accuracy::dam_break`](crate::accuracy::dam_break) uses the glass value of
     /// the experiments it is compared with.
+    ///
+    /// Every wall of the container has the same drag, and it acts on the liquid within 1.5
+    /// rest spacings of a wall, where a liquid rests with the walls in its density (the
+    /// default). Without them ([`with_boundary_density(false)`](Self::with_boundary_density))
+    /// the liquid is pulled one or more spacings off its walls, and the drag reaches little
+    /// of it.
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] unless `0 ≤ drag ≤ 1`.

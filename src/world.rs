@@ -60,7 +60,7 @@ pub enum Stage {
     Obstacles,
     /// Container collisions.
     Collide,
-    /// Velocity from positions.
+    /// Velocity from positions, and the walls' drag ([`Container::with_drag`]).
     Velocity,
     /// Colour mixing (effect `color_mixing`), once per frame after the substeps.
     ColorMix,

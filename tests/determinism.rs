@@ -151,3 +151,32 @@ fn baseline_and_avx2_agree_on_clumps_and_coincident_particles() {
         "the baseline and AVX2 builds of the pair loops disagree on the rough scene"
     );
 }
+
+/// With the walls' drag on (`Container::with_drag`, off in the reference scenes), the dam
+/// break still gives the same state on 1, 2 and 8 threads.
+#[cfg(feature = "parallel")]
+#[test]
+fn the_walls_drag_gives_the_same_state_on_1_2_and_8_threads() {
+    let hashes: Vec<u64> = [1, 2, 8]
+        .into_iter()
+        .map(|threads| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut world = dam_break(FluidParams::default(), 1.8);
+                let rough = world.container().clone().with_drag(0.02).unwrap();
+                world.set_container(rough).unwrap();
+                for _ in 0..60 {
+                    world.step(1.0 / 60.0).unwrap();
+                }
+                world.particles().state_hash()
+            })
+        })
+        .collect();
+    assert!(
+        hashes.iter().all(|h| *h == hashes[0]),
+        "thread counts disagree with the drag on: {hashes:x?}"
+    );
+}

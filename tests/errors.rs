@@ -206,10 +206,9 @@ fn bad_walls_are_rejected() {
     for bad in [-0.01, 1.5, f32::NAN, f32::INFINITY] {
         assert_eq!(invalid(Container::unbounded().with_drag(bad)), "drag");
     }
-    assert_eq!(
-        Container::unbounded().with_drag(0.004).unwrap().drag(),
-        0.004
-    );
+    for ok in [0.0, 0.004, 1.0] {
+        assert_eq!(Container::unbounded().with_drag(ok).unwrap().drag(), ok);
+    }
 }
 
 #[test]

@@ -158,12 +158,14 @@ fn the_walls_drag_is_saved_and_a_version_2_file_loads_without_it() {
     world.set_container(rough).unwrap();
     let copy = load(&save(&world)).unwrap();
     assert_eq!(copy.container().drag(), 0.02);
+    let mut old = serde_json::to_value(&world).unwrap();
     continues_bitwise(world, 30);
 
-    let mut old = saved_value();
+    // The same file as version 2 wrote it: no drag, which loads as none (not as the 0.02
+    // this world had).
     old["version"] = 2.into();
     let drag = old["container"].as_object_mut().unwrap().remove("drag");
-    assert_eq!(drag, Some(serde_json::json!(0.0)));
+    assert_eq!(drag.and_then(|d| d.as_f64()), Some(0.02f32 as f64));
     let loaded: FluidWorld = serde_json::from_value(old).unwrap();
     assert_eq!(loaded.container().drag(), 0.0);
 }
@@ -204,7 +206,7 @@ fn bad_saved_data_is_an_error() {
             Box::new(|v| v["particles"]["carried_pressure"][0] = serde_json::json!(-1.0)),
         ),
         (
-            "version 2 without carried pressure",
+            "a current file without carried pressure",
             Box::new(|v| {
                 v["particles"]
                     .as_object_mut()

@@ -61,7 +61,8 @@ pub struct CouplingParams {
     /// impulses reach the body only at the end of the frame, and a light floating body
     /// buzzes at the frame rate (measured, `tests/coupling.rs`: a box of 0.3 the liquid's
     /// density at 0.40 m/s rms with 4 substeps of 1 iteration, against 0.04 with it; with
-    /// it, 0.015 m/s at `Balanced` and `Accurate`). Within the frame the body moves by the
+    /// it, 0.03 m/s or less at every preset: `light_floating_box_rests_at_every_preset`
+    /// measures 0.033, 0.029 and 0.016 at `Fast`, `Balanced` and `Accurate`). Within the frame the body moves by the
     /// liquid's impulses alone, with rapier's effective mass: joints and contacts with
     /// other bodies act on it at rapier's next step, which pulls a jointed or resting body
     /// back onto its constraint (turn this off for jointed mechanisms whose joints must

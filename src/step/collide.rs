@@ -83,11 +83,9 @@ pub fn apply_wall_drag(
 ) {
     let c = container.drag();
     let planes = container.planes();
-    // A spacing that is not positive (or NaN) gives no layer to act on.
-    if c <= 0.0
-        || planes.is_empty()
-        || spacing.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
-    {
+    // A drag, spacing or step that is not positive (or NaN) gives nothing to act on.
+    let positive = |x: f32| x.partial_cmp(&0.0) == Some(std::cmp::Ordering::Greater);
+    if planes.is_empty() || !(positive(c) && positive(spacing) && positive(dt)) {
         return;
     }
     let rate = c * dt / spacing;
@@ -100,7 +98,12 @@ pub fn apply_wall_drag(
                 let n = wall.normal;
                 let vn = v.dot(n) * n;
                 let vt = *v - vn;
-                *v = vn + vt / (1.0 + w * rate * vt.length());
+                // At least 1 for any finite velocity; NaN (an underflowed rate times an
+                // infinite speed) leaves the velocity as it was.
+                let slow = 1.0 + w * rate * vt.length();
+                if slow > 1.0 {
+                    *v = vn + vt / slow;
+                }
             }
         }
     });
@@ -123,7 +126,8 @@ mod tests {
     #[test]
     fn the_drag_slows_the_first_row_along_the_wall_and_spares_the_rest() {
         let (s, dt, c) = (0.05f32, 0.004f32, 0.02f32);
-        // The first row, half-way up the share's ramp, and beyond it; mid-box is untouched.
+        // The first row (all of the layer), a particle carrying a quarter of it, one beyond
+        // the layer, and one mid-box.
         let pos = [
             Vec2::new(5.0, 0.5 * s),
             Vec2::new(5.0, 1.25 * s),
@@ -163,5 +167,9 @@ mod tests {
         assert!(vel[1].x < 0.0 && vel[1].y > 0.0, "{:?}", vel[1]);
         assert!(vel[1].length() < 1.0, "{:?}", vel[1]);
         assert_eq!(vel[2], Vec2::new(1.0, 0.0));
+        // A step that is not positive slows nothing (it would reverse the flow).
+        let mut back = [Vec2::new(1.0, 0.0)];
+        apply_wall_drag(&mut back, &[Vec2::new(1.0, 0.0)], &floor(0.5), s, -1.0);
+        assert_eq!(back[0], Vec2::new(1.0, 0.0));
     }
 }
