@@ -49,6 +49,15 @@ impl Row {
         &self.dams[self.dams.len() / 2]
     }
 
+    /// Keeps, run by run, the faster of this row's costs and `other`'s (the same setting
+    /// run again: its results are bitwise the same).
+    fn keep_faster(&mut self, other: &Row) {
+        self.hydro.cost = self.hydro.cost.min(other.hydro.cost);
+        for (d, o) in self.dams.iter_mut().zip(&other.dams) {
+            d.cost = d.cost.min(o.cost);
+        }
+    }
+
     /// Wall time per simulated second: the pool's, plus the dam break's at the middle
     /// member's particle count from the ensemble's cheapest run per particle (the least
     /// disturbed by other load on a shared machine).
@@ -188,10 +197,16 @@ fn main_1t() {
             MEMBERS_FINE,
         ));
     }
-    let rows: Vec<Row> = settings
-        .into_iter()
-        .map(|(n, p, k)| run(&n, p, k))
+    let mut rows: Vec<Row> = settings
+        .iter()
+        .map(|(n, p, k)| run(n, p.clone(), *k))
         .collect();
+    // A second sweep in the opposite order, for the costs only: each row keeps its faster
+    // run, so a burst of other load on the machine during one sweep does not move a
+    // setting off the front.
+    for ((n, p, k), row) in settings.iter().zip(rows.iter_mut()).rev() {
+        row.keep_faster(&run(n, p.clone(), *k));
+    }
 
     let ref_front = reference.middle().front_curve();
     struct Point {
@@ -224,9 +239,9 @@ fn main_1t() {
          incompressible liquid keeps it) and its pressure slope against the hydrostatic \
          one. Second column: the front's RMS relative difference from the solver's own \
          converged run (32 substeps, 8 iterations; the middle member of each ensemble). \
-         Cost is wall time per simulated second, the pool's (fastest of three runs) plus \
-         the dam break's (from the ensemble's fastest run per particle); the machine is \
-         shared, so compare ratios. A preset must meet the rest bar \
+         Cost is wall time per simulated second, the pool's (fastest of six runs) plus the \
+         dam break's (from the ensemble's fastest run per particle, over two sweeps of the \
+         table in opposite orders); the machine is shared, so compare ratios. A preset must meet the rest bar \
          (the pool within {}% of its spawned height, issue 17); among the settings that \
          do, the Pareto front is taken on the mean front error against Martin & Moyce.\n",
         POOL[0],
@@ -317,25 +332,23 @@ fn main_1t() {
          its height, which rules out every setting of fewer than 4 substeps (3 × 3 settles \
          1.3% low) and of one iteration at 4. Among the rest, iterations buy rest density \
          and substeps buy the front: at 4 substeps a 4th iteration leaves the front where \
-         it was (4.10% at 3 and at 4 iterations), a 6th substep moves it to 3.75%. The \
-         presets are points of that front (the costs of one setting move by 10–30% from \
-         run to run on this shared machine, and with them its neighbours on the front): \
-         Fast 4 × 2, Balanced 4 × 3 (the defaults) and Accurate 6 × 3, and the front's \
-         mean error \
-         falls from one to the next against both experiments (4.15%, 4.10%, 3.75% against \
-         Martin & Moyce; 3.95%, 3.78%, 3.52% against Koshizuka & Oka), towards the \
-         converged run's 4.00% / 3.61%. The first step, 0.05 of a point, is within the \
-         ensemble's scatter; without the floor's shear it went the other way (4.29%, 4.33%, \
-         4.02%). Two findings are not presets. Doubling Clavet's stiffnesses at 4 × 3 comes \
-         about as close to the experiments as Accurate (3.79%) at Balanced's counts, but \
-         those set the liquid's tension and droplets, its look, which a preset does not \
-         change. And at \
-         h/2 the order is not kept (4.58%, 4.82%, 4.94%): the finer liquid's thinner surge \
-         tip runs further ahead with every step of convergence, towards the inviscid limit. \
-         Most of the remaining error is the model's, where the experiment is least \
-         certain: at T = 0.41 every setting is 7–10% behind Martin & Moyce, from T = 1.2 \
-         to 1.6 4–8% ahead (their column was held by a paper diaphragm, and their clock is \
-         offset).\n"
+         it was (4.10% at 3 and at 4 iterations), 6 substeps move it to 3.73%. The presets \
+         are points of that front (the costs of one setting move by 10–30% from run to run \
+         on this shared machine, and with them its neighbours on the front): Fast 4 × 2, \
+         Balanced 4 × 3 (the defaults) and Accurate 6 × 3, and the front's mean error \
+         falls from one to the next against both experiments (4.15%, 4.10%, 3.73% against \
+         Martin & Moyce; 3.95%, 3.78%, 3.49% against Koshizuka & Oka), towards the \
+         converged run's. The first step, 0.05 of a point, is within the scatter of the \
+         mean; without the walls' shear it went the other way (4.29%, 4.33%). Two findings \
+         are not presets. Doubling Clavet's stiffnesses at 4 × 3 comes about as close to \
+         the experiments as Accurate (3.79%) at Balanced's counts, but those set the \
+         liquid's tension and droplets, its look, which a preset does not change. And at \
+         h/2 the order is not kept (the h/2 rows; over 21 columns 4.59%, 4.77%, 4.95%): the \
+         finer liquid's thinner surge tip runs further ahead with every step of \
+         convergence, towards the inviscid limit. Most of the remaining error is the \
+         model's, where the experiment is least certain: at T = 0.41 every setting is \
+         7–10% behind Martin & Moyce, from T = 1.2 to 1.6 4–8% ahead (their column was held \
+         by a paper diaphragm, and their clock is offset).\n"
     )
     .unwrap();
     writeln!(md, "![error against cost](accuracy.svg)").unwrap();

@@ -84,13 +84,12 @@ pub struct FluidParams {
     /// and 4 m deep settle at 0.995, 0.986, 0.976 and 0.957 of their height (0.992, 0.981,
     /// 0.967 and 0.938 without the carry).
     ///
-    /// Known limitation: with more substeps than the presets' (at most 6 at the reference
-    /// radius), this pressure takes more of the stability budget than the presets were
-    /// tuned at, and a deep pool may not come to rest: 2 m deep at 8 substeps of 3
-    /// iterations it kept 0.073 m/s rms 15 s after release (0.0023 at the default 4, 0.0042
-    /// at `Accurate`'s 6; 0.065 before the carry, from 10 s to 40 s). With
-    /// `incompressibility = 0.6` it came to rest (0.0024 m/s) at 0.989 of its height.
-    /// Lower it when you raise `substeps` above the presets'.
+    /// With more substeps this pressure would take more of the stability budget (Clavet's
+    /// share falls with `Δt²`); it is bounded at
+    /// [`step::INCOMPRESSIBILITY_GAIN_MAX`](crate::step::INCOMPRESSIBILITY_GAIN_MAX), and
+    /// with that bound a pool 2 m deep comes to rest at 8 and 12 substeps of 3 iterations
+    /// (0.0029 and 0.0075 m/s rms 15 s after release; 0.073 and 0.116 without it). At 32
+    /// substeps it still kept 0.027 m/s: lower `incompressibility` for that many.
     pub incompressibility: f32,
     /// Near-pressure stiffness `k_near` in `P_near = k_near·ρ_near` (Algorithm 2); keeps
     /// particles from clustering. Unit: m/s², shared by the iterations as
@@ -168,13 +167,15 @@ pub struct FluidParams {
 /// grows as the radius shrinks, so that a preset gives the same liquid at any resolution
 /// (see [`FluidParams::with_resolution`]).
 ///
-/// From `Fast` to `Accurate` the error against experiment falls: the dam-break front's
-/// mean RMS error against Martin & Moyce 1952 over the ensemble of
+/// At the reference radius, from `Fast` to `Accurate` the error against experiment falls:
+/// the dam-break front's mean RMS error against Martin & Moyce 1952 over the ensemble of
 /// [`accuracy::dam_break_ensemble`](crate::accuracy::dam_break_ensemble) is 4.15%, 4.10%
-/// and 3.75% (against Koshizuka & Oka 1996: 3.95%, 3.78%, 3.52%), and a released block
+/// and 3.73% (against Koshizuka & Oka 1996: 3.95%, 3.78%, 3.49%), and a released block
 /// keeps its height better. Iterations buy rest density; substeps buy the front: at 4
-/// substeps a 4th iteration leaves the front where it was, a 6th substep moves it 0.35 of a
-/// point closer to the experiments.
+/// substeps a 4th iteration leaves the front where it was, 6 substeps move it 0.37 of a
+/// point closer to the experiments. At half the radius the order is not kept (4.59%,
+/// 4.77%, 4.95%: the finer liquid's thinner surge tip runs further ahead with each step
+/// of convergence).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
     /// 4 substeps, 2 iterations at the reference radius: about 0.8 of the cost of
@@ -186,7 +187,7 @@ pub enum Quality {
     /// 4.3% of the hydrostatic slope (a 0.8 m pool).
     Balanced,
     /// 6 substeps, 3 iterations at the reference radius: about 1.5× the cost of
-    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.1% of its height, a 4 m pool
+    /// `Balanced` (`docs/accuracy.md`); a 0.5 m pool within 0.2% of its height, a 4 m pool
     /// within 2% (the defaults: 4.3%).
     Accurate,
 }

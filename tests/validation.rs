@@ -41,13 +41,14 @@ fn released_block_stays_at_rest_density_at_every_preset() {
     for q in PRESETS {
         let p = FluidParams::default().with_quality(q);
         // The spawned square lattice recrystallises as it settles, and the energy that
-        // frees takes several seconds to damp out (Accurate: 0.11 m/s after 7 s, 0.009
-        // after 14 s).
+        // frees takes several seconds to damp out (measured at the old Accurate, 4 × 4:
+        // 0.11 m/s after 7 s, 0.009 after 14 s).
         let r = hydrostatic(&p, 1.0, 0.5, 12.0, 1.0).unwrap();
         eprintln!("{q:?}: {r:?}");
         assert!(r.max_height_ratio <= 1.01, "{q:?}: the block rose: {r:?}");
-        // Measured: Fast 0.9916 of its spawned height, Balanced 0.9952, Accurate 0.9973
-        // (before the carried pressure, `step::PRESSURE_CARRY`: 0.984, 0.992, 0.995).
+        // Measured: Fast 0.9916 of its spawned height, Balanced 0.9952, Accurate (6 × 3)
+        // 0.9982 (before the carried pressure, `step::PRESSURE_CARRY`: 0.984, 0.992, and
+        // 0.995 at the old Accurate, 4 × 4).
         let tolerance = 0.01;
         assert!(
             (r.height_ratio - 1.0).abs() <= tolerance,
@@ -64,10 +65,11 @@ fn released_block_stays_at_rest_density_at_every_preset() {
 }
 
 /// A pool four times the test block's depth (2 m, 46 rows) comes to rest at the default
-/// preset, compressed by about 3% (deep pools compress in proportion to their depth at a
-/// given substep: measured 0.8%, 1.9%, 3.3% and 6.2% at 0.5, 1, 2 and 4 m); and with twice
-/// the substeps it comes to rest with the lower `incompressibility` that
-/// `FluidParams::incompressibility` documents (at `1` it kept 0.065 m/s rms for 40 s).
+/// preset, compressed by about 2.4% (deep pools compress in proportion to their depth at a
+/// given substep); and with twice the substeps at the default `incompressibility` it comes
+/// to rest too, and compresses less. Regression: before the incompressibility's gain was
+/// bounded (`step::INCOMPRESSIBILITY_GAIN_MAX`) the pool at 8 substeps kept 0.073 m/s rms
+/// (measured 0.0029 now).
 #[test]
 fn deep_pool_comes_to_rest_at_the_defaults_and_with_more_substeps() {
     let r = hydrostatic(&FluidParams::default(), 1.0, 2.0, 15.0, 1.0).unwrap();
@@ -80,11 +82,10 @@ fn deep_pool_comes_to_rest_at_the_defaults_and_with_more_substeps() {
     );
     let p = FluidParams {
         substeps: 8,
-        incompressibility: 0.6,
         ..FluidParams::default()
     };
     let r = hydrostatic(&p, 1.0, 2.0, 15.0, 1.0).unwrap();
-    eprintln!("8 substeps, incompressibility 0.6: {r:?}");
+    eprintln!("8 substeps: {r:?}");
     assert!(r.residual_speed < 0.01, "not at rest: {r:?}");
     assert!(
         (r.height_ratio - 1.0).abs() <= 0.02,
@@ -130,10 +131,14 @@ fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
     );
     // The bar: the error does not grow from Fast to Balanced to Accurate. Measured
     // (means over the ensemble, against Martin & Moyce / Koshizuka & Oka): Fast 4.15 /
-    // 3.95%, Balanced 4.10 / 3.78%, Accurate 3.75 / 3.52%; a single run scatters by 0.3 of
-    // a point (the standard deviation over the ensemble), more than Fast and Balanced
-    // differ by, which is why the test compares ensembles. Without the floor's shear
-    // (`accuracy::DAM_BREAK_DRAG`) Balanced was 0.04 of a point behind Fast.
+    // 3.95%, Balanced 4.10 / 3.78%, Accurate 3.73 / 3.49%; a single run scatters by 0.2–0.35
+    // of a point (the standard deviation over the ensemble), more than Fast and Balanced
+    // differ by, which is why the test compares ensembles. The margin of that first step
+    // (0.05 of a point against Martin & Moyce) is within the scatter of the mean (about
+    // 0.07), so a solver change may flip it: look at the per-setting table of
+    // `docs/accuracy.md` before loosening it. Without the walls' shear
+    // (`accuracy::DAM_BREAK_DRAG`) Balanced was 0.04 of a point behind Fast. Not met at
+    // h/2 (4.59%, 4.77%, 4.95% over 21 columns), see `docs/accuracy.md`.
     for k in 1..errors.len() {
         for d in 0..2 {
             assert!(
@@ -254,7 +259,7 @@ fn a_slab_on_a_rough_floor_slows_as_the_bed_friction_law_at_any_resolution() {
     }
     for (k, loss) in losses.iter().enumerate() {
         assert!(
-            (loss / analytic - 1.0).abs() <= 0.15,
+            (loss / analytic - 1.0).abs() <= 0.12,
             "resolution {k}: lost {loss} m/s, the law {analytic}"
         );
     }

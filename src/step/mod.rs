@@ -20,7 +20,8 @@ pub use gravity::apply_gravity;
 pub use predict::predict_positions;
 pub use relax::{
     relax_gauss_seidel, relax_jacobi, relax_jacobi_with_boundary, PairScratch,
-    BOUNDARY_STIFF_MIRROR, MAX_DISPLACEMENT, PRESSURE_CARRY, WALL_TENSION_FLOOR,
+    BOUNDARY_STIFF_MIRROR, INCOMPRESSIBILITY_GAIN_MAX, MAX_DISPLACEMENT, PRESSURE_CARRY,
+    WALL_TENSION_FLOOR,
 };
 pub(crate) use relax::{relax_gauss_seidel_general, relax_jacobi_general, RestStiffness};
 pub use velocity::update_velocities;

@@ -27,6 +27,19 @@ pub const MAX_DISPLACEMENT: f32 = 0.2;
 /// still decays by half per iteration.
 const LIMITER_TARGET: f32 = 1.5;
 
+/// The largest gain per iteration the incompressibility pressure takes of the rest
+/// lattice's stability budget (the limiter's target eigenvalue 1.5, less Clavet's
+/// pressures). Clavet's share
+/// of the budget falls with `Δt²`, so without this bound more substeps hand the
+/// incompressibility pressure more of it, up to the whole 1.5, and together with the
+/// carried pressure ([`PRESSURE_CARRY`]) that gain keeps deep pools from coming to rest.
+/// Measured on a pool 1 m wide and 2 m deep released at rest, rms speed 15 s later: at
+/// 8 substeps of 3 iterations (gain 1.39 unbounded) 0.073 m/s, bounded at 1.2 0.0029; at
+/// 12 × 3 0.116 and 0.0075; 4 m deep at 8 × 3 0.084 and 0.0115. The presets of 4 substeps
+/// take less (Fast 0.85, Balanced 1.07) and are unchanged; `Accurate`'s 6 × 3 took 1.31
+/// (its front against Martin & Moyce moved from 3.75% to 3.73%). Ours.
+pub const INCOMPRESSIBILITY_GAIN_MAX: f32 = 1.2;
+
 /// How much of its incompressibility pressure a particle carries into the next substep,
 /// as the warm start of that substep's relaxation (ours; Ihmsen et al. 2014, "Implicit
 /// Incompressible SPH", §4, start each step's pressure solve from half the last step's
@@ -469,11 +482,13 @@ impl RestStiffness {
     /// The stiffness `k_c` of the incompressibility pressure for substeps of `dt`: the
     /// [`incompressibility`](FluidParams::incompressibility) times the largest the rest
     /// lattice's stability budget allows after Clavet's pressures (see
-    /// [`scaled_pressures`]). Unit: m/s² per unit density.
+    /// [`scaled_pressures`]), but at most [`INCOMPRESSIBILITY_GAIN_MAX`]. Unit: m/s² per
+    /// unit density.
     pub(crate) fn at(&self, dt: f32) -> f32 {
         let dt2 = dt * dt;
         let used = (self.clavet * dt2).min(LIMITER_TARGET);
-        let k_c = self.incompressibility * (LIMITER_TARGET - used) / (self.unit * dt2);
+        let gain = (LIMITER_TARGET - used).min(INCOMPRESSIBILITY_GAIN_MAX);
+        let k_c = self.incompressibility * gain / (self.unit * dt2);
         if k_c.is_finite() {
             k_c.max(0.0)
         } else {
@@ -1149,6 +1164,44 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The gain the incompressibility pressure takes at a preset's counts (at the reference
+    /// radius), before the bound.
+    fn unbounded_gain(substeps: u32, iterations: u32) -> f32 {
+        let p = FluidParams {
+            substeps,
+            relaxation_iterations: iterations,
+            ..FluidParams::default()
+        };
+        let law = p.uniform_pressure_law(p.rest_tension_ratio());
+        let r = RestStiffness::new(&p, law, p.rest_spacing());
+        let dt = 1.0 / 60.0 / substeps as f32;
+        LIMITER_TARGET - (r.clavet * dt * dt).min(LIMITER_TARGET)
+    }
+
+    /// The figures of [`INCOMPRESSIBILITY_GAIN_MAX`]'s docs: the bound leaves Fast and
+    /// Balanced as they were and bounds Accurate and more substeps.
+    #[test]
+    fn the_incompressibility_gain_is_bounded_above_the_presets_of_4_substeps() {
+        let gains = [(4, 2), (4, 3), (6, 3), (8, 3)].map(|(s, n)| unbounded_gain(s, n));
+        let expect = [0.85, 1.07, 1.31, 1.39];
+        for (g, e) in gains.iter().zip(expect) {
+            assert!(
+                (g - e).abs() < 0.01,
+                "gains {gains:?}, documented {expect:?}"
+            );
+        }
+        assert!(gains[1] < INCOMPRESSIBILITY_GAIN_MAX && gains[2] > INCOMPRESSIBILITY_GAIN_MAX);
+        let p = FluidParams {
+            substeps: 8,
+            ..FluidParams::default()
+        };
+        let law = p.uniform_pressure_law(p.rest_tension_ratio());
+        let r = RestStiffness::new(&p, law, p.rest_spacing());
+        let dt = 1.0 / 480.0;
+        let k_c = r.at(dt);
+        assert!((k_c * r.unit * dt * dt - INCOMPRESSIBILITY_GAIN_MAX).abs() < 1e-4);
+    }
 
     /// Awkward and ordinary kernel sums and laws: every lane of the lanes pressures has the
     /// bits of the scalar [`scaled_pressures`] of its particle, on every build this CPU
