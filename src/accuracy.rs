@@ -385,8 +385,8 @@ pub fn dam_break_with_friction(
 ///
 /// A single dam break is chaotic at the scale of a particle: columns 1% apart in width,
 /// whose lattices meet the walls differently, give fronts whose RMS error against
-/// experiment scatters by about 0.3 of a point (measured at 1k particles), more than the
-/// presets differ by. [`mean_error`] over an ensemble compares settings by their mean.
+/// experiment scatter by 0.2–0.35 of a point (the standard deviation over 21 columns at
+/// 1k particles), as much as the presets differ by. [`mean_error`] over an ensemble compares settings by their mean.
 ///
 /// # Errors
 /// Invalid parameters or geometry; `members` of zero.
