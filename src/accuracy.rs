@@ -423,14 +423,17 @@ pub fn mean_error(
     reference: &[[f32; 2]],
     x_max: f32,
 ) -> Option<[f32; 2]> {
+    if curves.is_empty() {
+        return None;
+    }
     let errors = curves
         .iter()
         .map(|c| rms_relative_error(c, reference, x_max).map(f64::from))
         .collect::<Option<Vec<f64>>>()?;
-    let n = errors.len().max(1) as f64;
+    let n = errors.len() as f64;
     let mean = errors.iter().sum::<f64>() / n;
     let var = errors.iter().map(|e| (e - mean) * (e - mean)).sum::<f64>() / n;
-    (!errors.is_empty()).then_some([mean as f32, var.sqrt() as f32])
+    Some([mean as f32, var.sqrt() as f32])
 }
 
 /// Mean absolute difference of two curves over their common length.
