@@ -6,6 +6,7 @@
 //! bitwise identical for any thread count and with the `parallel` feature off.
 
 use crate::lanes::{Lanes, Portable};
+use crate::neighbors::GROUP;
 
 /// Particles per work item. Large enough to amortise rayon's scheduling (a few µs of work
 /// per item), small enough that the pair loops of 1000 particles already split over several
@@ -193,27 +194,29 @@ where
     chunk_max(0, items)
 }
 
-/// A per-particle computation whose loop over a chunk may be compiled twice: for the
-/// baseline instruction set with [`Portable`] lanes and, on x86_64 CPUs that have it, for
-/// AVX2 with [`Avx2`](crate::lanes::Avx2) lanes (picked at run time). Both compile the same
-/// IEEE operations in the same order, with no fused multiply-adds, so they give bitwise the
-/// same results (see [`lanes`](crate::lanes)); the AVX2 build is faster through its wider
-/// registers and its three-operand and blend instructions.
-pub(crate) trait Kernel: Sync {
-    type Out: Send;
-    /// The output of particle `i`, with SIMD arithmetic from `lanes` (eight or four lanes).
-    /// Implementations mark this `#[inline(always)]`, so that it is compiled into each
-    /// chunk loop.
-    fn run<L: Lanes>(&self, lanes: L, i: usize) -> Self::Out;
+/// A per-particle computation done a group of [`GROUP`] particles at a time (their pair
+/// sums one particle per lane, see [`group_sums`](crate::lanes::group_sums)), whose loop
+/// over a chunk may be compiled twice: for the baseline instruction set with [`Portable`]
+/// lanes and, on x86_64 CPUs that have it, for AVX2 with [`Avx2`](crate::lanes::Avx2)
+/// lanes (picked at run time). Both compile the same IEEE operations in the same order,
+/// with no fused multiply-adds, so they give bitwise the same results (see
+/// [`lanes`](crate::lanes)); the AVX2 build is faster through its wider registers and its
+/// three-operand and blend instructions. Implementations mark `run` `#[inline(always)]`,
+/// so that it is compiled into each chunk loop.
+pub(crate) trait GroupKernel: Sync {
+    type Out: Send + Copy + Default;
+    /// The outputs of particles `first..first + out.len()` (at most [`GROUP`]; `first` a
+    /// multiple of it).
+    fn run<L: Lanes>(&self, lanes: L, first: usize, out: &mut [Self::Out]);
 }
 
-/// `out[i] = kernel.run(i)` for every `i`, like [`map_into`].
-pub(crate) fn map_kernel<K: Kernel>(out: &mut [K::Out], kernel: &K) {
+/// `out[i]` from `kernel` for every `i`, like [`map_into`].
+pub(crate) fn map_groups<K: GroupKernel>(out: &mut [K::Out], kernel: &K) {
     #[cfg(feature = "parallel")]
     if out.len() > CHUNK {
         use rayon::prelude::*;
         out.par_chunks_mut(CHUNK).enumerate().for_each(|(c, out)| {
-            dispatch(Assign {
+            dispatch(AssignGroups {
                 kernel,
                 base: c * CHUNK,
                 out,
@@ -221,19 +224,19 @@ pub(crate) fn map_kernel<K: Kernel>(out: &mut [K::Out], kernel: &K) {
         });
         return;
     }
-    dispatch(Assign {
+    dispatch(AssignGroups {
         kernel,
         base: 0,
         out,
     });
 }
 
-/// `(a[i], x) = kernel.run(i); b[i] += x` for every `i`; the slices have the same length.
-pub(crate) fn map_kernel_add<A, P, K>(a: &mut [A], b: &mut [P], kernel: &K)
+/// `(a[i], x)` from `kernel` and `b[i] += x` for every `i`; the slices have the same length.
+pub(crate) fn map_groups_add<A, P, K>(a: &mut [A], b: &mut [P], kernel: &K)
 where
-    A: Send,
-    P: Send + std::ops::AddAssign,
-    K: Kernel<Out = (A, P)>,
+    A: Send + Copy + Default,
+    P: Send + Copy + Default + std::ops::AddAssign,
+    K: GroupKernel<Out = (A, P)>,
 {
     debug_assert_eq!(a.len(), b.len());
     #[cfg(feature = "parallel")]
@@ -243,7 +246,7 @@ where
             .zip(b.par_chunks_mut(CHUNK))
             .enumerate()
             .for_each(|(n, (a, b))| {
-                dispatch(AssignAdd {
+                dispatch(AssignGroupsAdd {
                     kernel,
                     base: n * CHUNK,
                     a,
@@ -252,7 +255,7 @@ where
             });
         return;
     }
-    dispatch(AssignAdd {
+    dispatch(AssignGroupsAdd {
         kernel,
         base: 0,
         a,
@@ -260,50 +263,57 @@ where
     });
 }
 
-/// One chunk of work with SIMD lanes (a chunk of a [`Kernel`] pass, or a block of the
-/// neighbour-list build): the loop that [`dispatch`] compiles twice. Implementations mark
-/// `run` `#[inline(always)]`, so that it is compiled into each of [`dispatch`]'s builds.
-pub(crate) trait ChunkJob {
-    fn run<L: Lanes>(self, lanes: L);
-}
-
-struct Assign<'a, K: Kernel> {
+struct AssignGroups<'a, K: GroupKernel> {
     kernel: &'a K,
     base: usize,
     out: &'a mut [K::Out],
 }
 
-impl<K: Kernel> ChunkJob for Assign<'_, K> {
+impl<K: GroupKernel> ChunkJob for AssignGroups<'_, K> {
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
-        for (k, o) in self.out.iter_mut().enumerate() {
-            *o = self.kernel.run(lanes, self.base + k);
+        for (g, out) in self.out.chunks_mut(GROUP).enumerate() {
+            self.kernel.run(lanes, self.base + g * GROUP, out);
         }
     }
 }
 
-struct AssignAdd<'a, A, P, K> {
+struct AssignGroupsAdd<'a, A, P, K> {
     kernel: &'a K,
     base: usize,
     a: &'a mut [A],
     b: &'a mut [P],
 }
 
-impl<A, P: std::ops::AddAssign, K: Kernel<Out = (A, P)>> ChunkJob for AssignAdd<'_, A, P, K> {
+impl<A: Copy + Default, P: Copy + Default + std::ops::AddAssign, K: GroupKernel<Out = (A, P)>>
+    ChunkJob for AssignGroupsAdd<'_, A, P, K>
+{
     #[inline(always)]
     fn run<L: Lanes>(self, lanes: L) {
-        for (k, (a, b)) in self.a.iter_mut().zip(self.b.iter_mut()).enumerate() {
-            let (x, y) = self.kernel.run(lanes, self.base + k);
-            *a = x;
-            *b += y;
+        let groups = self.a.chunks_mut(GROUP).zip(self.b.chunks_mut(GROUP));
+        for (g, (a, b)) in groups.enumerate() {
+            let mut out = [(A::default(), P::default()); GROUP];
+            let out = &mut out[..a.len()];
+            self.kernel.run(lanes, self.base + g * GROUP, out);
+            for ((a, b), &(x, y)) in a.iter_mut().zip(b.iter_mut()).zip(out.iter()) {
+                *a = x;
+                *b += y;
+            }
         }
     }
+}
+
+/// One chunk of work with SIMD lanes (a chunk of a [`GroupKernel`] pass, or a block of the
+/// neighbour-list build): the loop that [`dispatch`] compiles twice. Implementations mark
+/// `run` `#[inline(always)]`, so that it is compiled into each of [`dispatch`]'s builds.
+pub(crate) trait ChunkJob {
+    fn run<L: Lanes>(self, lanes: L);
 }
 
 #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
 static BASELINE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
-/// Makes [`Kernel`]s and the neighbour-list build use their baseline code even where AVX2
+/// Makes [`GroupKernel`]s and the neighbour-list build use their baseline code even where AVX2
 /// is available (for tests that compare the two). Not part of the public API.
 #[doc(hidden)]
 pub fn force_baseline_kernels(on: bool) {

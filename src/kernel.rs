@@ -155,18 +155,6 @@ impl<F: Floats> PairLanes<F> {
         r2.lt(self.h2) & l.first(len)
     }
 
-    /// [`inside`](Self::inside), or `None` when one of those pairs coincides (the row then
-    /// takes the scalar path, for the pair's safe direction).
-    #[inline(always)]
-    pub fn inside_apart<L: Lanes<F = F>>(&self, l: L, r2: F, len: usize) -> Option<F::M> {
-        let inside = self.inside(l, r2, len);
-        if F::any(r2.le(self.coincident) & inside) {
-            None
-        } else {
-            Some(inside)
-        }
-    }
-
     /// The distance `r` and kernel weight `1 − r/h` of the lanes in `inside`, and `(h, 0)`
     /// in the others (so nothing divides by zero, and they add exact zeros).
     #[inline(always)]
@@ -224,6 +212,11 @@ impl Floats for f32 {
     #[inline(always)]
     fn any(mask: bool) -> bool {
         mask
+    }
+
+    #[inline(always)]
+    fn bits(mask: bool) -> u32 {
+        mask as u32
     }
 
     #[inline(always)]

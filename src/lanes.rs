@@ -3,11 +3,21 @@
 //!
 //! Both give bitwise the same results: every lane op is one IEEE operation (no fused
 //! multiply-add, no approximate reciprocal or square root), `min`/`max`/`select` follow the
-//! same operand rules, and a row's sums are reduced in the same order. The pair loops are
-//! written once, generic over [`Lanes`], as a [`PairBody`] (the arithmetic of one group of
-//! lanes), and [`exec`](crate::exec) picks the implementation at run time.
+//! same operand rules, and sums are taken in the same order. The pair loops are written
+//! once, generic over [`Lanes`], and [`exec`](crate::exec) picks the implementation at run
+//! time.
 //!
-//! A row of neighbours is read eight at a time ([`octets`]); its last octet is padded with
+//! The Jacobi pair passes are [`GroupBody`]s: [`group_sums`] takes a group of eight
+//! consecutive particles, one per lane, and walks their neighbour rows slot by slot (the
+//! lists pad a group's rows to its longest, see [`Neighbors::group`]), so each lane sums
+//! its own row in row order, and the particles' own set-up and results are lane
+//! operations too, with no horizontal reduction. A lane past its row's length is masked and
+//! adds an exact zero; every build runs all of the group's slots (the four-lane build as two
+//! quads of particles), so both give the same sums bit for bit.
+//!
+//! The Gauss–Seidel sweep, which moves particles one at a time, reads one row at a time as
+//! a [`PairBody`] ([`row_sums`]): a row of neighbours is read eight at a time
+//! ([`octets`]); its last octet is padded with
 //! the particle's own index and a lane mask, so a pair loop has no scalar remainder. The
 //! pair loops give padded and outside-`h` lanes finite, zero contributions (their distance
 //! is replaced by `h` and their kernel weight by zero), so padding never brings in a NaN as
@@ -42,6 +52,10 @@ use std::ops::{Add, BitAnd, Div, Mul, Sub};
 
 use glam::{BVec4, BVec4A, Vec2, Vec4};
 
+#[cfg(doc)]
+use crate::neighbors::Neighbors;
+use crate::neighbors::{Group, GROUP};
+
 /// A register of f32 lanes (eight or four).
 pub(crate) trait Floats:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
@@ -68,6 +82,8 @@ pub(crate) trait Floats:
     fn select(mask: Self::M, if_true: Self, if_false: Self) -> Self;
     /// Whether any lane of `mask` is set.
     fn any(mask: Self::M) -> bool;
+    /// The lanes of `mask` as bits, lane `l` in bit `l`.
+    fn bits(mask: Self::M) -> u32;
     /// Writes the lanes to `out[..WIDTH]` (one lane for the scalar `f32`).
     ///
     /// # Panics
@@ -232,6 +248,113 @@ pub(crate) unsafe fn row_sums<L: Lanes, B: PairBody<L, K>, const K: usize>(
         *o = (a + b).sum();
     }
     out
+}
+
+/// The arithmetic of a pair pass over a [`Group`] of particles, one particle per lane
+/// ([`group_sums`] runs it): for each lane, the pair of its particle and one neighbour.
+///
+/// For every build to agree bit for bit, a body must only add to or subtract from its
+/// accumulators, give each lane outside `valid` (and each lane it declines) an exact finite
+/// zero, and decline by a rule on the lane's own pair alone.
+pub(crate) trait GroupBody<L: Lanes, const K: usize> {
+    /// The particles' own values, in lanes.
+    type Own: Copy;
+
+    /// The own values of the particles `i[..L::WIDTH]`.
+    ///
+    /// # Safety
+    /// Each of the first `L::WIDTH` indices must be below the length of the arrays the body
+    /// gathers from.
+    unsafe fn own(&self, l: L, i: &[u32]) -> Self::Own;
+
+    /// Adds the pair terms of each lane in `valid` (its particle, `own`, and its neighbour
+    /// `j[lane]`) to `acc`; returns the sums and the lanes of `valid` it declined for the
+    /// scalar path instead (coincident pairs, for their safe direction).
+    ///
+    /// # Safety
+    /// As for [`own`](Self::own), with `j`.
+    unsafe fn pairs(
+        &self,
+        l: L,
+        own: &Self::Own,
+        j: &[u32],
+        valid: <L::F as Floats>::M,
+        acc: [L::F; K],
+    ) -> ([L::F; K], <L::F as Floats>::M);
+}
+
+/// The `K` sums of `body` over the rows of the group of particles `first..`, one particle
+/// per lane, as `out[k][m]` for particle `first + m` (zero past the group's count). Each
+/// lane adds its row's entries in row order, and every build runs the group's `stride`
+/// slots, so the sums are the same bit for bit on either build. A pair the body declines
+/// is passed as `scalar(m, j)` instead.
+///
+/// # Safety
+/// Every index in `g`, and `first + m` for each row `m` of `g`, must be below the length of
+/// the arrays `body` gathers from.
+#[inline(always)]
+pub(crate) unsafe fn group_sums<L: Lanes, B: GroupBody<L, K>, const K: usize>(
+    l: L,
+    g: Group<'_>,
+    first: usize,
+    body: &B,
+    mut scalar: impl FnMut(usize, u32),
+) -> [[f32; GROUP]; K] {
+    let count = g.lens.len();
+    debug_assert!((1..=GROUP).contains(&count));
+    debug_assert!(GROUP.is_multiple_of(L::WIDTH));
+    let stride = g.stride;
+    let mut out = [[0.0f32; GROUP]; K];
+    // Lanes past the count read the last row (in bounds) and are never valid.
+    let mut lens = [0.0f32; GROUP];
+    let mut own = [first as u32; GROUP];
+    let mut rows = [0usize; GROUP];
+    for m in 0..GROUP {
+        rows[m] = m.min(count - 1) * stride;
+        if m < count {
+            lens[m] = g.lens[m] as f32;
+            own[m] = (first + m) as u32;
+        }
+    }
+    let mut j = [0u32; GROUP];
+    for half in (0..GROUP).step_by(L::WIDTH) {
+        // SAFETY: the caller's guarantee.
+        let mine = unsafe { body.own(l, &own[half..]) };
+        let lens = l.load(&lens[half..]);
+        let mut acc = [l.splat(0.0); K];
+        let mut slot = l.splat(0.0);
+        for k in 0..stride {
+            for m in 0..L::WIDTH {
+                // SAFETY: `rows[m] + k` is within the group's `count·stride` indices.
+                j[m] = unsafe { *g.indices.get_unchecked(rows[half + m] + k) };
+            }
+            let valid = slot.lt(lens);
+            // SAFETY: the caller's guarantee.
+            let (a, declined) = unsafe { body.pairs(l, &mine, &j, valid, acc) };
+            acc = a;
+            let bits = L::F::bits(declined);
+            if bits != 0 {
+                cold_lanes(bits, &j, half, &mut scalar);
+            }
+            slot = slot + l.splat(1.0);
+        }
+        for (o, a) in out.iter_mut().zip(acc) {
+            a.store(&mut o[half..]);
+        }
+    }
+    out
+}
+
+/// `scalar(half + m, j[m])` for each lane `m` set in `bits`: the rare path of
+/// [`group_sums`].
+#[cold]
+#[inline(never)]
+fn cold_lanes(bits: u32, j: &[u32], half: usize, scalar: &mut impl FnMut(usize, u32)) {
+    for (m, &j) in j.iter().enumerate().take(32) {
+        if bits & (1 << m) != 0 {
+            scalar(half + m, j);
+        }
+    }
 }
 
 /// `scalar(j)` for each of `j`: the rare path of [`row_sums`], kept out of line (inlined,
@@ -423,6 +546,10 @@ impl Floats for Quad {
     #[inline(always)]
     fn any(m: QuadMask) -> bool {
         m.any()
+    }
+    #[inline(always)]
+    fn bits(m: QuadMask) -> u32 {
+        m.bitmask()
     }
     #[inline(always)]
     fn sum(self) -> f32 {
@@ -725,6 +852,10 @@ mod avx2 {
         #[inline(always)]
         fn any(m: AvxMask) -> bool {
             unsafe { _mm256_movemask_ps(m.0) != 0 }
+        }
+        #[inline(always)]
+        fn bits(m: AvxMask) -> u32 {
+            unsafe { _mm256_movemask_ps(m.0) as u32 }
         }
         #[inline(always)]
         fn sum(self) -> f32 {
@@ -1147,6 +1278,116 @@ mod tests {
                     let avx = sums(unsafe { Avx2::new_unchecked() }, &values, &row, i);
                     assert_eq!(avx, portable, "len {len}, start {start}");
                 }
+            }
+        }
+    }
+
+    /// A test group body: lane `m` adds `values[j]·values[i]` for its neighbour `j` and
+    /// declines `j` where `values[j]` is −9 (as the pair passes decline coincident pairs).
+    struct GroupTest<'a> {
+        values: &'a [f32],
+    }
+
+    impl<L: Lanes> GroupBody<L, 2> for GroupTest<'_> {
+        type Own = L::F;
+
+        unsafe fn own(&self, l: L, i: &[u32]) -> L::F {
+            // SAFETY: the caller's guarantee.
+            unsafe { l.gather(self.values, i) }
+        }
+
+        unsafe fn pairs(
+            &self,
+            l: L,
+            own: &L::F,
+            j: &[u32],
+            valid: <L::F as Floats>::M,
+            acc: [L::F; 2],
+        ) -> ([L::F; 2], <L::F as Floats>::M) {
+            // SAFETY: the caller's guarantee.
+            let v = unsafe { l.gather(self.values, j) };
+            let zero = l.splat(0.0);
+            let declined = v.le(l.splat(-9.0)) & valid;
+            let keep = valid & v.gt(l.splat(-9.0));
+            let term = L::F::select(keep, v * *own, zero);
+            ([acc[0] + term, acc[1] - term], declined)
+        }
+    }
+
+    /// Each lane's sums of [`group_sums`] on a group of padded rows (1 to 8 rows of 0 to 26
+    /// entries), on the portable and AVX2 builds: the row's terms added in row order, bit for
+    /// bit, and the declined entries passed on in slot order.
+    #[test]
+    fn group_sums_are_each_rows_sums_in_order_on_both_builds() {
+        let values: Vec<f32> = (0..64)
+            .map(|k| match k % 13 {
+                0 => -0.0,
+                5 => -9.0,
+                _ => ((k * 37 % 29) as f32 - 14.0) * 0.07,
+            })
+            .collect();
+        let mut next = crate::test_rng(0x9e37_79b9);
+        for case in 0..200 {
+            let count = 1 + case % GROUP;
+            let first = 8 * (case % 4);
+            let lens: Vec<u32> = (0..count).map(|_| next() % 27).collect();
+            let stride = lens.iter().copied().max().unwrap() as usize;
+            let mut indices = Vec::new();
+            for (m, &len) in lens.iter().enumerate() {
+                for k in 0..stride {
+                    let j = if k < len as usize {
+                        next() % 64
+                    } else {
+                        (first + m) as u32
+                    };
+                    indices.push(j);
+                }
+            }
+            let g = Group {
+                indices: &indices,
+                stride,
+                lens: &lens,
+            };
+            let body = GroupTest { values: &values };
+            type Run<'a> = &'a dyn Fn(&mut Vec<(usize, u32)>) -> [[f32; GROUP]; 2];
+            let run = |l: Run<'_>| {
+                let mut declined = Vec::new();
+                let s = l(&mut declined);
+                (s.map(|r| r.map(f32::to_bits)), declined)
+            };
+            // SAFETY: every index is below 64, as are `first + m`.
+            let portable =
+                run(&|d| unsafe { group_sums(Portable, g, first, &body, |m, j| d.push((m, j))) });
+            let mut want = [[0.0f32; GROUP]; 2];
+            let mut declined = Vec::new();
+            for m in 0..count {
+                let mine = values[first + m];
+                for &j in &indices[m * stride..m * stride + lens[m] as usize] {
+                    let v = values[j as usize];
+                    if v <= -9.0 {
+                        declined.push((m, j));
+                    } else {
+                        want[0][m] += v * mine;
+                        want[1][m] -= v * mine;
+                    }
+                }
+            }
+            let mut got_declined = portable.1.clone();
+            got_declined.sort();
+            declined.sort();
+            assert_eq!(got_declined, declined, "case {case}");
+            assert_eq!(portable.0, want.map(|r| r.map(f32::to_bits)), "case {case}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 checked just above; indices as above.
+                let avx = run(&|d| unsafe {
+                    let l = Avx2::new_unchecked();
+                    group_sums(l, g, first, &body, |m, j| d.push((m, j)))
+                });
+                assert_eq!(avx.0, portable.0, "case {case}");
+                let mut a = avx.1.clone();
+                a.sort();
+                assert_eq!(a, declined, "case {case}");
             }
         }
     }

@@ -25,17 +25,43 @@ use crate::lanes::{Candidates, Lanes};
 /// over a few steps. Capped particles are counted in [`Neighbors::capped`].
 pub const MAX_NEIGHBORS: usize = 128;
 
+/// Rows per group: the pair passes take a group's particles one per lane (see
+/// [`Neighbors::group`]).
+pub(crate) const GROUP: usize = 8;
+const _: () = assert!(CHUNK.is_multiple_of(GROUP));
+
 #[derive(Debug, Clone, Default)]
 struct Block {
-    /// `offsets[k]..offsets[k + 1]` is local particle `k`'s row in `indices`.
+    /// `offsets[k]` is where local particle `k`'s row starts in `indices`; the rows of a
+    /// group of [`GROUP`] are padded to the same length (the group's longest), so
+    /// `offsets[k + 1] − offsets[k]` is that length.
     offsets: Vec<u32>,
+    /// Row `k`'s real entries: `indices[offsets[k]..offsets[k] + lens[k]]`; the rest of the
+    /// padded row repeats the particle's own index.
+    lens: Vec<u32>,
     indices: Vec<u32>,
     capped: usize,
+    /// Real entries (directed pairs) in the block.
+    pairs: usize,
+    /// The rows of clumps (more candidates than [`GATHER`]) of the group being built.
+    spill: Vec<u32>,
+}
+
+/// The rows of a group of up to [`GROUP`] consecutive particles, as a pair pass reads them:
+/// row `m` is `indices[m·stride..(m + 1)·stride]`, of which the first `lens[m]` are real
+/// and the rest the particle's own index.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Group<'a> {
+    pub indices: &'a [u32],
+    pub stride: usize,
+    pub lens: &'a [u32],
 }
 
 /// Neighbour lists (CSR, in blocks). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < r²`
 /// for the build radius `r`, in a deterministic order (bucket order of the 3×3 cells, then
-/// index). Every index in every row is below [`len`](Self::len) (each was read from the
+/// index). In storage, the rows of each group of eight consecutive particles are padded
+/// to the group's longest (with the particle's own index), so that a pair pass can take the
+/// group's eight particles one per SIMD lane. Every index in every row is below [`len`](Self::len) (each was read from the
 /// positions the lists were built for): the pair passes rely on this to gather without
 /// bounds checks from arrays at least `len` long.
 #[derive(Debug, Clone, Default)]
@@ -125,7 +151,28 @@ impl Neighbors {
     pub fn of(&self, i: usize) -> &[u32] {
         let block = &self.blocks[i / CHUNK];
         let k = i % CHUNK;
-        &block.indices[block.offsets[k] as usize..block.offsets[k + 1] as usize]
+        let start = block.offsets[k] as usize;
+        &block.indices[start..start + block.lens[k] as usize]
+    }
+
+    /// The padded rows of the group of particles `first..first + GROUP` (fewer at the end
+    /// of the lists): see [`Group`].
+    ///
+    /// # Panics
+    /// If `first` is not a multiple of [`GROUP`] below [`len`](Self::len).
+    #[inline(always)]
+    pub(crate) fn group(&self, first: usize) -> Group<'_> {
+        assert!(first.is_multiple_of(GROUP) && first < self.len);
+        let block = &self.blocks[first / CHUNK];
+        let k = first % CHUNK;
+        let count = (block.lens.len() - k).min(GROUP);
+        let start = block.offsets[k] as usize;
+        let stride = (block.offsets[k + 1] - block.offsets[k]) as usize;
+        Group {
+            indices: &block.indices[start..start + count * stride],
+            stride,
+            lens: &block.lens[k..k + count],
+        }
     }
 
     /// Number of rows (particles).
@@ -140,7 +187,7 @@ impl Neighbors {
 
     /// Total number of (directed) pairs.
     pub fn pair_count(&self) -> usize {
-        self.blocks.iter().map(|b| b.indices.len()).sum()
+        self.blocks.iter().map(|b| b.pairs).sum()
     }
 
     /// Directed pairs `(i, j)` in the lists that are closer than `h` at `positions` (the
@@ -170,7 +217,13 @@ impl Neighbors {
     pub fn heap_bytes(&self) -> usize {
         self.blocks
             .iter()
-            .map(|b| (b.offsets.capacity() + b.indices.capacity()) * 4)
+            .map(|b| {
+                (b.offsets.capacity()
+                    + b.lens.capacity()
+                    + b.indices.capacity()
+                    + b.spill.capacity())
+                    * 4
+            })
             .sum::<usize>()
             + self.blocks.capacity() * std::mem::size_of::<Block>()
     }
@@ -226,7 +279,9 @@ impl exec::ChunkJob for BuildBlock<'_> {
 }
 
 impl BuildBlock<'_> {
-    /// The loop over the block's rows, with the candidate test of `l`.
+    /// The loop over the block's rows, with the candidate test of `l`: each group's rows
+    /// are found first (into `pending`, or the block's spill for a clump), then written
+    /// padded to the group's longest.
     #[inline(always)]
     fn rows<L: Lanes>(self, l: L) {
         let Self {
@@ -239,61 +294,82 @@ impl BuildBlock<'_> {
         } = self;
         let sorted = grid.sorted();
         block.offsets.clear();
+        block.lens.clear();
         block.indices.clear();
         block.capped = 0;
+        block.pairs = 0;
         block.offsets.push(0);
         if rows.is_empty() {
             return;
         }
         let mut gathered = Gathered::new();
-        let mut row = [0u32; GATHER];
+        let mut pending = [[0u32; GATHER]; GROUP];
+        // Where each pending row is: `None` in `pending`, else its range in the spill.
+        let mut spilled: [Option<Range<usize>>; GROUP] = Default::default();
         let mut last_cell = grid.particle_cell(rows.start);
         let mut ranges = grid.cell_neighborhood(last_cell.0, last_cell.1);
         let mut candidates: usize = ranges.iter().map(|r| r.len()).sum();
         if candidates <= GATHER {
             fill(&mut gathered, &ranges, sorted, positions);
         }
-        for i in rows {
-            let p = positions[i];
-            let row_start = block.indices.len();
-            // Particles are kept in cell order, so most share their cell (and its nine
-            // candidate ranges) with the one before.
-            let cell = grid.particle_cell(i);
-            if cell != last_cell {
-                last_cell = cell;
-                ranges = grid.cell_neighborhood(cell.0, cell.1);
-                candidates = ranges.iter().map(|r| r.len()).sum();
-                if candidates <= GATHER {
-                    fill(&mut gathered, &ranges, sorted, positions);
-                }
-            }
-            let (count, kept) = if candidates <= GATHER {
-                let count = l.accept_near(&mut gathered, p, i as u32, h2, &mut row);
-                let kept = count.min(cap);
-                reserve(&mut block.indices, kept, cap);
-                block.indices.extend_from_slice(&row[..kept]);
-                (count, kept)
-            } else {
-                // A clump: filter straight from the hash, writing every candidate and
-                // advancing only past accepted ones.
-                reserve(&mut block.indices, candidates, cap);
-                block.indices.resize(row_start + candidates, 0);
-                let out = &mut block.indices[row_start..];
-                let mut count = 0usize;
-                for range in ranges.iter().cloned() {
-                    for &j in &sorted[range] {
-                        let d = positions[j as usize] - p;
-                        out[count] = j;
-                        count += (d.dot(d) < h2 && j as usize != i) as usize;
+        let mut group_start = rows.start;
+        while group_start < rows.end {
+            let group = group_start..(group_start + GROUP).min(rows.end);
+            block.spill.clear();
+            let mut lens = [0usize; GROUP];
+            for (m, i) in group.clone().enumerate() {
+                let p = positions[i];
+                // Particles are kept in cell order, so most share their cell (and its
+                // nine candidate ranges) with the one before.
+                let cell = grid.particle_cell(i);
+                if cell != last_cell {
+                    last_cell = cell;
+                    ranges = grid.cell_neighborhood(cell.0, cell.1);
+                    candidates = ranges.iter().map(|r| r.len()).sum();
+                    if candidates <= GATHER {
+                        fill(&mut gathered, &ranges, sorted, positions);
                     }
                 }
-                let kept = count.min(cap);
-                block.indices.truncate(row_start + kept);
-                (count, kept)
-            };
-            debug_assert_eq!(block.indices.len(), row_start + kept);
-            block.capped += (count > cap) as usize;
-            block.offsets.push(block.indices.len() as u32);
+                let count = if candidates <= GATHER {
+                    spilled[m] = None;
+                    l.accept_near(&mut gathered, p, i as u32, h2, &mut pending[m])
+                } else {
+                    // A clump: filter straight from the hash into the spill, writing every
+                    // candidate and advancing only past accepted ones.
+                    let from = block.spill.len();
+                    block.spill.resize(from + candidates, 0);
+                    let out = &mut block.spill[from..];
+                    let mut count = 0usize;
+                    for range in ranges.iter().cloned() {
+                        for &j in &sorted[range] {
+                            let d = positions[j as usize] - p;
+                            out[count] = j;
+                            count += (d.dot(d) < h2 && j as usize != i) as usize;
+                        }
+                    }
+                    block.spill.truncate(from + count.min(cap));
+                    spilled[m] = Some(from..from + count.min(cap));
+                    count
+                };
+                lens[m] = count.min(cap);
+                block.capped += (count > cap) as usize;
+            }
+            // The group's rows, padded to its longest with each particle's own index.
+            let stride = lens.iter().copied().max().unwrap_or(0);
+            reserve(&mut block.indices, stride * group.len(), cap);
+            for (m, i) in group.clone().enumerate() {
+                let row = match &spilled[m] {
+                    None => &pending[m][..lens[m]],
+                    Some(r) => &block.spill[r.clone()],
+                };
+                block.indices.extend_from_slice(row);
+                let end = block.indices.len() + stride - lens[m];
+                block.indices.resize(end, i as u32);
+                block.pairs += lens[m];
+                block.lens.push(lens[m] as u32);
+                block.offsets.push(block.indices.len() as u32);
+            }
+            group_start = group.end;
         }
     }
 }

@@ -4,8 +4,8 @@ use super::boundary::{WallSample, WallSamples};
 use super::PairContext;
 use crate::exec;
 use crate::kernel::{pair_terms, pressure_pair, PairLanes};
-use crate::lanes::{row_sums, Floats, Lanes, PairBody, Portable};
-use crate::neighbors::Neighbors;
+use crate::lanes::{group_sums, row_sums, Floats, GroupBody, Lanes, PairBody, Portable};
+use crate::neighbors::{Neighbors, GROUP};
 use crate::obstacles::{Boundary, BoundarySample};
 use crate::params::FluidParams;
 use crate::particles::Particles;
@@ -245,6 +245,56 @@ impl<L: Lanes> PairBody<L, 5> for DensityLanes<'_, L::F> {
             sum_a4 + a2 * a2,
             count + L::F::select(inside, one, zero),
         ])
+    }
+}
+
+/// The terms of [`KernelSums`] of a group of particles, one per lane (see
+/// [`group_sums`]), as `[ρ, ρⁿ, Σa, Σa⁴, count]`: the same per-pair arithmetic as
+/// [`DensityLanes`]. No pair is declined: a coincident neighbour only weighs 1.
+struct DensityGroup<'a, F> {
+    pos: &'a [Vec2],
+    k: PairLanes<F>,
+}
+
+impl<L: Lanes> GroupBody<L, 5> for DensityGroup<'_, L::F> {
+    type Own = [L::F; 2];
+
+    #[inline(always)]
+    unsafe fn own(&self, l: L, i: &[u32]) -> [L::F; 2] {
+        // SAFETY: the caller's guarantee.
+        unsafe { l.positions(self.pos, i) }
+    }
+
+    #[inline(always)]
+    unsafe fn pairs(
+        &self,
+        l: L,
+        own: &[L::F; 2],
+        j: &[u32],
+        valid: <L::F as Floats>::M,
+        acc: [L::F; 5],
+    ) -> ([L::F; 5], <L::F as Floats>::M) {
+        let Self { pos, k } = *self;
+        let [xs, ys] = *own;
+        let PairLanes { zero, one, .. } = k;
+        // SAFETY: the caller's guarantee.
+        let [xj, yj] = unsafe { l.positions(pos, j) };
+        let (dx, dy) = (xj - xs, yj - ys);
+        let r2 = dx * dx + dy * dy;
+        let inside = r2.lt(k.h2) & valid;
+        let (_, a) = k.distance_weight(inside, r2);
+        let a2 = a * a;
+        let [rho, near, sum_a, sum_a4, count] = acc;
+        (
+            [
+                rho + a2,
+                near + a2 * a,
+                sum_a + a,
+                sum_a4 + a2 * a2,
+                count + L::F::select(inside, one, zero),
+            ],
+            l.first(0),
+        )
     }
 }
 
@@ -740,9 +790,9 @@ impl Jacobi<'_> {
                 max_dx: MAX_DISPLACEMENT * h / params.relaxation_iterations.max(1) as f32,
             };
             if let Some(push) = pushed.as_deref_mut() {
-                exec::map_kernel_add(scratch, push, &displace);
+                exec::map_groups_add(scratch, push, &displace);
             } else {
-                exec::map_kernel(scratch, &FirstOf(&displace));
+                exec::map_groups(scratch, &FirstOf(&displace));
             }
             std::mem::swap(&mut particles.pos, scratch);
         }
@@ -813,9 +863,6 @@ struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
     pressure: &'o mut [[f32; 2]],
 }
 
-/// Particles per group of [`DensityChunk`]: a whole number of registers of either build.
-const GROUP: usize = 8;
-
 /// [`scaled_pressures_lanes`] of a group of [`GROUP`] particles, the laws and kernel sums
 /// given one array per quantity (lane `k` is particle `k`), `L::WIDTH` lanes at a time;
 /// as `[P, Pⁿ, P_c, P_c total]` per particle.
@@ -868,29 +915,51 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
             packed,
             pressure,
         } = self;
-        debug_assert!(GROUP.is_multiple_of(L::WIDTH));
+        debug_assert!(GROUP.is_multiple_of(L::WIDTH) && base.is_multiple_of(GROUP));
         let n = density.len();
+        let body = DensityGroup {
+            pos,
+            k: PairLanes::new(lanes, h2, inv_h),
+        };
         let mut start = 0;
         while start < n {
             let len = (n - start).min(GROUP);
+            let head = base + start;
+            // SAFETY: row indices are below `neighbors.len()`, as are the group's
+            // particles; `Jacobi::run` checked that `pos` is that long.
+            let [rho, rho_near, sum_a, sum_a4, count] = unsafe {
+                group_sums(lanes, neighbors.group(head), head, &body, |_, _| {
+                    unreachable!("the density body never declines a pair")
+                })
+            };
             // Lanes past `len` stay zero: their pressures are finite and unused.
-            let mut sums = [[0.0f32; GROUP]; 6];
+            let mut sums = [rho, rho_near, sum_a, count, rho, sum_a4];
             let mut law = [[0.0f32; GROUP]; 4];
             let mut carry = [[0.0f32; GROUP]; 2];
             for k in 0..len {
-                let i = base + start + k;
-                #[allow(unused_mut)]
-                let mut s = kernel_sums(lanes, pos, neighbors, i, h2, inv_h);
-                if let Some(b) = samples.of(i, pos[i]) {
-                    s.add_solid(b.rho, b.near, b.sum_a, b.count, b.push, b.near_push);
-                }
-                if let Some(w) = samples.wall(i, pos[i]) {
-                    let (push, near_push) = (w.push.length(), w.near_push.length());
-                    s.add_solid(w.rho, w.near, w.sum_a, w.count, push, near_push);
-                }
-                let row = [s.rho, s.near, s.sum_a, s.count, s.bound_rho, s.bound_a4];
-                for (lane, v) in sums.iter_mut().zip(row) {
-                    lane[k] = v;
+                let i = head + k;
+                let solid = samples.of(i, pos[i]);
+                let wall = samples.wall(i, pos[i]);
+                if solid.is_some() || wall.is_some() {
+                    let mut s = KernelSums {
+                        rho: sums[0][k],
+                        near: sums[1][k],
+                        sum_a: sums[2][k],
+                        count: sums[3][k],
+                        bound_rho: sums[4][k],
+                        bound_a4: sums[5][k],
+                    };
+                    if let Some(b) = solid {
+                        s.add_solid(b.rho, b.near, b.sum_a, b.count, b.push, b.near_push);
+                    }
+                    if let Some(w) = wall {
+                        let (push, near_push) = (w.push.length(), w.near_push.length());
+                        s.add_solid(w.rho, w.near, w.sum_a, w.count, push, near_push);
+                    }
+                    let row = [s.rho, s.near, s.sum_a, s.count, s.bound_rho, s.bound_a4];
+                    for (lane, v) in sums.iter_mut().zip(row) {
+                        lane[k] = v;
+                    }
                 }
                 for (lane, v) in law.iter_mut().zip(material(i)) {
                     lane[k] = v;
@@ -935,30 +1004,25 @@ struct DisplacePass<'a, M, const B: bool, const W: bool> {
     max_dx: f32,
 }
 
-impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
+impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::GroupKernel
     for DisplacePass<'_, M, B, W>
 {
     type Out = (Vec2, Vec2);
 
     #[inline(always)]
-    fn run<L: Lanes>(&self, lanes: L, i: usize) -> (Vec2, Vec2) {
+    fn run<L: Lanes>(&self, lanes: L, head: usize, out: &mut [(Vec2, Vec2)]) {
         let Self {
             packed,
-            material,
-            prev,
-            pressure,
             neighbors,
-            samples,
             h2,
             inv_h,
-            scale,
-            max_dx,
+            ..
         } = *self;
-        let [xix, xiy, p_i, pn_i] = packed[i];
-        let xi = Vec2::new(xix, xiy);
-        let pair = |j: usize| -> Vec2 {
+        // A coincident pair, declined by the lanes: its safe direction, in scalar code.
+        let pair = |i: usize, j: usize| -> Vec2 {
+            let [xix, xiy, p_i, pn_i] = packed[i];
             let [xjx, xjy, p_j, pn_j] = packed[j];
-            let d = Vec2::new(xjx, xjy) - xi;
+            let d = Vec2::new(xjx, xjy) - Vec2::new(xix, xiy);
             let r2 = d.dot(d);
             if r2 < h2 {
                 let (a, rhat) = pair_terms(d, r2, h2, inv_h, i, j);
@@ -968,99 +1032,148 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::Kernel
                 Vec2::ZERO
             }
         };
-        // Eight (or four) neighbours at a time in SIMD lanes, see `DisplaceLanes`.
-        let mut dx = Vec2::ZERO;
-        let l = lanes;
-        let body = DisplaceLanes {
+        // The group's particles one per SIMD lane, see `DisplaceGroup`.
+        let body = DisplaceGroup {
             packed,
-            k: PairLanes::new(l, h2, inv_h),
-            xi: [l.splat(xi.x), l.splat(xi.y)],
-            pressures: [l.splat(p_i), l.splat(pn_i)],
+            k: PairLanes::new(lanes, h2, inv_h),
         };
-        // SAFETY: row indices are below `neighbors.len()`, as is `i`; `Jacobi::run` checked
-        // that `packed` is at least that long.
-        let [sx, sy] =
-            unsafe { row_sums(l, neighbors.of(i), i, &body, |j| dx += pair(j as usize)) };
-        dx += Vec2::new(sx, sy);
-        if let Some(w) = samples.wall(i, xi) {
-            // The walls' virtual particles, with the mirrored pressure (`Pⱼ = Pᵢ`) but only
-            // part of the incompressibility pressure (see `BOUNDARY_STIFF_MIRROR`).
-            let [p_c, _] = pressure[i];
-            let wall = 2.0 * wall_mirror(p_i - p_c, material(i), &w)
-                + ((1.0 + BOUNDARY_STIFF_MIRROR) * p_c) * w.push
-                + 2.0 * pn_i * w.near_push;
-            dx += wall;
-            if let Some(walls) = samples.walls {
-                let along = w.push + w.near_push;
-                dx += walls.friction(scale * wall, along, xi - prev[i]) / scale;
-            }
-        }
-        if let Some(b) = samples.of(i, xi) {
-            // The virtual particles of a body push with the particle's own pressures
-            // once, not mirrored: the energy-consistent push of a solid whose virtual
-            // particles have no energy of their own. The mirror (as for the container's
-            // walls) is not the gradient of an energy, and a moving body turns that into
-            // motion: a floating box at rest buzzed at 0.8 m/s with it, 0.1 m/s without.
-            // The particle then rests about a third of a spacing off the body, not half.
-            let wall = (p_i * b.push + pn_i * b.near_push) * b.normal;
-            let total = scale * (dx + wall);
-            let clamped = total.clamp_length_max(max_dx);
-            let share = if total == clamped {
-                1.0
-            } else {
-                clamped.length() / total.length()
-            };
-            (xi + clamped, (scale * share) * wall)
-        } else {
-            (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
+        let mut scalar = [Vec2::ZERO; GROUP];
+        // SAFETY: row indices are below `neighbors.len()`, as are the group's particles;
+        // `Jacobi::run` checked that `packed` is at least that long.
+        let [sx, sy] = unsafe {
+            group_sums(lanes, neighbors.group(head), head, &body, |m, j| {
+                scalar[m] += pair(head + m, j as usize)
+            })
+        };
+        for (m, out) in out.iter_mut().enumerate() {
+            let i = head + m;
+            let [xix, xiy, p_i, pn_i] = packed[i];
+            let xi = Vec2::new(xix, xiy);
+            let mut dx = scalar[m];
+            dx += Vec2::new(sx[m], sy[m]);
+            *out = displaced(self, i, xi, [p_i, pn_i], dx);
         }
     }
 }
 
-/// The pair terms of [`DisplacePass`] in SIMD lanes (the same per-pair arithmetic as its
-/// scalar `pair`), as `[Σ −m·r̂ₓ, Σ −m·r̂ᵧ]`: each neighbour's position and pressures are
-/// one 16-byte load, transposed into lanes. Lanes outside `h` (and the padding) get
-/// `r = h`, so nothing divides by zero, and add exact zeros. An octet with a coincident
-/// pair takes the scalar path, for its safe direction.
-struct DisplaceLanes<'a, F> {
-    packed: &'a [[f32; 4]],
-    k: PairLanes<F>,
-    /// Particle `i`'s position, and its (scaled) pressure and near-pressure.
-    xi: [F; 2],
-    pressures: [F; 2],
+/// Particle `i`'s new position from its pair sum `dx` (at `xi`, with pressures `[P, Pⁿ]`),
+/// with the walls' and solids' terms and the displacement clamp; and the part of the
+/// displacement due to a solid.
+#[inline(always)]
+fn displaced<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool>(
+    pass: &DisplacePass<'_, M, B, W>,
+    i: usize,
+    xi: Vec2,
+    [p_i, pn_i]: [f32; 2],
+    mut dx: Vec2,
+) -> (Vec2, Vec2) {
+    let DisplacePass {
+        material,
+        prev,
+        pressure,
+        samples,
+        scale,
+        max_dx,
+        ..
+    } = *pass;
+    if let Some(w) = samples.wall(i, xi) {
+        // The walls' virtual particles, with the mirrored pressure (`Pⱼ = Pᵢ`) but only
+        // part of the incompressibility pressure (see `BOUNDARY_STIFF_MIRROR`).
+        let [p_c, _] = pressure[i];
+        let wall = 2.0 * wall_mirror(p_i - p_c, material(i), &w)
+            + ((1.0 + BOUNDARY_STIFF_MIRROR) * p_c) * w.push
+            + 2.0 * pn_i * w.near_push;
+        dx += wall;
+        if let Some(walls) = samples.walls {
+            let along = w.push + w.near_push;
+            dx += walls.friction(scale * wall, along, xi - prev[i]) / scale;
+        }
+    }
+    if let Some(b) = samples.of(i, xi) {
+        // The virtual particles of a body push with the particle's own pressures
+        // once, not mirrored: the energy-consistent push of a solid whose virtual
+        // particles have no energy of their own. The mirror (as for the container's
+        // walls) is not the gradient of an energy, and a moving body turns that into
+        // motion: a floating box at rest buzzed at 0.8 m/s with it, 0.1 m/s without.
+        // The particle then rests about a third of a spacing off the body, not half.
+        let wall = (p_i * b.push + pn_i * b.near_push) * b.normal;
+        let total = scale * (dx + wall);
+        let clamped = total.clamp_length_max(max_dx);
+        let share = if total == clamped {
+            1.0
+        } else {
+            clamped.length() / total.length()
+        };
+        (xi + clamped, (scale * share) * wall)
+    } else {
+        (xi + (scale * dx).clamp_length_max(max_dx), Vec2::ZERO)
+    }
 }
 
-impl<L: Lanes> PairBody<L, 2> for DisplaceLanes<'_, L::F> {
+/// The pair terms of [`DisplacePass`] of a group of particles, one per lane (see
+/// [`group_sums`]), as `[Σ −m·r̂ₓ, Σ −m·r̂ᵧ]`: each particle's and neighbour's position and
+/// pressures are one 16-byte load, transposed into lanes. Lanes outside `h` (and the
+/// padding) get `r = h`, so nothing divides by zero, and add exact zeros. A coincident pair
+/// is declined, for its safe direction.
+struct DisplaceGroup<'a, F> {
+    packed: &'a [[f32; 4]],
+    k: PairLanes<F>,
+}
+
+impl<L: Lanes> GroupBody<L, 2> for DisplaceGroup<'_, L::F> {
+    /// Position and (scaled) pressure and near-pressure.
+    type Own = [L::F; 4];
+
     #[inline(always)]
-    unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 2]) -> Option<[L::F; 2]> {
-        let Self {
-            packed,
-            k,
-            xi: [xs, ys],
-            pressures: [pis, pnis],
-        } = *self;
+    unsafe fn own(&self, l: L, i: &[u32]) -> [L::F; 4] {
+        // SAFETY: the caller's guarantee.
+        unsafe { l.packed(self.packed, i) }
+    }
+
+    #[inline(always)]
+    unsafe fn pairs(
+        &self,
+        l: L,
+        own: &[L::F; 4],
+        j: &[u32],
+        valid: <L::F as Floats>::M,
+        acc: [L::F; 2],
+    ) -> ([L::F; 2], <L::F as Floats>::M) {
+        let Self { packed, k } = *self;
+        let [xs, ys, pis, pnis] = *own;
         // SAFETY: the caller's guarantee.
         let [xj, yj, p_j, pn_j] = unsafe { l.packed(packed, j) };
         let (ddx, ddy) = (xj - xs, yj - ys);
         let r2 = ddx * ddx + ddy * ddy;
-        let inside = k.inside_apart(l, r2, len)?;
+        let mut inside = r2.lt(k.h2) & valid;
+        let declined = r2.le(k.coincident) & inside;
+        if L::F::any(declined) {
+            inside = inside & r2.gt(k.coincident);
+        }
         let (r, a) = k.distance_weight(inside, r2);
         let m = pressure_pair(a, pis + p_j, pnis + pn_j);
         let inv_r = k.one / r;
         let [sx, sy] = acc;
-        Some([sx - m * (ddx * inv_r), sy - m * (ddy * inv_r)])
+        ([sx - m * (ddx * inv_r), sy - m * (ddy * inv_r)], declined)
     }
 }
 
 /// A kernel's first output only.
 struct FirstOf<'a, K>(&'a K);
 
-impl<A: Send, P, K: exec::Kernel<Out = (A, P)>> exec::Kernel for FirstOf<'_, K> {
+impl<A: Send + Copy + Default, P: Copy + Default, K: exec::GroupKernel<Out = (A, P)>>
+    exec::GroupKernel for FirstOf<'_, K>
+{
     type Out = A;
 
     #[inline(always)]
-    fn run<L: Lanes>(&self, lanes: L, i: usize) -> A {
-        self.0.run(lanes, i).0
+    fn run<L: Lanes>(&self, lanes: L, head: usize, out: &mut [A]) {
+        let mut both = [(A::default(), P::default()); GROUP];
+        let both = &mut both[..out.len()];
+        self.0.run(lanes, head, both);
+        for (o, &(a, _)) in out.iter_mut().zip(both.iter()) {
+            *o = a;
+        }
     }
 }
 

@@ -3,8 +3,8 @@ use glam::Vec2;
 use super::{PairContext, PairScratch};
 use crate::exec;
 use crate::kernel::{pair_terms, viscosity_pair, PairLanes};
-use crate::lanes::{row_sums, Floats, Lanes, PairBody};
-use crate::neighbors::Neighbors;
+use crate::lanes::{group_sums, Floats, GroupBody, Lanes};
+use crate::neighbors::{Neighbors, GROUP};
 
 /// Viscosity impulses (Clavet et al. 2005, §5.3, Algorithm 5), in gather form.
 ///
@@ -52,7 +52,7 @@ pub fn apply_viscosity(
         beta,
         dt,
     };
-    exec::map_kernel(out, &kernel);
+    exec::map_groups(out, &kernel);
 }
 
 /// The inputs of [`apply_viscosity`], with `h²` and `1/h`; `packed[i]` is `[x, y, vx, vy]`.
@@ -66,11 +66,11 @@ struct Viscosity<'a> {
     dt: f32,
 }
 
-impl exec::Kernel for Viscosity<'_> {
+impl exec::GroupKernel for Viscosity<'_> {
     type Out = Vec2;
 
     #[inline(always)]
-    fn run<L: Lanes>(&self, lanes: L, i: usize) -> Vec2 {
+    fn run<L: Lanes>(&self, lanes: L, head: usize, out: &mut [Vec2]) {
         let Viscosity {
             packed,
             neighbors,
@@ -81,9 +81,10 @@ impl exec::Kernel for Viscosity<'_> {
             dt,
         } = *self;
         let half_dt = 0.5 * dt;
-        let [xix, xiy, vix, viy] = packed[i];
-        let (xi, vi) = (Vec2::new(xix, xiy), Vec2::new(vix, viy));
-        let pair = |j: usize| -> (Vec2, f32) {
+        // A coincident pair, declined by the lanes: its safe direction, in scalar code.
+        let pair = |i: usize, j: usize| -> (Vec2, f32) {
+            let [xix, xiy, vix, viy] = packed[i];
+            let (xi, vi) = (Vec2::new(xix, xiy), Vec2::new(vix, viy));
             let [xjx, xjy, vjx, vjy] = packed[j];
             let d = Vec2::new(xjx, xjy) - xi;
             let r2 = d.dot(d);
@@ -98,70 +99,89 @@ impl exec::Kernel for Viscosity<'_> {
                 (Vec2::ZERO, 0.0)
             }
         };
-        // Eight (or four) neighbours at a time in SIMD lanes, see `ViscosityLanes`.
-        let (mut dv, mut gain) = (Vec2::ZERO, 0.0f32);
+        // The group's particles one per SIMD lane, see `ViscosityGroup`.
         let l = lanes;
-        let body = ViscosityLanes {
+        let body = ViscosityGroup {
             packed,
             k: PairLanes::new(l, h2, inv_h),
             sigma: l.splat(sigma),
             beta: l.splat(beta),
-            xi: [l.splat(xi.x), l.splat(xi.y)],
-            vi: [l.splat(vi.x), l.splat(vi.y)],
         };
-        // SAFETY: row indices are below `neighbors.len()`, as is `i`; `apply_viscosity`
-        // checked that `packed` (as long as `pos`) is at least as long.
+        let mut scalar = [(Vec2::ZERO, 0.0f32); GROUP];
+        // SAFETY: row indices are below `neighbors.len()`, as are the group's particles;
+        // `apply_viscosity` checked that `packed` (as long as `pos`) is at least as long.
         let [sx, sy, sg] = unsafe {
-            row_sums(l, neighbors.of(i), i, &body, |j| {
-                let (d, g) = pair(j as usize);
-                dv += d;
-                gain += g;
+            group_sums(l, neighbors.group(head), head, &body, |m, j| {
+                let (d, g) = pair(head + m, j as usize);
+                scalar[m].0 += d;
+                scalar[m].1 += g;
             })
         };
-        dv += Vec2::new(sx, sy);
-        gain += sg;
-        // Stability limiter (ours): `Δt·Σ(1−q)(σ + βu)` is the fraction of the approach
-        // speeds the impulses remove; above 1 the explicit impulses would overshoot and
-        // reverse them, so the change is scaled back to at most that.
-        // A branch, not `max`: the limiter is rarely active, and this keeps a division off
-        // the common path (the result is the same either way).
-        let g = dt * gain;
-        vi + (if g > 1.0 { half_dt / g } else { half_dt }) * dv
+        for (m, out) in out.iter_mut().enumerate() {
+            let [_, _, vix, viy] = packed[head + m];
+            let (mut dv, mut gain) = scalar[m];
+            dv += Vec2::new(sx[m], sy[m]);
+            gain += sg[m];
+            // Stability limiter (ours): `Δt·Σ(1−q)(σ + βu)` is the fraction of the approach
+            // speeds the impulses remove; above 1 the explicit impulses would overshoot and
+            // reverse them, so the change is scaled back to at most that.
+            // A branch, not `max`: the limiter is rarely active, and this keeps a division
+            // off the common path (the result is the same either way).
+            let g = dt * gain;
+            *out = Vec2::new(vix, viy) + (if g > 1.0 { half_dt / g } else { half_dt }) * dv;
+        }
     }
 }
 
-/// The pair terms of [`Viscosity`] in SIMD lanes (the same per-pair arithmetic as its scalar
-/// `pair`), summed as `[Σ −m·r̂ₓ, Σ −m·r̂ᵧ, Σ gain]`. Lanes outside `h` (and the padding)
-/// get `r = h` and `u = 0`, so nothing divides by zero or overflows (a stale entry far away
-/// with a large relative velocity would square to ∞), and add exact zeros. An octet with a
-/// coincident pair takes the scalar path, for its safe direction.
-struct ViscosityLanes<'a, F> {
+/// The pair terms of [`Viscosity`] of a group of particles, one per lane (see
+/// [`group_sums`]; the same per-pair arithmetic as its scalar `pair`), summed as
+/// `[Σ −m·r̂ₓ, Σ −m·r̂ᵧ, Σ gain]`. Lanes outside `h` (and the padding) get `r = h` and
+/// `u = 0`, so nothing divides by zero or overflows (a stale entry far away with a large
+/// relative velocity would square to ∞), and add exact zeros. A coincident pair is
+/// declined, for its safe direction.
+struct ViscosityGroup<'a, F> {
     packed: &'a [[f32; 4]],
     k: PairLanes<F>,
     sigma: F,
     beta: F,
-    /// Particle `i`'s position and velocity.
-    xi: [F; 2],
-    vi: [F; 2],
 }
 
-impl<L: Lanes> PairBody<L, 3> for ViscosityLanes<'_, L::F> {
+impl<L: Lanes> GroupBody<L, 3> for ViscosityGroup<'_, L::F> {
+    /// Position and velocity.
+    type Own = [L::F; 4];
+
     #[inline(always)]
-    unsafe fn lanes(&self, l: L, j: &[u32], len: usize, acc: [L::F; 3]) -> Option<[L::F; 3]> {
+    unsafe fn own(&self, l: L, i: &[u32]) -> [L::F; 4] {
+        // SAFETY: the caller's guarantee.
+        unsafe { l.packed(self.packed, i) }
+    }
+
+    #[inline(always)]
+    unsafe fn pairs(
+        &self,
+        l: L,
+        own: &[L::F; 4],
+        j: &[u32],
+        valid: <L::F as Floats>::M,
+        acc: [L::F; 3],
+    ) -> ([L::F; 3], <L::F as Floats>::M) {
         let Self {
             packed,
             k,
             sigma,
             beta,
-            xi: [xs, ys],
-            vi: [vxs, vys],
         } = *self;
+        let [xs, ys, vxs, vys] = *own;
         let zero = k.zero;
         // SAFETY: the caller's guarantee.
         let [xj, yj, vxj, vyj] = unsafe { l.packed(packed, j) };
         let (dx, dy) = (xj - xs, yj - ys);
         let r2 = dx * dx + dy * dy;
-        let inside = k.inside_apart(l, r2, len)?;
+        let mut inside = r2.lt(k.h2) & valid;
+        let declined = r2.le(k.coincident) & inside;
+        if L::F::any(declined) {
+            inside = inside & r2.gt(k.coincident);
+        }
         let (r, a) = k.distance_weight(inside, r2);
         let inv_r = k.one / r;
         let (rx, ry) = (dx * inv_r, dy * inv_r);
@@ -170,6 +190,6 @@ impl<L: Lanes> PairBody<L, 3> for ViscosityLanes<'_, L::F> {
         let u = L::F::select(inside, u_raw.max(zero), zero);
         let (m, g) = viscosity_pair(a, u_raw, u, sigma, beta, zero);
         let [sx, sy, sg] = acc;
-        Some([sx - m * rx, sy - m * ry, sg + g])
+        ([sx - m * rx, sy - m * ry, sg + g], declined)
     }
 }
