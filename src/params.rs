@@ -124,8 +124,14 @@ pub struct FluidParams {
     pub max_speed: f32,
     /// Substeps between reorders of the particle arrays by spatial-hash cell, which keeps
     /// neighbours close in memory. Particle indices change at a reorder (see
-    /// [`Particles`](crate::Particles)). `0` never reorders. Default `8`. A reorder waits
-    /// for the next neighbour-list rebuild (see [`neighbor_skin`](Self::neighbor_skin)).
+    /// [`Particles`](crate::Particles)). `0` never reorders. Default `1`: every rebuild of
+    /// the neighbour lists reorders (a reorder waits for the next rebuild, see
+    /// [`neighbor_skin`](Self::neighbor_skin)). The list build copies a cell's candidates
+    /// once for the run of particles in that cell, and the pair passes take eight
+    /// consecutive particles at once, so both are cheapest in cell order: in a flow, where
+    /// the lists are rebuilt every substep, reordering every 8 substeps made the build
+    /// about twice as costly as reordering at each, for a permutation of a few ns per
+    /// particle.
     pub reorder_interval: u32,
     /// Skin of the neighbour lists (Verlet lists), as a fraction of
     /// [`interaction_radius`](Self::interaction_radius). Default `0.1`. Range `[0, 1]`.
@@ -236,7 +242,7 @@ impl Default for FluidParams {
             relaxation: Relaxation::Jacobi,
             relaxation_iterations: 3,
             max_speed: f32::INFINITY,
-            reorder_interval: 8,
+            reorder_interval: 1,
             neighbor_skin: 0.1,
             adaptive_substeps: None,
             effects: Effects::default(),

@@ -16,7 +16,7 @@ use sph2d::FluidParams;
 /// If you changed the numerics on purpose, run
 /// `cargo test --test determinism -- --nocapture`, check the behaviour is still right
 /// (the other tests), and paste the printed hash here.
-const EXPECTED_HASH: u64 = 0x6ba4992e2662adb0;
+const EXPECTED_HASH: u64 = 0xd3ba71b7e4959ef3;
 const FRAMES: usize = 200;
 
 fn run() -> u64 {
