@@ -303,38 +303,30 @@ pub(crate) unsafe fn group_sums<L: Lanes, B: GroupBody<L, K>, const K: usize>(
     let count = g.lens.len();
     debug_assert!((1..=GROUP).contains(&count));
     debug_assert!(GROUP.is_multiple_of(L::WIDTH));
-    let stride = g.stride;
+    debug_assert_eq!(g.indices.len(), g.stride * GROUP);
     let mut out = [[0.0f32; GROUP]; K];
-    // Lanes past the count read the last row (in bounds) and are never valid.
+    // Lanes past the count are never valid (their slots hold the group's first particle).
     let mut lens = [0.0f32; GROUP];
     let mut own = [first as u32; GROUP];
-    let mut rows = [0usize; GROUP];
-    for m in 0..GROUP {
-        rows[m] = m.min(count - 1) * stride;
-        if m < count {
-            lens[m] = g.lens[m] as f32;
-            own[m] = (first + m) as u32;
-        }
+    for m in 0..count {
+        lens[m] = g.lens[m] as f32;
+        own[m] = (first + m) as u32;
     }
-    let mut j = [0u32; GROUP];
     for half in (0..GROUP).step_by(L::WIDTH) {
         // SAFETY: the caller's guarantee.
         let mine = unsafe { body.own(l, &own[half..]) };
         let lens = l.load(&lens[half..]);
         let mut acc = [l.splat(0.0); K];
         let mut slot = l.splat(0.0);
-        for k in 0..stride {
-            for m in 0..L::WIDTH {
-                // SAFETY: `rows[m] + k` is within the group's `count·stride` indices.
-                j[m] = unsafe { *g.indices.get_unchecked(rows[half + m] + k) };
-            }
+        for j in g.indices.chunks_exact(GROUP) {
+            let j = &j[half..];
             let valid = slot.lt(lens);
             // SAFETY: the caller's guarantee.
-            let (a, declined) = unsafe { body.pairs(l, &mine, &j, valid, acc) };
+            let (a, declined) = unsafe { body.pairs(l, &mine, j, valid, acc) };
             acc = a;
             let bits = L::F::bits(declined);
             if bits != 0 {
-                cold_lanes(bits, &j, half, &mut scalar);
+                cold_lanes(bits, j, half, &mut scalar);
             }
             slot = slot + l.splat(1.0);
         }
@@ -1332,17 +1324,20 @@ mod tests {
             let first = 8 * (case % 4);
             let lens: Vec<u32> = (0..count).map(|_| next() % 27).collect();
             let stride = lens.iter().copied().max().unwrap() as usize;
-            let mut indices = Vec::new();
+            // Slot by slot, as the lists store a group (lanes past the count hold `first`).
+            let mut rows = vec![vec![first as u32; stride]; GROUP];
             for (m, &len) in lens.iter().enumerate() {
-                for k in 0..stride {
-                    let j = if k < len as usize {
+                for (k, j) in rows[m].iter_mut().enumerate() {
+                    *j = if k < len as usize {
                         next() % 64
                     } else {
                         (first + m) as u32
                     };
-                    indices.push(j);
                 }
             }
+            let indices: Vec<u32> = (0..stride)
+                .flat_map(|k| rows.iter().map(move |r| r[k]))
+                .collect();
             let g = Group {
                 indices: &indices,
                 stride,
@@ -1362,7 +1357,7 @@ mod tests {
             let mut declined = Vec::new();
             for m in 0..count {
                 let mine = values[first + m];
-                for &j in &indices[m * stride..m * stride + lens[m] as usize] {
+                for &j in &rows[m][..lens[m] as usize] {
                     let v = values[j as usize];
                     if v <= -9.0 {
                         declined.push((m, j));

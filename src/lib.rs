@@ -123,7 +123,7 @@ pub use error::Error;
 pub use exec::force_baseline_kernels;
 pub use grid::SpatialHash;
 pub use handles::ParticleHandle;
-pub use neighbors::{Neighbors, MAX_NEIGHBORS};
+pub use neighbors::{Neighbors, Row, RowIter, MAX_NEIGHBORS};
 pub use obstacles::{BoundaryView, Obstacles, SubstepView};
 pub use params::{
     lattice_density, lattice_sums, pressure_law, FluidParams, LatticeSums, Quality, Relaxation,

@@ -1,11 +1,17 @@
-//! Neighbour pairs within a radius, stored in compressed sparse row (CSR) form: per particle
-//! an offset into one index array. [`FluidWorld`](crate::FluidWorld) builds them with a
-//! skin beyond `h` and keeps them over substeps while they stay valid (Verlet lists, see
-//! [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin)).
+//! Neighbour pairs within a radius, a row per particle. [`FluidWorld`](crate::FluidWorld)
+//! builds them with a skin beyond `h` and keeps them over substeps while they stay valid
+//! (Verlet lists, see [`FluidParams::neighbor_skin`](crate::FluidParams::neighbor_skin)).
+//!
+//! The rows of each group of eight consecutive particles are padded to the group's
+//! longest (with each particle's own index) and stored slot by slot (entry `t` of the
+//! eight rows side by side), the layout the pair passes read with one particle per SIMD
+//! lane ([`group_sums`](crate::lanes::group_sums)); [`Neighbors::of`] gives one row as a
+//! strided [`Row`]. At the default radius a group's padding is about 8% of its slots in a
+//! flow (20.8 slots for 19.3 entries per particle in the 16k dam break).
 //!
 //! The rows are cut into blocks of [`exec::CHUNK`] particles, each block with its own
-//! offsets and indices, so that blocks are built in parallel straight into their final
-//! storage (no second pass to count, no copy). Buffers are reused: after warm-up a rebuild
+//! group offsets and indices, so that blocks are built in parallel straight into their
+//! final storage (no second pass to count). Buffers are reused: after warm-up a rebuild
 //! allocates nothing.
 
 use glam::Vec2;
@@ -32,12 +38,14 @@ const _: () = assert!(CHUNK.is_multiple_of(GROUP));
 
 #[derive(Debug, Clone, Default)]
 struct Block {
-    /// `offsets[k]` is where local particle `k`'s row starts in `indices`; the rows of a
-    /// group of [`GROUP`] are padded to the same length (the group's longest), so
-    /// `offsets[k + 1] − offsets[k]` is that length.
-    offsets: Vec<u32>,
-    /// Row `k`'s real entries: `indices[offsets[k]..offsets[k] + lens[k]]`; the rest of the
-    /// padded row repeats the particle's own index.
+    /// `groups[g]..groups[g + 1]` holds the rows of the block's group `g` of [`GROUP`]
+    /// particles, slot by slot: entry `t` of the group's row `m` is at
+    /// `groups[g] + t·GROUP + m`. Every row of a group has the group's stride of slots (its
+    /// longest row's length), so `groups[g + 1] − groups[g]` is `GROUP·stride`.
+    groups: Vec<u32>,
+    /// Row `k`'s real entries: its first `lens[k]` slots; the rest of its slots repeat the
+    /// particle's own index (and the slots of lanes past a short last group, the group's
+    /// first particle's).
     lens: Vec<u32>,
     indices: Vec<u32>,
     capped: usize,
@@ -48,8 +56,8 @@ struct Block {
 }
 
 /// The rows of a group of up to [`GROUP`] consecutive particles, as a pair pass reads them:
-/// row `m` is `indices[m·stride..(m + 1)·stride]`, of which the first `lens[m]` are real
-/// and the rest the particle's own index.
+/// slot `t` of every row is `indices[t·GROUP..(t + 1)·GROUP]` (lane `m` is row `m`), of
+/// which row `m`'s first `lens[m]` are real and the rest the particle's own index.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Group<'a> {
     pub indices: &'a [u32],
@@ -57,11 +65,86 @@ pub(crate) struct Group<'a> {
     pub lens: &'a [u32],
 }
 
-/// Neighbour lists (CSR, in blocks). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < r²`
+/// The neighbours of one particle (a row of [`Neighbors`], see [`Neighbors::of`]), in list
+/// order: a strided view into the lists' storage.
+#[derive(Debug, Clone, Copy)]
+pub struct Row<'a> {
+    /// The row's entries are every [`GROUP`]-th element, from the first.
+    entries: &'a [u32],
+}
+
+impl<'a> Row<'a> {
+    /// Number of neighbours.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.entries.len().div_ceil(GROUP)
+    }
+
+    /// Whether there are none.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// The neighbours' indices, in order.
+    #[inline]
+    pub fn iter(&self) -> RowIter<'a> {
+        RowIter(self.entries.iter().step_by(GROUP))
+    }
+
+    /// The `k`-th neighbour's index.
+    #[inline]
+    pub fn get(&self, k: usize) -> Option<u32> {
+        self.entries.get(k * GROUP).copied()
+    }
+
+    /// Whether `j` is a neighbour.
+    pub fn contains(&self, j: &u32) -> bool {
+        self.iter().any(|k| k == j)
+    }
+
+    /// The neighbours' indices, in order, in a new `Vec`.
+    pub fn to_vec(&self) -> Vec<u32> {
+        self.iter().copied().collect()
+    }
+}
+
+impl<'a> IntoIterator for Row<'a> {
+    type Item = &'a u32;
+    type IntoIter = RowIter<'a>;
+
+    #[inline]
+    fn into_iter(self) -> RowIter<'a> {
+        self.iter()
+    }
+}
+
+/// The iterator of a [`Row`]'s neighbour indices.
+#[derive(Debug, Clone)]
+pub struct RowIter<'a>(std::iter::StepBy<std::slice::Iter<'a, u32>>);
+
+impl<'a> Iterator for RowIter<'a> {
+    type Item = &'a u32;
+
+    #[inline]
+    fn next(&mut self) -> Option<&'a u32> {
+        self.0.next()
+    }
+
+    #[inline]
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        self.0.size_hint()
+    }
+}
+
+impl ExactSizeIterator for RowIter<'_> {}
+
+/// Neighbour lists (in blocks of groups of eight rows). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < r²`
 /// for the build radius `r`, in a deterministic order (bucket order of the 3×3 cells, then
 /// index). In storage, the rows of each group of eight consecutive particles are padded
-/// to the group's longest (with the particle's own index), so that a pair pass can take the
-/// group's eight particles one per SIMD lane. Every index in every row is below [`len`](Self::len) (each was read from the
+/// to the group's longest (with the particle's own index) and interleaved slot by slot, so
+/// that a pair pass can take the group's eight particles one per SIMD lane and read one
+/// slot of all eight rows as one contiguous run; a row is therefore a strided [`Row`]. Every index in every row is below [`len`](Self::len) (each was read from the
 /// positions the lists were built for): the pair passes rely on this to gather without
 /// bounds checks from arrays at least `len` long.
 #[derive(Debug, Clone, Default)]
@@ -148,11 +231,18 @@ impl Neighbors {
     /// # Panics
     /// If `i` is not below [`len`](Self::len), as slice indexing does.
     #[inline]
-    pub fn of(&self, i: usize) -> &[u32] {
+    pub fn of(&self, i: usize) -> Row<'_> {
         let block = &self.blocks[i / CHUNK];
         let k = i % CHUNK;
-        let start = block.offsets[k] as usize;
-        &block.indices[start..start + block.lens[k] as usize]
+        let len = block.lens[k] as usize;
+        if len == 0 {
+            // (A group whose rows are all empty has no slots at all.)
+            return Row { entries: &[] };
+        }
+        let start = block.groups[k / GROUP] as usize + k % GROUP;
+        Row {
+            entries: &block.indices[start..start + (len - 1) * GROUP + 1],
+        }
     }
 
     /// The padded rows of the group of particles `first..first + GROUP` (fewer at the end
@@ -166,11 +256,11 @@ impl Neighbors {
         let block = &self.blocks[first / CHUNK];
         let k = first % CHUNK;
         let count = (block.lens.len() - k).min(GROUP);
-        let start = block.offsets[k] as usize;
-        let stride = (block.offsets[k + 1] - block.offsets[k]) as usize;
+        let g = k / GROUP;
+        let (start, end) = (block.groups[g] as usize, block.groups[g + 1] as usize);
         Group {
-            indices: &block.indices[start..start + count * stride],
-            stride,
+            indices: &block.indices[start..end],
+            stride: (end - start) / GROUP,
             lens: &block.lens[k..k + count],
         }
     }
@@ -218,7 +308,7 @@ impl Neighbors {
         self.blocks
             .iter()
             .map(|b| {
-                (b.offsets.capacity()
+                (b.groups.capacity()
                     + b.lens.capacity()
                     + b.indices.capacity()
                     + b.spill.capacity())
@@ -293,12 +383,12 @@ impl BuildBlock<'_> {
             cap,
         } = self;
         let sorted = grid.sorted();
-        block.offsets.clear();
+        block.groups.clear();
         block.lens.clear();
         block.indices.clear();
         block.capped = 0;
         block.pairs = 0;
-        block.offsets.push(0);
+        block.groups.push(0);
         if rows.is_empty() {
             return;
         }
@@ -354,21 +444,46 @@ impl BuildBlock<'_> {
                 lens[m] = count.min(cap);
                 block.capped += (count > cap) as usize;
             }
-            // The group's rows, padded to its longest with each particle's own index.
+            // The group's rows, padded to its longest with each particle's own index (the
+            // lanes past a short last group repeat its first particle), slot by slot.
             let stride = lens.iter().copied().max().unwrap_or(0);
-            reserve(&mut block.indices, stride * group.len(), cap);
-            for (m, i) in group.clone().enumerate() {
-                let row = match &spilled[m] {
-                    None => &pending[m][..lens[m]],
-                    Some(r) => &block.spill[r.clone()],
-                };
-                block.indices.extend_from_slice(row);
-                let end = block.indices.len() + stride - lens[m];
-                block.indices.resize(end, i as u32);
-                block.pairs += lens[m];
-                block.lens.push(lens[m] as u32);
-                block.offsets.push(block.indices.len() as u32);
+            let count = group.len();
+            reserve(&mut block.indices, stride * GROUP, cap);
+            if stride <= GATHER && spilled.iter().all(Option::is_none) {
+                for (m, row) in pending.iter_mut().enumerate() {
+                    let (len, own) = if m < count {
+                        (lens[m], (group.start + m) as u32)
+                    } else {
+                        (0, group.start as u32)
+                    };
+                    row[len..stride].fill(own);
+                }
+                let rows: [&[u32]; GROUP] = std::array::from_fn(|m| &pending[m][..stride]);
+                // A transpose: slot `t` of the eight rows.
+                #[allow(clippy::needless_range_loop)]
+                for t in 0..stride {
+                    let slot: [u32; GROUP] = std::array::from_fn(|m| rows[m][t]);
+                    block.indices.extend_from_slice(&slot);
+                }
+            } else {
+                #[allow(clippy::needless_range_loop)]
+                for t in 0..stride {
+                    for (m, spill) in spilled.iter().enumerate() {
+                        let j = match (m < count, spill) {
+                            (false, _) => group.start as u32,
+                            _ if t >= lens[m] => (group.start + m) as u32,
+                            (true, None) => pending[m][t],
+                            (true, Some(r)) => block.spill[r.start + t],
+                        };
+                        block.indices.push(j);
+                    }
+                }
             }
+            for &len in &lens[..count] {
+                block.pairs += len;
+                block.lens.push(len as u32);
+            }
+            block.groups.push(block.indices.len() as u32);
             group_start = group.end;
         }
     }

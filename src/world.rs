@@ -41,7 +41,7 @@ pub enum Stage {
     /// Spatial hash rebuild, plus the periodic reorder of the particle arrays by cell (only
     /// in substeps that rebuild the neighbour lists, or that have obstacles).
     Hash,
-    /// The check whether the neighbour lists are still valid, and their (CSR) rebuild when
+    /// The check whether the neighbour lists are still valid, and their rebuild when
     /// not.
     Neighbors,
     /// Gravity.
@@ -650,7 +650,7 @@ impl FluidWorld {
         });
     }
 
-    /// [`Stage::Neighbors`]: the CSR lists from the hash, and their record.
+    /// [`Stage::Neighbors`]: the lists from the hash, and their record.
     fn rebuild_lists(&mut self) {
         let (h, skin) = (self.params.interaction_radius, self.params.neighbor_skin);
         let radius = self.list_radius();

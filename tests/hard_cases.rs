@@ -427,7 +427,7 @@ fn far_stale_list_entry_adds_nothing_to_viscosity() {
     grid.build(&pos, h);
     let mut lists = Neighbors::new();
     lists.build(&grid, &pos, h).unwrap();
-    assert_eq!(lists.of(0), &[1]);
+    assert_eq!(lists.of(0).to_vec(), [1]);
     pos[1] = Vec2::new(1e12, 0.0);
     let vel = vec![Vec2::new(1e10, 0.0), Vec2::ZERO];
     let mut out = vec![Vec2::ZERO; 2];

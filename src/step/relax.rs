@@ -177,29 +177,30 @@ impl KernelSums {
     }
 }
 
-/// Kernel sums of particle `i`: eight (or four) neighbours at a time in SIMD lanes (the
-/// last octet padded, see [`octets`](crate::lanes::octets)). The lane order is fixed by the
-/// row, so results stay identical on any thread count.
+/// Kernel sums of particle `i` over its neighbours `row` (copied out of the lists): eight
+/// (or four) neighbours at a time in SIMD lanes (the last octet padded, see
+/// [`octets`](crate::lanes::octets)), for the sequential Gauss–Seidel sweep.
+///
+/// # Safety
+/// Every index in `row`, and `i`, must be below `pos.len()`.
 #[inline(always)]
-fn kernel_sums<L: Lanes>(
+unsafe fn kernel_sums<L: Lanes>(
     l: L,
     pos: &[Vec2],
-    neighbors: &Neighbors,
+    row: &[u32],
     i: usize,
     h2: f32,
     inv_h: f32,
 ) -> KernelSums {
-    debug_assert_eq!(neighbors.len(), pos.len());
     let xi = pos[i];
     let body = DensityLanes {
         pos,
         k: PairLanes::new(l, h2, inv_h),
         xi: [l.splat(xi.x), l.splat(xi.y)],
     };
-    // SAFETY: row indices are below `neighbors.len()`, as is `i`; both callers check that
-    // `pos` is at least that long.
+    // SAFETY: the caller's guarantee.
     let [rho, near, sum_a, sum_a4, count] = unsafe {
-        row_sums(l, neighbors.of(i), i, &body, |_| {
+        row_sums(l, row, i, &body, |_| {
             unreachable!("the density body never declines an octet")
         })
     };
@@ -1224,9 +1225,15 @@ pub(crate) fn relax_gauss_seidel_general<M: Fn(usize) -> [f32; 4]>(
         pos.len(),
         "relax_gauss_seidel: the neighbour lists were built for a different number of particles"
     );
+    // The row being swept, copied out of the lists' strided storage.
+    let mut row = Vec::new();
     for iteration in 0..params.relaxation_iterations {
         for i in 0..pos.len() {
-            let mut sums = kernel_sums(Portable, pos, neighbors, i, h2, inv_h);
+            row.clear();
+            row.extend(neighbors.of(i));
+            // SAFETY: row indices are below `neighbors.len()`, as is `i`, and `pos` is that
+            // long (checked above).
+            let mut sums = unsafe { kernel_sums(Portable, pos, &row, i, h2, inv_h) };
             let wall = walls
                 .filter(|w| w.is_near(i))
                 .and_then(|w| w.sample(pos[i]));
