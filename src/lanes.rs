@@ -287,7 +287,9 @@ pub(crate) trait GroupBody<L: Lanes, const K: usize> {
 /// per lane, as `out[k][m]` for particle `first + m` (zero past the group's count). Each
 /// lane adds its row's entries in row order, and every build runs the group's `stride`
 /// slots, so the sums are the same bit for bit on either build. A pair the body declines
-/// is passed as `scalar(m, j)` instead.
+/// is passed as `scalar(m, j)` instead: in slot order for each lane, but the builds
+/// interleave the lanes differently (the four-lane build passes lanes 0–3 over all slots,
+/// then lanes 4–7), so `scalar` must keep each lane's results apart.
 ///
 /// # Safety
 /// Every index in `g`, and `first + m` for each row `m` of `g`, must be below the length of
@@ -304,6 +306,8 @@ pub(crate) unsafe fn group_sums<L: Lanes, B: GroupBody<L, K>, const K: usize>(
     debug_assert!((1..=GROUP).contains(&count));
     debug_assert!(GROUP.is_multiple_of(L::WIDTH));
     debug_assert_eq!(g.indices.len(), g.stride * GROUP);
+    // Slot numbers and row lengths are compared as floats: exact below 2²⁴.
+    debug_assert!(g.stride < 1 << 24);
     let mut out = [[0.0f32; GROUP]; K];
     // Lanes past the count are never valid (their slots hold the group's first particle).
     let mut lens = [0.0f32; GROUP];
@@ -1367,9 +1371,14 @@ mod tests {
                     }
                 }
             }
-            let mut got_declined = portable.1.clone();
-            got_declined.sort();
-            declined.sort();
+            // Each lane's declined pairs in slot order (the builds interleave lanes
+            // differently, see `group_sums`).
+            let by_lane = |d: &[(usize, u32)]| {
+                let mut d = d.to_vec();
+                d.sort_by_key(|&(m, _)| m);
+                d
+            };
+            let got_declined = by_lane(&portable.1);
             assert_eq!(got_declined, declined, "case {case}");
             assert_eq!(portable.0, want.map(|r| r.map(f32::to_bits)), "case {case}");
             #[cfg(target_arch = "x86_64")]
@@ -1380,9 +1389,7 @@ mod tests {
                     group_sums(l, g, first, &body, |m, j| d.push((m, j)))
                 });
                 assert_eq!(avx.0, portable.0, "case {case}");
-                let mut a = avx.1.clone();
-                a.sort();
-                assert_eq!(a, declined, "case {case}");
+                assert_eq!(by_lane(&avx.1), declined, "case {case}");
             }
         }
     }

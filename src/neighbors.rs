@@ -6,7 +6,7 @@
 //! longest (with each particle's own index) and stored slot by slot (entry `t` of the
 //! eight rows side by side), the layout the pair passes read with one particle per SIMD
 //! lane ([`group_sums`](crate::lanes::group_sums)); [`Neighbors::of`] gives one row as a
-//! strided [`Row`]. At the default radius a group's padding is about 8% of its slots in a
+//! strided [`Row`]. At the default radius about 7% of a group's slots are padding in a
 //! flow (20.8 slots for 19.3 entries per particle in the 16k dam break).
 //!
 //! The rows are cut into blocks of [`exec::CHUNK`] particles, each block with its own
@@ -67,7 +67,7 @@ pub(crate) struct Group<'a> {
 
 /// The neighbours of one particle (a row of [`Neighbors`], see [`Neighbors::of`]), in list
 /// order: a strided view into the lists' storage.
-#[derive(Debug, Clone, Copy)]
+#[derive(Clone, Copy)]
 pub struct Row<'a> {
     /// The row's entries are every [`GROUP`]-th element, from the first.
     entries: &'a [u32],
@@ -95,7 +95,11 @@ impl<'a> Row<'a> {
     /// The `k`-th neighbour's index.
     #[inline]
     pub fn get(&self, k: usize) -> Option<u32> {
-        self.entries.get(k * GROUP).copied()
+        if k < self.len() {
+            Some(self.entries[k * GROUP])
+        } else {
+            None
+        }
     }
 
     /// Whether `j` is a neighbour.
@@ -106,6 +110,13 @@ impl<'a> Row<'a> {
     /// The neighbours' indices, in order, in a new `Vec`.
     pub fn to_vec(&self) -> Vec<u32> {
         self.iter().copied().collect()
+    }
+}
+
+/// The neighbours' indices, as a list.
+impl std::fmt::Debug for Row<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_list().entries(self.iter()).finish()
     }
 }
 
@@ -139,14 +150,15 @@ impl<'a> Iterator for RowIter<'a> {
 
 impl ExactSizeIterator for RowIter<'_> {}
 
-/// Neighbour lists (in blocks of groups of eight rows). Row `i` lists every `j ≠ i` with `|xⱼ − xᵢ|² < r²`
-/// for the build radius `r`, in a deterministic order (bucket order of the 3×3 cells, then
-/// index). In storage, the rows of each group of eight consecutive particles are padded
-/// to the group's longest (with the particle's own index) and interleaved slot by slot, so
-/// that a pair pass can take the group's eight particles one per SIMD lane and read one
-/// slot of all eight rows as one contiguous run; a row is therefore a strided [`Row`]. Every index in every row is below [`len`](Self::len) (each was read from the
-/// positions the lists were built for): the pair passes rely on this to gather without
-/// bounds checks from arrays at least `len` long.
+/// Neighbour lists (in blocks of groups of eight rows). Row `i` lists every `j ≠ i` with
+/// `|xⱼ − xᵢ|² < r²` for the build radius `r`, in a deterministic order (bucket order of
+/// the 3×3 cells, then index). In storage, the rows of each group of eight consecutive
+/// particles are padded to the group's longest (with the particle's own index) and
+/// interleaved slot by slot, so that a pair pass can take the group's eight particles one
+/// per SIMD lane and read one slot of all eight rows as one contiguous run; a row is
+/// therefore a strided [`Row`]. Every index in every row is below [`len`](Self::len) (each
+/// was read from the positions the lists were built for): the pair passes rely on this to
+/// gather without bounds checks from arrays at least `len` long.
 #[derive(Debug, Clone, Default)]
 pub struct Neighbors {
     blocks: Vec<Block>,
@@ -394,8 +406,6 @@ impl BuildBlock<'_> {
         }
         let mut gathered = Gathered::new();
         let mut pending = [[0u32; GATHER]; GROUP];
-        // Where each pending row is: `None` in `pending`, else its range in the spill.
-        let mut spilled: [Option<Range<usize>>; GROUP] = Default::default();
         let mut last_cell = grid.particle_cell(rows.start);
         let mut ranges = grid.cell_neighborhood(last_cell.0, last_cell.1);
         let mut candidates: usize = ranges.iter().map(|r| r.len()).sum();
@@ -406,6 +416,8 @@ impl BuildBlock<'_> {
         while group_start < rows.end {
             let group = group_start..(group_start + GROUP).min(rows.end);
             block.spill.clear();
+            // Where each pending row is: `None` in `pending`, else its range in the spill.
+            let mut spilled: [Option<Range<usize>>; GROUP] = Default::default();
             let mut lens = [0usize; GROUP];
             for (m, i) in group.clone().enumerate() {
                 let p = positions[i];
@@ -495,7 +507,9 @@ impl BuildBlock<'_> {
 #[inline(always)]
 fn reserve(indices: &mut Vec<u32>, extra: usize, cap: usize) {
     if indices.capacity() - indices.len() < extra {
-        let more = (indices.capacity() / 4).max(extra + 2 * cap);
+        // (The slack is bounded: a cap far above any row asks for no more.)
+        let slack = 2 * cap.min(GATHER);
+        let more = (indices.capacity() / 4).max(extra.saturating_add(slack));
         indices.reserve_exact(more);
     }
 }

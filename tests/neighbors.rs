@@ -312,3 +312,54 @@ fn obstacles_see_a_current_hash_when_lists_are_reused() {
     );
     assert_eq!(probe.missed, 0, "particles the hash did not find");
 }
+
+/// Rows longer than the build's candidate buffer (a clump of 700 with a cap of 1000, so
+/// its rows come from the spill) in groups that mix them with ordinary rows, and isolated
+/// particles whose whole group of eight has no neighbours: every row is exactly the brute
+/// force set, and `Row`'s `len`, `get`, `iter`, `contains` and `to_vec` agree.
+#[test]
+fn long_rows_mixed_groups_and_empty_groups_match_brute_force() {
+    let h = 0.1;
+    let mut rng = Rng::new(7);
+    let mut pos = Vec::new();
+    // Isolated particles first (whole empty groups), then the clump interleaved with
+    // sparse particles (mixed groups), and a short last group.
+    pos.extend((0..16).map(|k| Vec2::new(10.0 + k as f32, 10.0)));
+    for k in 0..700 {
+        pos.push(Vec2::new(0.5, 0.5) + Vec2::new(rng.range(0.0, 0.01), rng.range(0.0, 0.01)));
+        if k % 7 == 0 {
+            pos.push(Vec2::new(rng.range(0.8, 2.0), rng.range(0.8, 2.0)));
+        }
+    }
+    pos.extend((0..3).map(|k| Vec2::new(-5.0 - k as f32, 0.0)));
+    assert_ne!(pos.len() % 8, 0, "a short last group");
+    let mut grid = SpatialHash::new();
+    grid.build(&pos, h);
+    let mut nb = Neighbors::new();
+    nb.build_capped(&grid, &pos, h, 1000).unwrap();
+    assert_eq!(nb.capped(), 0);
+    let expected = brute_force(&pos, h);
+    assert!(
+        expected.iter().any(|r| r.len() > 512),
+        "rows longer than the buffer"
+    );
+    let mut pairs = 0;
+    for (i, want) in expected.iter().enumerate() {
+        let row = nb.of(i);
+        let mut got = row.to_vec();
+        assert_eq!(row.len(), got.len());
+        assert_eq!(row.is_empty(), got.is_empty());
+        assert_eq!(row.iter().count(), got.len());
+        for (k, &j) in got.iter().enumerate() {
+            assert_eq!(row.get(k), Some(j));
+            assert!(row.contains(&j));
+        }
+        assert_eq!(row.get(got.len()), None);
+        assert_eq!(row.get(usize::MAX), None);
+        assert_eq!(format!("{row:?}"), format!("{got:?}"));
+        got.sort_unstable();
+        assert_eq!(&got, want, "neighbours of particle {i} at {}", pos[i]);
+        pairs += want.len();
+    }
+    assert_eq!(nb.pair_count(), pairs);
+}

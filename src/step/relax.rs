@@ -839,10 +839,10 @@ impl<const B: bool, const W: bool> Samples<'_, B, W> {
 /// First pass of a Jacobi iteration over one chunk of particles (from `base`): each
 /// particle's density, near-density, pressures and incompressibility pressure, written as
 /// `ρ`, `ρⁿ`, `[x, y, P, Pⁿ]` and `[P_c, T]` (the incompressibility pressure this iteration
-/// applies and the substep's total so far; see [`scaled_pressures`]). The kernel sums
-/// are taken row by row, eight particles at a time, and the eight particles' pressures
-/// then in lanes ([`scaled_pressures_lanes`]): bitwise what [`scaled_pressures`] gives each
-/// alone.
+/// applies and the substep's total so far; see [`scaled_pressures`]). The kernel sums of
+/// a group of eight particles are taken one particle per lane, slot by slot
+/// ([`group_sums`]), and the eight particles' pressures then in lanes
+/// ([`scaled_pressures_lanes`]): bitwise what [`scaled_pressures`] gives each alone.
 struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
     pos: &'a [Vec2],
     neighbors: &'a Neighbors,
