@@ -1222,15 +1222,21 @@ mod tests {
         (s.map(f32::to_bits), scalar)
     }
 
-    #[test]
-    fn row_sums_agree_on_both_builds_at_every_length() {
-        let values: Vec<f32> = (0..64)
+    /// 64 per-particle values for the sum tests: some −0, some −9 (which the test bodies
+    /// decline), the rest of both signs.
+    fn test_values() -> Vec<f32> {
+        (0..64)
             .map(|k| match k % 13 {
                 0 => -0.0,
                 5 => -9.0,
                 _ => ((k * 37 % 29) as f32 - 14.0) * 0.07,
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn row_sums_agree_on_both_builds_at_every_length() {
+        let values = test_values();
         let i = 1;
         for len in 0..=26 {
             // Rows with and without a value that takes the scalar path.
@@ -1315,13 +1321,7 @@ mod tests {
     /// bit, and the declined entries passed on in slot order.
     #[test]
     fn group_sums_are_each_rows_sums_in_order_on_both_builds() {
-        let values: Vec<f32> = (0..64)
-            .map(|k| match k % 13 {
-                0 => -0.0,
-                5 => -9.0,
-                _ => ((k * 37 % 29) as f32 - 14.0) * 0.07,
-            })
-            .collect();
+        let values = test_values();
         let mut next = crate::test_rng(0x9e37_79b9);
         for case in 0..200 {
             let count = 1 + case % GROUP;

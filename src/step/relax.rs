@@ -230,28 +230,34 @@ impl<L: Lanes> PairBody<L, 5> for DensityLanes<'_, L::F> {
             k,
             xi: [xs, ys],
         } = *self;
-        let PairLanes { zero, one, .. } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj] = unsafe { l.positions(pos, j) };
         let (dx, dy) = (xj - xs, yj - ys);
         let r2 = dx * dx + dy * dy;
-        let inside = k.inside(l, r2, len);
-        let (_, a) = k.distance_weight(inside, r2);
-        let a2 = a * a;
-        let [rho, near, sum_a, sum_a4, count] = acc;
-        Some([
-            rho + a2,
-            near + a2 * a,
-            sum_a + a,
-            sum_a4 + a2 * a2,
-            count + L::F::select(inside, one, zero),
-        ])
+        Some(density_terms(&k, k.inside(l, r2, len), r2, acc))
     }
+}
+
+/// Adds the kernel terms `[(1−q)², (1−q)³, 1−q, (1−q)⁴, 1]` of the lanes in `inside` (at
+/// squared distance `r2`) to `acc` (`[ρ, ρⁿ, Σa, Σa⁴, count]`): the density bodies' shared
+/// arithmetic.
+#[inline(always)]
+fn density_terms<F: Floats>(k: &PairLanes<F>, inside: F::M, r2: F, acc: [F; 5]) -> [F; 5] {
+    let (_, a) = k.distance_weight(inside, r2);
+    let a2 = a * a;
+    let [rho, near, sum_a, sum_a4, count] = acc;
+    [
+        rho + a2,
+        near + a2 * a,
+        sum_a + a,
+        sum_a4 + a2 * a2,
+        count + F::select(inside, k.one, k.zero),
+    ]
 }
 
 /// The terms of [`KernelSums`] of a group of particles, one per lane (see
 /// [`group_sums`]), as `[ρ, ρⁿ, Σa, Σa⁴, count]`: the same per-pair arithmetic as
-/// [`DensityLanes`]. No pair is declined: a coincident neighbour only weighs 1.
+/// [`DensityLanes`] ([`density_terms`]). No pair is declined: a coincident neighbour only weighs 1.
 struct DensityGroup<'a, F> {
     pos: &'a [Vec2],
     k: PairLanes<F>,
@@ -277,25 +283,12 @@ impl<L: Lanes> GroupBody<L, 5> for DensityGroup<'_, L::F> {
     ) -> ([L::F; 5], <L::F as Floats>::M) {
         let Self { pos, k } = *self;
         let [xs, ys] = *own;
-        let PairLanes { zero, one, .. } = k;
         // SAFETY: the caller's guarantee.
         let [xj, yj] = unsafe { l.positions(pos, j) };
         let (dx, dy) = (xj - xs, yj - ys);
         let r2 = dx * dx + dy * dy;
         let inside = r2.lt(k.h2) & valid;
-        let (_, a) = k.distance_weight(inside, r2);
-        let a2 = a * a;
-        let [rho, near, sum_a, sum_a4, count] = acc;
-        (
-            [
-                rho + a2,
-                near + a2 * a,
-                sum_a + a,
-                sum_a4 + a2 * a2,
-                count + L::F::select(inside, one, zero),
-            ],
-            l.first(0),
-        )
+        (density_terms(&k, inside, r2, acc), l.first(0))
     }
 }
 
