@@ -208,12 +208,16 @@ impl SpatialHash {
     /// The nine ranges of [`sorted`](Self::sorted) holding the particles of the 3×3 cells
     /// around cell `(cx, cy)`: a superset of the particles within `h` of any point in that
     /// cell, each exactly once.
-    #[inline]
+    #[inline(always)]
     pub fn cell_neighborhood(&self, cx: i32, cy: i32) -> [Range<usize>; 9] {
-        std::array::from_fn(|k| {
+        // A loop, not `array::from_fn`, whose closure was not inlined into the list build.
+        let mut out: [Range<usize>; 9] = Default::default();
+        for (k, range) in out.iter_mut().enumerate() {
             let (dx, dy) = ((k % 3) as i32 - 1, (k / 3) as i32 - 1);
-            self.bucket_range(self.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy)))
-        })
+            *range =
+                self.bucket_range(self.bucket_of_cell(cx.wrapping_add(dx), cy.wrapping_add(dy)));
+        }
+        out
     }
 
     /// Calls `f(i)` once for every particle `i` whose cell (from the last

@@ -470,11 +470,15 @@ impl BuildBlock<'_> {
                     };
                     row[len..stride].fill(own);
                 }
-                let rows: [&[u32]; GROUP] = std::array::from_fn(|m| &pending[m][..stride]);
-                // A transpose: slot `t` of the eight rows.
+                // A transpose: slot `t` of the eight rows. (Element by element: the
+                // closures of `array::from_fn` are compiled without the build's target
+                // features and were not inlined.)
                 #[allow(clippy::needless_range_loop)]
                 for t in 0..stride {
-                    let slot: [u32; GROUP] = std::array::from_fn(|m| rows[m][t]);
+                    let mut slot = [0u32; GROUP];
+                    for m in 0..GROUP {
+                        slot[m] = pending[m][t];
+                    }
                     block.indices.extend_from_slice(&slot);
                 }
             } else {

@@ -871,12 +871,22 @@ fn group_pressures<L: Lanes>(
 ) -> [[f32; GROUP]; 4] {
     let mut out = [[0.0f32; GROUP]; 4];
     for off in (0..GROUP).step_by(L::WIDTH) {
+        // Element by element, not `[T; N]::map`: `map` is compiled without the caller's
+        // target features, so it was not inlined into the AVX2 loops and passed the vectors
+        // through memory.
         let load = |v: &[f32; GROUP]| lanes.load(&v[off..]);
         let r = scaled_pressures_lanes(
             lanes,
-            law.each_ref().map(load),
-            sums.each_ref().map(load),
-            carried.each_ref().map(load),
+            [load(&law[0]), load(&law[1]), load(&law[2]), load(&law[3])],
+            [
+                load(&sums[0]),
+                load(&sums[1]),
+                load(&sums[2]),
+                load(&sums[3]),
+                load(&sums[4]),
+                load(&sums[5]),
+            ],
+            [load(&carried[0]), load(&carried[1])],
             gain_scale,
             k_c,
         );
