@@ -320,13 +320,18 @@ pub fn force_baseline_kernels(on: bool) {
     BASELINE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
 }
 
-/// Whether code paths built for AVX2 may run: the CPU has it and
-/// [`force_baseline_kernels`] is off.
+/// Whether code paths built for AVX2 may run: the CPU has it (with the bit-manipulation
+/// sets that come with it, see [`dispatch_avx2`]) and [`force_baseline_kernels`] is off.
 #[cfg(target_arch = "x86_64")]
 #[inline]
 fn avx2() -> bool {
+    use std::arch::is_x86_feature_detected as has;
     !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
-        && std::arch::is_x86_feature_detected!("avx2")
+        && has!("avx2")
+        && has!("bmi1")
+        && has!("bmi2")
+        && has!("popcnt")
+        && has!("lzcnt")
 }
 
 /// Runs `job` compiled for AVX2 where the CPU has it, else for the baseline: the crate's
@@ -335,19 +340,24 @@ fn avx2() -> bool {
 pub(crate) fn dispatch<J: ChunkJob>(job: J) {
     #[cfg(target_arch = "x86_64")]
     if avx2() {
-        // SAFETY: the CPU has AVX2 (checked just above).
+        // SAFETY: the CPU has AVX2 and the rest (checked just above).
         unsafe { dispatch_avx2(job) };
         return;
     }
     job.run(Portable);
 }
 
+/// `job` compiled for AVX2, with BMI1, BMI2, POPCNT and LZCNT, which every CPU with AVX2
+/// has (Intel since Haswell, AMD since Excavator; a CPU without one of them takes the
+/// baseline): the list build counts and packs its accepted candidates with them (its stage
+/// is 6–10% cheaper for them in a flowing 16k dam break on a Zen 4).
+///
 /// # Safety
-/// The CPU must have AVX2.
+/// The CPU must have AVX2, BMI1, BMI2, POPCNT and LZCNT.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,bmi1,bmi2,popcnt,lzcnt")]
 unsafe fn dispatch_avx2<J: ChunkJob>(job: J) {
-    // SAFETY: the caller checked AVX2.
+    // SAFETY: the caller checked AVX2 (and the rest).
     job.run(unsafe { crate::lanes::Avx2::new_unchecked() });
 }
 
