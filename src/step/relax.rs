@@ -857,6 +857,55 @@ struct DensityChunk<'a, 'o, M, const B: bool, const W: bool> {
     pressure: &'o mut [[f32; 2]],
 }
 
+/// The pressure laws of the particles `head..head + len` (at most [`GROUP`]) as one array
+/// per parameter, lane `k` particle `head + k` (lanes past `len` get the first particle's
+/// law: finite, and unused). A liquid of one material fills each array with one value.
+#[inline(always)]
+fn group_laws<M: Fn(usize) -> [f32; 4]>(
+    material: &M,
+    head: usize,
+    len: usize,
+) -> [[f32; GROUP]; 4] {
+    let first = material(head);
+    let [a, b, c, d] = first;
+    let mut law = [[a; GROUP], [b; GROUP], [c; GROUP], [d; GROUP]];
+    for k in 1..len {
+        let l = material(head + k);
+        if l != first {
+            for (lane, v) in law.iter_mut().zip(l) {
+                lane[k] = v;
+            }
+        }
+    }
+    law
+}
+
+/// `v` (at most [`GROUP`] values) as a group's lanes, zero past its end; one copy when the
+/// group is whole.
+#[inline(always)]
+fn group_load(v: &[f32]) -> [f32; GROUP] {
+    match <&[f32; GROUP]>::try_from(v) {
+        Ok(full) => *full,
+        Err(_) => {
+            let mut out = [0.0; GROUP];
+            out[..v.len()].copy_from_slice(v);
+            out
+        }
+    }
+}
+
+/// The first `out.len()` lanes of `v` into `out`; one copy when the group is whole.
+#[inline(always)]
+fn group_store(out: &mut [f32], v: &[f32; GROUP]) {
+    match <&mut [f32; GROUP]>::try_from(&mut *out) {
+        Ok(full) => *full = *v,
+        Err(_) => {
+            let n = out.len();
+            out.copy_from_slice(&v[..n]);
+        }
+    }
+}
+
 /// [`scaled_pressures_lanes`] of a group of [`GROUP`] particles, the laws and kernel sums
 /// given one array per quantity (lane `k` is particle `k`), `L::WIDTH` lanes at a time;
 /// as `[P, Pⁿ, P_c, P_c total]` per particle.
@@ -938,8 +987,6 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
             };
             // Lanes past `len` stay zero: their pressures are finite and unused.
             let mut sums = [rho, rho_near, sum_a, count, rho, sum_a4];
-            let mut law = [[0.0f32; GROUP]; 4];
-            let mut carry = [[0.0f32; GROUP]; 2];
             for k in 0..len {
                 let i = head + k;
                 let solid = samples.of(i, pos[i]);
@@ -965,25 +1012,37 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::ChunkJ
                         lane[k] = v;
                     }
                 }
-                for (lane, v) in law.iter_mut().zip(material(i)) {
-                    lane[k] = v;
-                }
-                let held = if first {
-                    carried[i] * PRESSURE_CARRY
-                } else {
-                    0.0
-                };
-                let before = if first { held } else { pressure[start + k][1] };
-                [carry[0][k], carry[1][k]] = [held, before];
             }
+            // The laws, the carried pressures and the results move between the lanes and
+            // the particle arrays a whole group at a time where they can, not lane by lane
+            // (eight scalar stores that a vector load then reads back). Loops, not
+            // `[T; N]::map` (see `group_pressures`).
+            let law = group_laws(material, head, len);
+            let carry = if first {
+                let mut held = group_load(&carried[head..head + len]);
+                for p in &mut held {
+                    *p *= PRESSURE_CARRY;
+                }
+                [held, held]
+            } else {
+                let mut total = [0.0f32; GROUP];
+                for (t, [_, b]) in total.iter_mut().zip(&pressure[start..start + len]) {
+                    *t = *b;
+                }
+                [[0.0; GROUP], total]
+            };
             let out = group_pressures(lanes, &law, &sums, &carry, gain_scale, stiff_k);
-            for k in 0..len {
-                let (i, c) = (base + start + k, start + k);
-                let [p, pn, ph, total] = [out[0][k], out[1][k], out[2][k], out[3][k]];
-                density[c] = sums[0][k];
-                near[c] = sums[1][k];
-                packed[c] = [pos[i].x, pos[i].y, p, pn];
-                pressure[c] = [ph, total];
+            let range = start..start + len;
+            group_store(&mut density[range.clone()], &sums[0]);
+            group_store(&mut near[range.clone()], &sums[1]);
+            for (k, (packed, pressure)) in packed[range.clone()]
+                .iter_mut()
+                .zip(&mut pressure[range])
+                .enumerate()
+            {
+                let x = pos[head + k];
+                *packed = [x.x, x.y, out[0][k], out[1][k]];
+                *pressure = [out[2][k], out[3][k]];
             }
             start += len;
         }
