@@ -819,6 +819,18 @@ impl<const B: bool, const W: bool> Samples<'_, B, W> {
         }
     }
 
+    /// Whether particle `i` may have a solid's or a wall's sample (the passes take their
+    /// general path for it).
+    #[inline(always)]
+    fn near(&self, i: usize) -> bool {
+        let solid = B
+            && self
+                .solids
+                .is_some_and(|b| b.slot.get(i).is_some_and(|&k| k != u32::MAX));
+        let wall = W && self.walls.is_some_and(|w| w.is_near(i));
+        solid || wall
+    }
+
     /// The container walls' sample of particle `i` at position `x`.
     #[inline(always)]
     fn wall(&self, i: usize, x: Vec2) -> Option<WallSample> {
@@ -1108,6 +1120,14 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::GroupK
                 scalar[m] += pair(head + m, j as usize)
             })
         };
+        if out.len() == GROUP && (head..head + GROUP).all(|i| !self.samples.near(i)) {
+            // SAFETY: the group's particles are below `neighbors.len()` (as above).
+            let moved = unsafe { self.clamped_lanes(lanes, head, &scalar, [&sx, &sy]) };
+            for (out, x) in out.iter_mut().zip(moved) {
+                *out = (x, Vec2::ZERO);
+            }
+            return;
+        }
         for (m, out) in out.iter_mut().enumerate() {
             let i = head + m;
             let [xix, xiy, p_i, pn_i] = packed[i];
@@ -1116,6 +1136,57 @@ impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> exec::GroupK
             dx += Vec2::new(sx[m], sy[m]);
             *out = displaced(self, i, xi, [p_i, pn_i], dx);
         }
+    }
+}
+
+impl<M: Fn(usize) -> [f32; 4] + Sync, const B: bool, const W: bool> DisplacePass<'_, M, B, W> {
+    /// The new positions of a whole group with no wall or solid near (the common case of
+    /// [`displaced`]) in lanes: `xᵢ + (scale·dx).clamp_length_max(max_dx)` with `dx` the
+    /// declined pairs' `scalar` sum plus the lanes' `[sx, sy]`, in the same IEEE
+    /// operations as glam's `clamp_length_max`, so bitwise what `displaced` gives.
+    ///
+    /// # Safety
+    /// `head + GROUP` must be at most `packed.len()`.
+    #[inline(always)]
+    unsafe fn clamped_lanes<L: Lanes>(
+        &self,
+        l: L,
+        head: usize,
+        scalar: &[Vec2; GROUP],
+        [sx, sy]: [&[f32; GROUP]; 2],
+    ) -> [Vec2; GROUP] {
+        let (mut own, mut ax, mut ay) = ([0u32; GROUP], [0.0f32; GROUP], [0.0f32; GROUP]);
+        for m in 0..GROUP {
+            own[m] = (head + m) as u32;
+            (ax[m], ay[m]) = (scalar[m].x, scalar[m].y);
+        }
+        let (scale, max) = (l.splat(self.scale), l.splat(self.max_dx));
+        let (mut nx, mut ny) = ([0.0f32; GROUP], [0.0f32; GROUP]);
+        for off in (0..GROUP).step_by(L::WIDTH) {
+            // SAFETY: the caller's guarantee.
+            let [xs, ys, _, _] = unsafe { l.packed(self.packed, &own[off..]) };
+            let tx = scale * (l.load(&ax[off..]) + l.load(&sx[off..]));
+            let ty = scale * (l.load(&ay[off..]) + l.load(&sy[off..]));
+            let length_sq = tx * tx + ty * ty;
+            // `>` is false for NaN: such a lane keeps its (NaN) step, as in glam.
+            let long = length_sq.gt(max * max);
+            let (cx, cy) = if L::F::any(long) {
+                let r = length_sq.sqrt();
+                (
+                    L::F::select(long, max * (tx / r), tx),
+                    L::F::select(long, max * (ty / r), ty),
+                )
+            } else {
+                (tx, ty)
+            };
+            (xs + cx).store(&mut nx[off..]);
+            (ys + cy).store(&mut ny[off..]);
+        }
+        let mut moved = [Vec2::ZERO; GROUP];
+        for m in 0..GROUP {
+            moved[m] = Vec2::new(nx[m], ny[m]);
+        }
+        moved
     }
 }
 
