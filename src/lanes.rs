@@ -312,9 +312,18 @@ pub(crate) unsafe fn group_sums<L: Lanes, B: GroupBody<L, K>, const K: usize>(
     // Lanes past the count are never valid (their slots hold the group's first particle).
     let mut lens = [0.0f32; GROUP];
     let mut own = [first as u32; GROUP];
-    for m in 0..count {
-        lens[m] = g.lens[m] as f32;
-        own[m] = (first + m) as u32;
+    if let Ok(whole) = <&[u32; GROUP]>::try_from(g.lens) {
+        // A whole group converts in one vector (lengths are below 2²⁴, so through `i32`
+        // is exact), which the loop's vector load then reads back whole.
+        for m in 0..GROUP {
+            lens[m] = whole[m] as i32 as f32;
+            own[m] = (first + m) as u32;
+        }
+    } else {
+        for m in 0..count {
+            lens[m] = g.lens[m] as f32;
+            own[m] = (first + m) as u32;
+        }
     }
     for half in (0..GROUP).step_by(L::WIDTH) {
         // SAFETY: the caller's guarantee.
