@@ -1538,4 +1538,97 @@ mod tests {
             check(&|law, sums, c| group_pressures(avx, law, sums, c, gain_scale, k_c));
         }
     }
+
+    /// The displacement pass's clamp in lanes ([`DisplacePass::clamped_lanes`]) gives each
+    /// particle bitwise what the scalar [`displaced`] gives it, on both builds: steps below,
+    /// at and above the clamp, zero sums of either sign, declined pairs' sums, NaN and ∞.
+    #[test]
+    fn the_clamp_in_lanes_is_the_scalar_one_bit_for_bit() {
+        let mut rng = crate::test_rng(0x2545_f491);
+        let mut next = move || (rng() % 20_001) as f32 / 10_000.0 - 1.0;
+        let special = [
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            -f32::INFINITY,
+            1e-30,
+            3e3,
+        ];
+        let n = 64 * GROUP;
+        // Positions near zero in every other group, so that the step's last bits show
+        // in the sum.
+        let packed: Vec<[f32; 4]> = (0..n)
+            .map(|i| {
+                let at = if (i / GROUP).is_multiple_of(2) {
+                    1.0
+                } else {
+                    1e-4
+                };
+                [at * next(), at * next(), 100.0 * next(), 100.0 * next()]
+            })
+            .collect();
+        let (prev, pressure) = (vec![Vec2::ZERO; n], vec![[0.0f32; 2]; n]);
+        let neighbors = Neighbors::new();
+        let (scale, h) = (0.5 * (1.0f32 / 240.0).powi(2), 0.1);
+        let pass = DisplacePass::<_, false, false> {
+            packed: &packed,
+            material: &|_| [0.0f32; 4],
+            prev: &prev,
+            pressure: &pressure,
+            neighbors: &neighbors,
+            samples: Samples {
+                solids: None,
+                walls: None,
+            },
+            h2: h * h,
+            inv_h: 1.0 / h,
+            scale,
+            max_dx: MAX_DISPLACEMENT * h / 3.0,
+        };
+        // Sums around the clamp's length (`max_dx / scale` is about 5e2).
+        let sum = |k: usize, r: f32| match k % 5 {
+            0 => special[(k / 5) % special.len()],
+            1 => 5e2 * r,
+            2 => 2e3 * r,
+            _ => 50.0 * r,
+        };
+        let mut clamped = 0;
+        for head in (0..n).step_by(GROUP) {
+            let mut scalar = [Vec2::ZERO; GROUP];
+            let (mut sx, mut sy) = ([0.0f32; GROUP], [0.0f32; GROUP]);
+            for m in 0..GROUP {
+                let k = head + m;
+                (sx[m], sy[m]) = (sum(k, next()), sum(k + 2, next()));
+                if k % 3 == 0 {
+                    scalar[m] = Vec2::new(sum(k + 1, next()), 10.0 * next());
+                }
+            }
+            let want: Vec<Vec2> = (0..GROUP)
+                .map(|m| {
+                    let [x, y, p, pn] = packed[head + m];
+                    let dx = scalar[m] + Vec2::new(sx[m], sy[m]);
+                    clamped += ((scale * dx).length_squared() > pass.max_dx.powi(2)) as usize;
+                    displaced(&pass, head + m, Vec2::new(x, y), [p, pn], dx).0
+                })
+                .collect();
+            let bits = |v: &[Vec2]| -> Vec<[u32; 2]> {
+                v.iter().map(|p| [p.x.to_bits(), p.y.to_bits()]).collect()
+            };
+            // SAFETY: `head + GROUP` is at most `packed.len()`.
+            let portable = unsafe { pass.clamped_lanes(Portable, head, &scalar, [&sx, &sy]) };
+            assert_eq!(bits(&portable), bits(&want), "portable, group at {head}");
+            #[cfg(target_arch = "x86_64")]
+            if std::arch::is_x86_feature_detected!("avx2") {
+                // SAFETY: AVX2 checked just above; the bound as for the portable build.
+                let avx = unsafe { crate::lanes::Avx2::new_unchecked() };
+                let got = unsafe { pass.clamped_lanes(avx, head, &scalar, [&sx, &sy]) };
+                assert_eq!(bits(&got), bits(&want), "AVX2, group at {head}");
+            }
+        }
+        assert!(
+            clamped > n / 4,
+            "the steps should often exceed the clamp ({clamped} of {n})"
+        );
+    }
 }
