@@ -808,36 +808,40 @@ struct Samples<'a, const B: bool, const W: bool> {
     walls: Option<&'a WallSamples>,
 }
 
-impl<const B: bool, const W: bool> Samples<'_, B, W> {
+impl<'a, const B: bool, const W: bool> Samples<'a, B, W> {
+    /// The boundary and particle `i`'s slot in it, if a solid is near `i`.
     #[inline(always)]
-    /// The solids' sample of particle `i` at position `x` (see [`Boundary::follow`]).
-    fn of(&self, i: usize, x: Vec2) -> Option<BoundarySample> {
+    fn solid_slot(&self, i: usize) -> Option<(&'a Boundary, usize)> {
         let b = self.solids.filter(|_| B)?;
         match b.slot.get(i) {
-            Some(&k) if k != u32::MAX => Some(b.at(k as usize, x)),
+            Some(&k) if k != u32::MAX => Some((b, k as usize)),
             _ => None,
         }
+    }
+
+    /// The container walls, if particle `i` was within their reach.
+    #[inline(always)]
+    fn walls_near(&self, i: usize) -> Option<&'a WallSamples> {
+        self.walls.filter(|w| W && w.is_near(i))
+    }
+
+    /// The solids' sample of particle `i` at position `x` (see [`Boundary::follow`]).
+    #[inline(always)]
+    fn of(&self, i: usize, x: Vec2) -> Option<BoundarySample> {
+        self.solid_slot(i).map(|(b, k)| b.at(k, x))
     }
 
     /// Whether particle `i` may have a solid's or a wall's sample (the passes take their
     /// general path for it).
     #[inline(always)]
     fn near(&self, i: usize) -> bool {
-        let solid = B
-            && self
-                .solids
-                .is_some_and(|b| b.slot.get(i).is_some_and(|&k| k != u32::MAX));
-        let wall = W && self.walls.is_some_and(|w| w.is_near(i));
-        solid || wall
+        self.solid_slot(i).is_some() || self.walls_near(i).is_some()
     }
 
     /// The container walls' sample of particle `i` at position `x`.
     #[inline(always)]
     fn wall(&self, i: usize, x: Vec2) -> Option<WallSample> {
-        match self.walls {
-            Some(w) if W && w.is_near(i) => w.sample(x),
-            _ => None,
-        }
+        self.walls_near(i)?.sample(x)
     }
 }
 
