@@ -158,6 +158,42 @@ pub(crate) fn for_each_chunk4<A, B, C, D, F>(
     }
 }
 
+/// `f(base, a, b)` for the chunks of [`CHUNK`] items of two slices of the same length,
+/// `base` being the index of the chunk's first item, for a loop of a few operations per
+/// item: in parallel (with the `parallel` feature) above `CHEAP_SERIAL_MAX` items, as one
+/// chunk below. For jobs whose outputs do not depend on the chunking.
+pub(crate) fn for_each_chunk2_cheap<A, B, F>(a: &mut [A], b: &mut [B], f: F)
+where
+    A: Send,
+    B: Send,
+    F: Fn(usize, &mut [A], &mut [B]) + Sync + Send,
+{
+    debug_assert_eq!(a.len(), b.len());
+    #[cfg(feature = "parallel")]
+    if a.len() > CHEAP_SERIAL_MAX {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(n, (a, b))| f(n * CHUNK, a, b));
+        return;
+    }
+    f(0, a, b)
+}
+
+/// Whether a loop of a few operations for each of `n` particles runs on more than one
+/// thread (see `CHEAP_SERIAL_MAX`): for stages that pick between a serial and a parallel
+/// algorithm with the same result.
+#[inline]
+pub(crate) fn splits_cheap(n: usize) -> bool {
+    #[cfg(feature = "parallel")]
+    if n > CHEAP_SERIAL_MAX {
+        return rayon::current_num_threads() > 1;
+    }
+    let _ = n;
+    false
+}
+
 /// `max(0, max_i f(i, &items[i]))`, or NaN if any `f` is NaN (a NaN must not pass for
 /// small). Exact for any thread count (a maximum does not depend on the order it is taken
 /// in).

@@ -13,7 +13,8 @@
 //! the nine cells of any 3×3 neighbourhood always land in nine *different* buckets, so no
 //! candidate is visited twice.
 //!
-//! The build is a counting sort (Ihmsen et al. 2011, "compact hashing"): bucket keys,
+//! The build is a stable counting sort (Ihmsen et al. 2011, "compact hashing"; in two
+//! levels on more than one thread, see [`SpatialHash::build`]): bucket keys,
 //! histogram, prefix sum, scatter. After warm-up it allocates nothing.
 
 use std::ops::Range;
@@ -50,6 +51,34 @@ fn morton3(x: u32, y: u32) -> u32 {
     spread(x) | (spread(y) << 1)
 }
 
+/// The stable counting sort of `members` (ascending particle indices, all with buckets
+/// `key[i]` in `lo..lo + starts.len()`) into `sorted`, which begins at position `first` of
+/// the whole order; `starts` (zeroed) receives each bucket's start in the whole order.
+/// Histogram, inclusive prefix sum (each start is then its bucket's end), and a stable
+/// scatter in reverse that moves each start down to its bucket's start: no third pass.
+fn counting_sort(
+    key: &[u32],
+    members: impl DoubleEndedIterator<Item = u32> + Clone,
+    lo: u32,
+    first: usize,
+    starts: &mut [u32],
+    sorted: &mut [u32],
+) {
+    for i in members.clone() {
+        starts[(key[i as usize] - lo) as usize] += 1;
+    }
+    let mut sum = first as u32;
+    for c in starts.iter_mut() {
+        sum += *c;
+        *c = sum;
+    }
+    for i in members.rev() {
+        let slot = &mut starts[(key[i as usize] - lo) as usize];
+        *slot -= 1;
+        sorted[*slot as usize - first] = i;
+    }
+}
+
 /// The spatial hash: for each bucket, the range of particles (in sorted order) whose cell
 /// maps to it.
 #[derive(Debug, Clone, Default)]
@@ -62,6 +91,28 @@ pub struct SpatialHash {
     cell: Vec<(i32, i32)>,
     /// Particle indices ordered by bucket (stable: ascending index within a bucket).
     sorted: Vec<u32>,
+    /// Bucket of each particle, by particle index ([`build`](Self::build)'s scratch: not
+    /// renumbered).
+    key: Vec<u32>,
+    /// Particle indices ordered by coarse bin ([`build`](Self::build)'s scratch), and the
+    /// cells in their new order ([`renumber_to_sorted`](Self::renumber_to_sorted)'s).
+    by_bin: Vec<u32>,
+    renumbered: Vec<(i32, i32)>,
+}
+
+/// The coarse bins of [`SpatialHash::build`]'s first level are `1 << BIN_BITS` runs of
+/// consecutive buckets (the table has at least as many buckets: `MIN_TABLE_BITS`).
+const BIN_BITS: u32 = 6;
+const BINS: usize = 1 << BIN_BITS;
+const _: () = assert!(BIN_BITS <= MIN_TABLE_BITS);
+
+/// One coarse bin of [`SpatialHash::build`]'s second level: its buckets' part of the
+/// starts, its particles' part of the sorted order, and where that part begins.
+#[derive(Default)]
+struct BinJob<'a> {
+    first: u32,
+    starts: &'a mut [u32],
+    sorted: &'a mut [u32],
 }
 
 impl SpatialHash {
@@ -108,6 +159,16 @@ impl SpatialHash {
 
     /// Rebuilds the hash for `positions` with cell size `h` (plus a tiny slack, see
     /// `CELL_SLACK`). The table has the next power of two ≥ 2·N buckets (at least 64).
+    ///
+    /// A stable counting sort of the particles by bucket, after every particle's cell and
+    /// bucket are computed (in parallel). On one thread, or for up to a few thousand
+    /// particles, one sort over the whole table. On more threads, two levels: the
+    /// particles into 64 coarse bins of consecutive buckets (one serial pass of a few
+    /// operations each), then each bin's counting sort over its own buckets, the bins in
+    /// parallel (measured at 16k and 64k particles, ns per particle: 3.6–3.8 on 2 threads
+    /// against 5.3–5.8 for one level; on one thread, where the two levels would cost
+    /// 0.3–0.6 more than one, 4.9–5.0). A stable sort has one result, so the hash is bitwise
+    /// the same either way, for any thread count.
     pub fn build(&mut self, positions: &[Vec2], h: f32) {
         let n = positions.len();
         self.inv_cell = 1.0 / (h as f64 * (1.0 + CELL_SLACK));
@@ -119,35 +180,84 @@ impl SpatialHash {
         let table = self.table_len();
 
         self.cell.resize(n, (0, 0));
-        let mut cell = std::mem::take(&mut self.cell);
+        self.key.resize(n, 0);
+        let (mut cell, mut key) = (
+            std::mem::take(&mut self.cell),
+            std::mem::take(&mut self.key),
+        );
         {
             let this = &*self;
-            exec::map_cheap(&mut cell, |i| this.cell_of(positions[i]));
+            exec::for_each_chunk2_cheap(&mut cell, &mut key, |base, cell, key| {
+                for (k, (c, b)) in cell.iter_mut().zip(key.iter_mut()).enumerate() {
+                    *c = this.cell_of(positions[base + k]);
+                    *b = this.bucket_of_cell(c.0, c.1);
+                }
+            });
         }
         self.cell = cell;
+        self.key = key;
 
-        // Counting sort: histogram into cell_start[b], inclusive prefix sum (cell_start[b]
-        // is then the end of bucket b), stable scatter in reverse that moves each
-        // cell_start[b] down to the start of bucket b: no third pass to shift the starts.
         self.cell_start.clear();
         self.cell_start.resize(table + 1, 0);
-        for &(cx, cy) in &self.cell {
-            let b = self.bucket_of_cell(cx, cy);
-            self.cell_start[b as usize] += 1;
-        }
-        let mut sum = 0u32;
-        for c in &mut self.cell_start[..table] {
-            sum += *c;
-            *c = sum;
-        }
         self.cell_start[table] = n as u32;
         self.sorted.resize(n, 0);
-        for (i, &(cx, cy)) in self.cell.iter().enumerate().rev() {
-            let b = self.bucket_of_cell(cx, cy);
-            let slot = &mut self.cell_start[b as usize];
-            *slot -= 1;
-            self.sorted[*slot as usize] = i as u32;
+        if !exec::splits_cheap(n) {
+            // On one thread, one level: the same sort over the whole table.
+            let (starts, key) = (&mut self.cell_start[..table], &self.key);
+            counting_sort(key, 0..n as u32, 0, 0, starts, &mut self.sorted);
+            return;
         }
+
+        // First level: the particles in bin order, ascending index within a bin.
+        let shift = bits - BIN_BITS;
+        let mut bin_start = [0u32; BINS + 1];
+        for &b in &self.key {
+            bin_start[((b >> shift) as usize & (BINS - 1)) + 1] += 1;
+        }
+        for k in 0..BINS {
+            bin_start[k + 1] += bin_start[k];
+        }
+        let mut next = bin_start;
+        self.by_bin.resize(n, 0);
+        let by_bin = &mut self.by_bin[..];
+        for (i, &b) in self.key.iter().enumerate() {
+            // `b >> shift` < BINS: the table has `1 << bits` buckets.
+            let slot = &mut next[(b >> shift) as usize & (BINS - 1)];
+            by_bin[*slot as usize] = i as u32;
+            *slot += 1;
+        }
+
+        // Second level: each bin's counting sort over its `1 << shift` buckets, straight
+        // into its parts of `cell_start` and `sorted`.
+        let mut jobs: [BinJob<'_>; BINS] = std::array::from_fn(|_| BinJob::default());
+        {
+            let (mut starts, mut out) = (&mut self.cell_start[..table], &mut self.sorted[..]);
+            for (b, job) in jobs.iter_mut().enumerate() {
+                let (s, rest) = starts.split_at_mut(1 << shift);
+                let len = (bin_start[b + 1] - bin_start[b]) as usize;
+                let (o, rest_out) = out.split_at_mut(len);
+                *job = BinJob {
+                    first: bin_start[b],
+                    starts: s,
+                    sorted: o,
+                };
+                starts = rest;
+                out = rest_out;
+            }
+        }
+        let (key, by_bin) = (&self.key, &self.by_bin);
+        exec::for_each_item(&mut jobs, |b, job| {
+            let first = job.first as usize;
+            let members = by_bin[first..first + job.sorted.len()].iter().copied();
+            counting_sort(
+                key,
+                members,
+                (b << shift) as u32,
+                first,
+                job.starts,
+                job.sorted,
+            );
+        });
     }
 
     /// Updates the hash for particles that were just renumbered into its
@@ -156,26 +266,12 @@ impl SpatialHash {
     /// buckets keep their ranges, and within each the new indices ascend, as the stable
     /// sort gives), at the cost of one in-place permutation instead of a rebuild.
     pub(crate) fn renumber_to_sorted(&mut self) {
-        // cell[k] ← cell[sorted[k]], following the permutation's cycles; sorted[j] = j marks
-        // a slot done, and is also its final value.
-        let (cell, sorted) = (&mut self.cell, &mut self.sorted);
-        for k in 0..sorted.len() {
-            if sorted[k] as usize == k {
-                continue;
-            }
-            let first = cell[k];
-            let mut j = k;
-            loop {
-                let next = sorted[j] as usize;
-                sorted[j] = j as u32;
-                if next == k {
-                    cell[j] = first;
-                    break;
-                }
-                cell[j] = cell[next];
-                j = next;
-            }
-        }
+        // cell[k] ← cell[sorted[k]] (a gather, in parallel), then sorted[k] = k.
+        self.renumbered.resize(self.cell.len(), (0, 0));
+        let (cell, sorted) = (&self.cell, &self.sorted);
+        exec::map_cheap(&mut self.renumbered, |k| cell[sorted[k] as usize]);
+        std::mem::swap(&mut self.cell, &mut self.renumbered);
+        exec::map_cheap(&mut self.sorted, |k| k as u32);
     }
 
     /// The range in [`sorted`](Self::sorted) of bucket `b`: empty for a bucket beyond
@@ -273,7 +369,11 @@ impl SpatialHash {
 
     /// Heap bytes held (capacities), for memory reports.
     pub fn heap_bytes(&self) -> usize {
-        (self.cell_start.capacity() + self.sorted.capacity()) * 4 + self.cell.capacity() * 8
+        let words = self.cell_start.capacity()
+            + self.sorted.capacity()
+            + self.key.capacity()
+            + self.by_bin.capacity();
+        words * 4 + (self.cell.capacity() + self.renumbered.capacity()) * 8
     }
 }
 
@@ -303,6 +403,68 @@ mod tests {
             assert_eq!(grid.sorted, rebuilt.sorted, "n = {n}");
             assert_eq!(grid.cell, rebuilt.cell, "n = {n}");
             assert_eq!(grid.cell_start, rebuilt.cell_start, "n = {n}");
+        }
+    }
+
+    /// The two-level parallel sort against a plain stable sort of the particles by bucket:
+    /// small tables (one bucket per bin), clumps (one bucket holding a seventh of the
+    /// particles), far-apart and non-finite positions, on 1 and 3 threads and above the
+    /// size where the loops split.
+    #[test]
+    fn build_is_a_stable_sort_by_bucket() {
+        let mut rng = crate::test_rng(0x51ed_270b);
+        let mut next = move || (rng() % 100_000) as f32 / 100_000.0;
+        for n in [0, 1, 3, 31, 32, 33, 500, 2049, 9000, 40_000] {
+            let pos: Vec<Vec2> = (0..n)
+                .map(|k| match k % 7 {
+                    0 => Vec2::new(0.25, -0.5),
+                    1 if k % 5 == 0 => Vec2::new(1e9 * next(), -3e8),
+                    2 if k % 11 == 0 => Vec2::new(f32::NAN, 1.0),
+                    _ => Vec2::new(8.0 * next() - 4.0, 6.0 * next()),
+                })
+                .collect();
+            let mut builds = Vec::new();
+            for threads in [1, 3] {
+                let mut grid = SpatialHash::new();
+                #[cfg(feature = "parallel")]
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| grid.build(&pos, 0.07));
+                #[cfg(not(feature = "parallel"))]
+                {
+                    let _ = threads;
+                    grid.build(&pos, 0.07);
+                }
+                builds.push(grid);
+            }
+            let grid = &builds[0];
+            let key: Vec<u32> = pos
+                .iter()
+                .map(|&p| {
+                    let (cx, cy) = grid.cell_of(p);
+                    grid.bucket_of_cell(cx, cy)
+                })
+                .collect();
+            let mut order: Vec<u32> = (0..n as u32).collect();
+            order.sort_by_key(|&i| key[i as usize]);
+            assert_eq!(grid.sorted, order, "n = {n}");
+            let mut below = vec![0u32; grid.table_len() + 1];
+            for &k in &key {
+                below[k as usize + 1] += 1;
+            }
+            for b in 0..grid.table_len() {
+                below[b + 1] += below[b];
+            }
+            assert_eq!(grid.cell_start, below, "n = {n}");
+            for (i, &p) in pos.iter().enumerate() {
+                assert_eq!(grid.particle_cell(i), grid.cell_of(p), "n = {n}");
+            }
+            let other = &builds[1];
+            assert_eq!(other.sorted, grid.sorted, "n = {n}");
+            assert_eq!(other.cell_start, grid.cell_start, "n = {n}");
+            assert_eq!(other.cell, grid.cell, "n = {n}");
         }
     }
 

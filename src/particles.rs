@@ -6,6 +6,7 @@ use glam::Vec2;
 
 use crate::effects::SpringSet;
 use crate::error::{check_range, check_state_vec, Error};
+use crate::exec;
 use crate::handles::{Handles, ParticleHandle};
 
 /// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
@@ -737,19 +738,29 @@ impl Particles {
     }
 
     /// Reorders the arrays that carry state across substeps so that particle `order[k]`
-    /// moves to index `k`. `scratch` is reused to avoid allocation.
-    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<Vec2>) {
+    /// moves to index `k`. The positions, velocities and carried pressures are gathered in
+    /// parallel into `scratch` and `scalars`, which are swapped in (after warm-up this
+    /// allocates nothing); the effects' columns, when there are any, into new arrays.
+    pub(crate) fn permute(
+        &mut self,
+        order: &[u32],
+        scratch: &mut Vec<Vec2>,
+        scalars: &mut Vec<f32>,
+    ) {
         debug_assert_eq!(order.len(), self.len());
-        for field in [&mut self.pos, &mut self.vel] {
-            scratch.clear();
-            scratch.extend(order.iter().map(|&i| field[i as usize]));
+        fn gather<T: Copy + Default + Send + Sync>(
+            field: &mut Vec<T>,
+            order: &[u32],
+            scratch: &mut Vec<T>,
+        ) {
+            scratch.resize(order.len(), T::default());
+            let from = &*field;
+            exec::map_cheap(scratch, |k| from[order[k] as usize]);
             std::mem::swap(field, scratch);
         }
-        let carried: Vec<f32> = order
-            .iter()
-            .map(|&i| self.carried_pressure[i as usize])
-            .collect();
-        self.carried_pressure = carried;
+        gather(&mut self.pos, order, scratch);
+        gather(&mut self.vel, order, scratch);
+        gather(&mut self.carried_pressure, order, scalars);
         fn permute_opt<T: Copy>(c: &mut Option<Vec<T>>, order: &[u32]) {
             if let Some(v) = c {
                 let permuted: Vec<T> = order.iter().map(|&i| v[i as usize]).collect();

@@ -169,6 +169,8 @@ pub struct FluidWorld {
     grid: SpatialHash,
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
+    /// The carried pressures' scratch of a reorder.
+    scalar_scratch: Vec<f32>,
     pair_scratch: step::PairScratch,
     /// Boundary samples; allocated only when an obstacle hook uses them.
     boundary: Boundary,
@@ -227,6 +229,7 @@ impl FluidWorld {
             grid: SpatialHash::new(),
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
+            scalar_scratch: Vec::new(),
             pair_scratch: step::PairScratch::new(),
             boundary: Boundary::new(),
             emitters: Vec::new(),
@@ -336,7 +339,11 @@ impl FluidWorld {
         let v2 = std::mem::size_of::<Vec2>();
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
             + self.lists.heap_bytes()
-            + (p.density.capacity() + p.near_density.capacity() + p.carried_pressure.capacity()) * 4
+            + (p.density.capacity()
+                + p.near_density.capacity()
+                + p.carried_pressure.capacity()
+                + self.scalar_scratch.capacity())
+                * 4
             + self.pair_scratch.heap_bytes()
             + self.boundary.heap_bytes()
             + self.walls.heap_bytes()
@@ -639,11 +646,11 @@ impl FluidWorld {
         let radius = self.list_radius();
         let interval = self.params.reorder_interval;
         let (grid, particles, lists) = (&mut self.grid, &mut self.particles, &mut self.lists);
-        let scratch = &mut self.scratch;
+        let (scratch, scalars) = (&mut self.scratch, &mut self.scalar_scratch);
         timed(&mut self.stats, Stage::Hash, || {
             grid.build(&particles.pos, radius);
             if !reuse && lists.reorder_due(interval) {
-                particles.permute(grid.sorted(), scratch);
+                particles.permute(grid.sorted(), scratch, scalars);
                 grid.renumber_to_sorted();
                 lists.reordered();
             }

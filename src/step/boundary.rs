@@ -8,6 +8,7 @@
 use glam::Vec2;
 
 use crate::container::Container;
+use crate::exec;
 use crate::obstacles::BoundarySample;
 
 /// Rows of virtual particles per side of the tabulated range.
@@ -222,14 +223,15 @@ impl WallSamples {
         if !self.table.is_for(h, spacing) {
             self.table = BoundaryTable::new(h, spacing);
         }
-        let limit = h + reach;
-        for (i, x) in positions.iter().enumerate() {
-            // `<` is false for NaN: a non-finite position is never near.
-            if self.planes.iter().any(|w| w.distance(*x) < limit) {
-                self.flag[i] = true;
-                self.near.push(i as u32);
-            }
-        }
+        let (planes, limit) = (&self.planes, h + reach);
+        // Every flag, in parallel (`<` is false for NaN: a non-finite position is never
+        // near), then the near ones' indices in order.
+        exec::map_cheap(&mut self.flag, |i| {
+            planes.iter().any(|w| w.distance(positions[i]) < limit)
+        });
+        let flags = self.flag.iter().enumerate();
+        self.near
+            .extend(flags.filter(|&(_, &near)| near).map(|(i, _)| i as u32));
     }
 
     /// Makes ceilings and overhangs mirror the liquid's tension like floors and side walls
