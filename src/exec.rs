@@ -28,7 +28,7 @@ where
 /// to this many particles: splitting them would cost more in synchronisation (a few µs per
 /// parallel loop) than it saves, and fewer parallel loops per substep make small scenes
 /// scale better on two threads.
-const CHEAP_SERIAL_MAX: usize = 8 * CHUNK;
+pub(crate) const CHEAP_SERIAL_MAX: usize = 8 * CHUNK;
 
 /// [`map_into`] for a loop of a few operations per particle (see `CHEAP_SERIAL_MAX`).
 #[inline]
@@ -158,11 +158,18 @@ pub(crate) fn for_each_chunk4<A, B, C, D, F>(
     }
 }
 
+/// Loops of the spatial hash's rebuild (its sort and the reorder's gathers: a few memory
+/// operations per particle, several loops one after the other) run on one thread up to this
+/// many particles. Measured on the 2-vCPU VM, 2 threads: at 4k and 16k particles the
+/// parallel loops cost as much as they saved (the stage 11–16 ns per particle either way),
+/// at 64k they saved 3–5 ns of 14–16.
+pub(crate) const HASH_SERIAL_MAX: usize = 128 * CHUNK;
+
 /// `f(base, a, b)` for the chunks of [`CHUNK`] items of two slices of the same length,
 /// `base` being the index of the chunk's first item, for a loop of a few operations per
-/// item: in parallel (with the `parallel` feature) above `CHEAP_SERIAL_MAX` items, as one
-/// chunk below. For jobs whose outputs do not depend on the chunking.
-pub(crate) fn for_each_chunk2_cheap<A, B, F>(a: &mut [A], b: &mut [B], f: F)
+/// item: in parallel (with the `parallel` feature) above `serial_max` items, as one chunk
+/// below. For jobs whose outputs do not depend on the chunking.
+pub(crate) fn for_each_chunk2<A, B, F>(a: &mut [A], b: &mut [B], serial_max: usize, f: F)
 where
     A: Send,
     B: Send,
@@ -170,7 +177,7 @@ where
 {
     debug_assert_eq!(a.len(), b.len());
     #[cfg(feature = "parallel")]
-    if a.len() > CHEAP_SERIAL_MAX {
+    if a.len() > serial_max {
         use rayon::prelude::*;
         a.par_chunks_mut(CHUNK)
             .zip(b.par_chunks_mut(CHUNK))
@@ -178,19 +185,50 @@ where
             .for_each(|(n, (a, b))| f(n * CHUNK, a, b));
         return;
     }
+    #[cfg(not(feature = "parallel"))]
+    let _ = serial_max;
     f(0, a, b)
 }
 
-/// Whether a loop of a few operations for each of `n` particles runs on more than one
-/// thread (see `CHEAP_SERIAL_MAX`): for stages that pick between a serial and a parallel
-/// algorithm with the same result.
-#[inline]
-pub(crate) fn splits_cheap(n: usize) -> bool {
+/// [`for_each_chunk2`] for three slices of the same length.
+pub(crate) fn for_each_chunk3<A, B, C, F>(
+    a: &mut [A],
+    b: &mut [B],
+    c: &mut [C],
+    serial_max: usize,
+    f: F,
+) where
+    A: Send,
+    B: Send,
+    C: Send,
+    F: Fn(usize, &mut [A], &mut [B], &mut [C]) + Sync + Send,
+{
+    debug_assert!(a.len() == b.len() && b.len() == c.len());
     #[cfg(feature = "parallel")]
-    if n > CHEAP_SERIAL_MAX {
+    if a.len() > serial_max {
+        use rayon::prelude::*;
+        a.par_chunks_mut(CHUNK)
+            .zip(b.par_chunks_mut(CHUNK))
+            .zip(c.par_chunks_mut(CHUNK))
+            .enumerate()
+            .for_each(|(n, ((a, b), c))| f(n * CHUNK, a, b, c));
+        return;
+    }
+    #[cfg(not(feature = "parallel"))]
+    let _ = serial_max;
+    f(0, a, b, c)
+}
+
+/// Whether a loop over `n` items whose serial limit is `serial_max` runs on more than one
+/// thread: for stages that pick between a serial and a parallel algorithm with the same
+/// result.
+#[inline]
+pub(crate) fn splits(n: usize, serial_max: usize) -> bool {
+    #[cfg(feature = "parallel")]
+    if n > serial_max {
         return rayon::current_num_threads() > 1;
     }
-    let _ = n;
+    let _ = (n, serial_max);
     false
 }
 

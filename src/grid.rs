@@ -161,14 +161,14 @@ impl SpatialHash {
     /// `CELL_SLACK`). The table has the next power of two ≥ 2·N buckets (at least 64).
     ///
     /// A stable counting sort of the particles by bucket, after every particle's cell and
-    /// bucket are computed (in parallel). On one thread, or for up to a few thousand
-    /// particles, one sort over the whole table. On more threads, two levels: the
-    /// particles into 64 coarse bins of consecutive buckets (one serial pass of a few
-    /// operations each), then each bin's counting sort over its own buckets, the bins in
-    /// parallel (measured at 16k and 64k particles, ns per particle: 3.6–3.8 on 2 threads
-    /// against 5.3–5.8 for one level; on one thread, where the two levels would cost
-    /// 0.3–0.6 more than one, 4.9–5.0). A stable sort has one result, so the hash is bitwise
-    /// the same either way, for any thread count.
+    /// bucket are computed (in parallel). On one thread, or for up to 32k particles
+    /// (`exec::HASH_SERIAL_MAX`), one sort over the whole table. Beyond that on more
+    /// threads, two levels: the particles into 64 coarse bins of consecutive buckets (one
+    /// serial pass of a few operations each), then each bin's counting sort over its own
+    /// buckets, the bins in parallel (measured on 2 threads, ns per particle: 3.6–3.8
+    /// against 5.3–5.8 for one level, with the loops' start-up not counted; on one thread
+    /// the two levels would cost 0.3–0.6 more than one). A stable sort has one result, so
+    /// the hash is bitwise the same either way, for any thread count.
     pub fn build(&mut self, positions: &[Vec2], h: f32) {
         let n = positions.len();
         self.inv_cell = 1.0 / (h as f64 * (1.0 + CELL_SLACK));
@@ -187,12 +187,17 @@ impl SpatialHash {
         );
         {
             let this = &*self;
-            exec::for_each_chunk2_cheap(&mut cell, &mut key, |base, cell, key| {
-                for (k, (c, b)) in cell.iter_mut().zip(key.iter_mut()).enumerate() {
-                    *c = this.cell_of(positions[base + k]);
-                    *b = this.bucket_of_cell(c.0, c.1);
-                }
-            });
+            exec::for_each_chunk2(
+                &mut cell,
+                &mut key,
+                exec::CHEAP_SERIAL_MAX,
+                |base, cell, key| {
+                    for (k, (c, b)) in cell.iter_mut().zip(key.iter_mut()).enumerate() {
+                        *c = this.cell_of(positions[base + k]);
+                        *b = this.bucket_of_cell(c.0, c.1);
+                    }
+                },
+            );
         }
         self.cell = cell;
         self.key = key;
@@ -201,7 +206,7 @@ impl SpatialHash {
         self.cell_start.resize(table + 1, 0);
         self.cell_start[table] = n as u32;
         self.sorted.resize(n, 0);
-        if !exec::splits_cheap(n) {
+        if !exec::splits(n, exec::HASH_SERIAL_MAX) {
             // On one thread, one level: the same sort over the whole table.
             let (starts, key) = (&mut self.cell_start[..table], &self.key);
             counting_sort(key, 0..n as u32, 0, 0, starts, &mut self.sorted);
@@ -264,14 +269,24 @@ impl SpatialHash {
     /// [`sorted`](Self::sorted) order (particle `sorted[k]` moved to index `k`), with
     /// unchanged positions: exactly what [`build`](Self::build) would produce for them (the
     /// buckets keep their ranges, and within each the new indices ascend, as the stable
-    /// sort gives), at the cost of one in-place permutation instead of a rebuild.
+    /// sort gives), at the cost of one gather instead of a rebuild.
     pub(crate) fn renumber_to_sorted(&mut self) {
-        // cell[k] ← cell[sorted[k]] (a gather, in parallel), then sorted[k] = k.
+        // cell[k] ← cell[sorted[k]] and sorted[k] ← k, in one parallel loop (each k reads
+        // only its own sorted[k]).
         self.renumbered.resize(self.cell.len(), (0, 0));
-        let (cell, sorted) = (&self.cell, &self.sorted);
-        exec::map_cheap(&mut self.renumbered, |k| cell[sorted[k] as usize]);
+        let cell = &self.cell;
+        exec::for_each_chunk2(
+            &mut self.renumbered,
+            &mut self.sorted,
+            exec::HASH_SERIAL_MAX,
+            |base, to, sorted| {
+                for (k, (c, s)) in to.iter_mut().zip(sorted.iter_mut()).enumerate() {
+                    *c = cell[*s as usize];
+                    *s = (base + k) as u32;
+                }
+            },
+        );
         std::mem::swap(&mut self.cell, &mut self.renumbered);
-        exec::map_cheap(&mut self.sorted, |k| k as u32);
     }
 
     /// The range in [`sorted`](Self::sorted) of bucket `b`: empty for a bucket beyond
@@ -386,7 +401,7 @@ mod tests {
     fn renumbering_equals_a_rebuild_of_the_reordered_particles() {
         let mut rng = crate::test_rng(0x9e37_79b9);
         let mut next = move || (rng() % 10_000) as f32 / 10_000.0;
-        for n in [0, 1, 2, 5, 300, 4000] {
+        for n in [0, 1, 2, 5, 300, 4000, 40_000] {
             // A clump too, so some buckets hold many particles.
             let pos: Vec<Vec2> = (0..n)
                 .map(|k| match k % 7 {

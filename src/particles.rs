@@ -9,6 +9,22 @@ use crate::error::{check_range, check_state_vec, Error};
 use crate::exec;
 use crate::handles::{Handles, ParticleHandle};
 
+/// The buffers of [`Particles::permute`], reused between reorders.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct PermuteScratch {
+    pos: Vec<Vec2>,
+    vel: Vec<Vec2>,
+    carried: Vec<f32>,
+}
+
+impl PermuteScratch {
+    /// Heap bytes held (capacities).
+    pub(crate) fn heap_bytes(&self) -> usize {
+        (self.pos.capacity() + self.vel.capacity()) * std::mem::size_of::<Vec2>()
+            + self.carried.capacity() * 4
+    }
+}
+
 /// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
 /// liquid of more than 16 million particles is far past any frame budget, so requests
 /// beyond this are refused with [`Error::TooManyParticles`] instead of risking an abort.
@@ -739,28 +755,36 @@ impl Particles {
 
     /// Reorders the arrays that carry state across substeps so that particle `order[k]`
     /// moves to index `k`. The positions, velocities and carried pressures are gathered in
-    /// parallel into `scratch` and `scalars`, which are swapped in (after warm-up this
+    /// one parallel loop into `scratch`, whose arrays are swapped in (after warm-up this
     /// allocates nothing); the effects' columns, when there are any, into new arrays.
-    pub(crate) fn permute(
-        &mut self,
-        order: &[u32],
-        scratch: &mut Vec<Vec2>,
-        scalars: &mut Vec<f32>,
-    ) {
+    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
         debug_assert_eq!(order.len(), self.len());
-        fn gather<T: Copy + Default + Send + Sync>(
-            field: &mut Vec<T>,
-            order: &[u32],
-            scratch: &mut Vec<T>,
-        ) {
-            scratch.resize(order.len(), T::default());
-            let from = &*field;
-            exec::map_cheap(scratch, |k| from[order[k] as usize]);
-            std::mem::swap(field, scratch);
-        }
-        gather(&mut self.pos, order, scratch);
-        gather(&mut self.vel, order, scratch);
-        gather(&mut self.carried_pressure, order, scalars);
+        let n = order.len();
+        scratch.pos.resize(n, Vec2::ZERO);
+        scratch.vel.resize(n, Vec2::ZERO);
+        scratch.carried.resize(n, 0.0);
+        let (pos, vel, carried) = (&self.pos, &self.vel, &self.carried_pressure);
+        let PermuteScratch {
+            pos: to_pos,
+            vel: to_vel,
+            carried: to_carried,
+        } = scratch;
+        exec::for_each_chunk3(
+            to_pos,
+            to_vel,
+            to_carried,
+            exec::HASH_SERIAL_MAX,
+            |base, p, v, c| {
+                let order = &order[base..base + p.len()];
+                for (k, &i) in order.iter().enumerate() {
+                    let i = i as usize;
+                    (p[k], v[k], c[k]) = (pos[i], vel[i], carried[i]);
+                }
+            },
+        );
+        std::mem::swap(&mut self.pos, &mut scratch.pos);
+        std::mem::swap(&mut self.vel, &mut scratch.vel);
+        std::mem::swap(&mut self.carried_pressure, &mut scratch.carried);
         fn permute_opt<T: Copy>(c: &mut Option<Vec<T>>, order: &[u32]) {
             if let Some(v) = c {
                 let permuted: Vec<T> = order.iter().map(|&i| v[i as usize]).collect();
