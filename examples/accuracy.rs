@@ -156,6 +156,10 @@ fn main_1t() {
         (8, 2),
         (8, 3),
         (8, 4),
+        // Iterations instead of substeps.
+        (3, 4),
+        (3, 5),
+        (2, 8),
     ] {
         settings.push((
             format!("{sub} substeps × {it} iterations"),
@@ -185,6 +189,26 @@ fn main_1t() {
         }),
         MEMBERS,
     ));
+    // Fewer neighbours at the same particle count: a lower rest density at the same rest
+    // spacing (so a smaller `h`), with the substeps `with_resolution` gives that `h`, and
+    // at the defaults' 4.
+    for rest in [1.4f32, 1.0] {
+        let mut p = d.clone();
+        p.rest_density = rest;
+        let p = p.with_resolution(d.rest_spacing() / p.rest_spacing());
+        for substeps in [p.substeps, d.substeps] {
+            let mut p = p.clone();
+            p.substeps = substeps;
+            settings.push((
+                format!(
+                    "rest density {rest} (h {:.3} m at the same spacing), {} × {}",
+                    p.interaction_radius, p.substeps, p.relaxation_iterations
+                ),
+                p,
+                MEMBERS,
+            ));
+        }
+    }
     for (label, q) in [
         ("Fast", Quality::Fast),
         ("Balanced", Quality::Balanced),
@@ -329,21 +353,29 @@ fn main_1t() {
     writeln!(
         md,
         "How the presets were chosen. A preset must keep a released block within 1% of \
-         its height, which rules out every setting of fewer than 4 substeps (3 × 3 settles \
-         1.3% low) and of one iteration at 4. Among the rest, iterations buy rest density \
-         and substeps buy the front: at 4 substeps a 4th iteration leaves the front where \
-         it was (4.10% at 3 and at 4 iterations), 6 substeps move it to 3.73%. The presets \
+         its height, which rules out 2 substeps at 2 iterations, 3 at up to 3 (3 × 3 \
+         settles 1.3% low) and one iteration at 4. Among the rest, iterations buy rest \
+         density and substeps buy the front: at 4 substeps a 4th iteration leaves the front \
+         where it was (4.08% at 3 iterations, 4.11% at 4), 6 substeps move it to 3.72%. The presets \
          are points of that front (the costs of one setting move by 10–30% from run to run \
          on this shared machine, and with them its neighbours on the front): Fast 4 × 2, \
          Balanced 4 × 3 (the defaults) and Accurate 6 × 3, and the front's mean error \
-         falls from one to the next against both experiments (4.15%, 4.10%, 3.73% against \
-         Martin & Moyce; 3.95%, 3.78%, 3.49% against Koshizuka & Oka), towards the \
-         converged run's. The first step, 0.05 of a point, is within the scatter of the \
-         mean; without the walls' shear it went the other way (4.29%, 4.33%). Two findings \
+         falls from one to the next against both experiments (4.16%, 4.08%, 3.72% against \
+         Martin & Moyce; 3.93%, 3.77%, 3.49% against Koshizuka & Oka), towards the \
+         converged run's. The first step, 0.08 of a point, is within the scatter of the \
+         mean; without the walls' shear it went the other way (4.29%, 4.33%). Iterations \
+         instead of substeps: 3 × 4 is on the front at 0.9 of Balanced's cost with Fast's \
+         error and 0.68% of volume lost, and 2 × 8 meets the rest bar at Balanced's cost. \
+         Fewer neighbours at the same particle count (the rest density rows: a smaller h \
+         at the same spacing, about 12 neighbours in a hexagonal packing instead of 18): \
+         the front comes closer to the experiments (3.55–3.73%) and at 4 substeps the cost \
+         falls to 0.8–0.9 of Balanced's, but none of these meets the rest bar (the pool \
+         settles 2.0–2.2% low, with the substeps of its h too) and the residual column is \
+         further from Martin & Moyce (3.7–4.7% against 2.1%). Two findings \
          are not presets. Doubling Clavet's stiffnesses at 4 × 3 comes about as close to \
          the experiments as Accurate (3.79%) at Balanced's counts, but those set the \
          liquid's tension and droplets, its look, which a preset does not change. And at \
-         h/2 the order is not kept (the h/2 rows; over 21 columns 4.59%, 4.77%, 4.95%): the \
+         h/2 the order is not kept (the h/2 rows; over 21 columns 4.57%, 4.75%, 4.96%): the \
          finer liquid's thinner surge tip runs further ahead with every step of \
          convergence, towards the inviscid limit. Most of the remaining error is the \
          model's, where the experiment is least certain: at T = 0.41 every setting is \

@@ -175,18 +175,18 @@ pub struct FluidParams {
 ///
 /// At the reference radius, from `Fast` to `Accurate` the error against experiment falls:
 /// the dam-break front's mean RMS error against Martin & Moyce 1952 over the ensemble of
-/// [`accuracy::dam_break_ensemble`](crate::accuracy::dam_break_ensemble) is 4.15%, 4.10%
-/// and 3.73% (against Koshizuka & Oka 1996: 3.95%, 3.78%, 3.49%), and a released block
+/// [`accuracy::dam_break_ensemble`](crate::accuracy::dam_break_ensemble) is 4.16%, 4.08%
+/// and 3.72% (against Koshizuka & Oka 1996: 3.93%, 3.77%, 3.49%), and a released block
 /// keeps its height better. Iterations buy rest density; substeps buy the front: at 4
-/// substeps a 4th iteration leaves the front where it was, 6 substeps move it 0.37 of a
-/// point closer to the experiments. At half the radius the order is not kept (4.59%,
-/// 4.77%, 4.95%: the finer liquid's thinner surge tip runs further ahead with each step
+/// substeps a 4th iteration leaves the front where it was, 6 substeps move it 0.36 of a
+/// point closer to the experiments. At half the radius the order is not kept (4.57%,
+/// 4.75%, 4.96%: the finer liquid's thinner surge tip runs further ahead with each step
 /// of convergence).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Quality {
     /// 4 substeps, 2 iterations at the reference radius: about 0.8 of the cost of
-    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 0.8% below its
-    /// spawned height (0.992; the bar is 1%).
+    /// `Balanced` (`docs/accuracy.md`). A resting pool 0.5 m deep settles 0.9% below its
+    /// spawned height (0.991; the bar is 1%).
     Fast,
     /// 4 substeps, 3 iterations at the reference radius: the defaults. A resting pool
     /// 0.5 m deep keeps its height within 0.5%, and its pressure grows with depth within

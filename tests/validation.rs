@@ -46,7 +46,7 @@ fn released_block_stays_at_rest_density_at_every_preset() {
         let r = hydrostatic(&p, 1.0, 0.5, 12.0, 1.0).unwrap();
         eprintln!("{q:?}: {r:?}");
         assert!(r.max_height_ratio <= 1.01, "{q:?}: the block rose: {r:?}");
-        // Measured: Fast 0.9916 of its spawned height, Balanced 0.9952, Accurate (6 × 3)
+        // Measured: Fast 0.9906 of its spawned height, Balanced 0.9952, Accurate (6 × 3)
         // 0.9982 (before the carried pressure, `step::PRESSURE_CARRY`: 0.984, 0.992, and
         // 0.995 at the old Accurate, 4 × 4).
         let tolerance = 0.01;
@@ -130,15 +130,15 @@ fn dam_break_front_follows_experiment_and_more_time_buys_accuracy() {
         "Balanced: {balanced_ko} against Koshizuka & Oka"
     );
     // The bar: the error does not grow from Fast to Balanced to Accurate. Measured
-    // (means over the ensemble, against Martin & Moyce / Koshizuka & Oka): Fast 4.15 /
-    // 3.95%, Balanced 4.10 / 3.78%, Accurate 3.73 / 3.49%; a single run scatters by 0.2–0.35
+    // (means over the ensemble, against Martin & Moyce / Koshizuka & Oka): Fast 4.16 /
+    // 3.93%, Balanced 4.08 / 3.77%, Accurate 3.72 / 3.49%; a single run scatters by 0.2–0.35
     // of a point (the standard deviation over the ensemble), more than Fast and Balanced
     // differ by, which is why the test compares ensembles. The margin of that first step
-    // (0.05 of a point against Martin & Moyce) is within the scatter of the mean (about
+    // (0.08 of a point against Martin & Moyce) is within the scatter of the mean (about
     // 0.07), so a solver change may flip it: look at the per-setting table of
     // `docs/accuracy.md` before loosening it. Without the walls' shear
     // (`accuracy::DAM_BREAK_DRAG`) Balanced was 0.04 of a point behind Fast. Not met at
-    // h/2 (4.59%, 4.77%, 4.95% over 21 columns), see `docs/accuracy.md`.
+    // h/2 (4.57%, 4.75%, 4.96% over 21 columns), see `docs/accuracy.md`.
     for k in 1..errors.len() {
         for d in 0..2 {
             assert!(
