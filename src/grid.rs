@@ -14,7 +14,7 @@
 //! candidate is visited twice.
 //!
 //! The build is a stable counting sort (Ihmsen et al. 2011, "compact hashing"; in two
-//! levels on more than one thread, see [`SpatialHash::build`]): bucket keys,
+//! levels above 32k particles on more than one thread, see [`SpatialHash::build`]): bucket keys,
 //! histogram, prefix sum, scatter. After warm-up it allocates nothing.
 
 use std::ops::Range;
@@ -51,13 +51,25 @@ fn morton3(x: u32, y: u32) -> u32 {
     spread(x) | (spread(y) << 1)
 }
 
+/// The bucket of cell `(cx, cy)` in a table of `mask + 1` buckets (see
+/// [`SpatialHash::bucket_of_cell`]).
+#[inline(always)]
+fn bucket_in(mask: u32, cx: i32, cy: i32) -> u32 {
+    let inner = morton3(cx as u32 & 7, cy as u32 & 7);
+    let tx = (cx >> TILE_SHIFT) as u32;
+    let ty = (cy >> TILE_SHIFT) as u32;
+    let tile = tx.wrapping_mul(73_856_093) ^ ty.wrapping_mul(19_349_663);
+    ((tile << 6) | inner) & mask
+}
+
 /// The stable counting sort of `members` (ascending particle indices, all with buckets
-/// `key[i]` in `lo..lo + starts.len()`) into `sorted`, which begins at position `first` of
-/// the whole order; `starts` (zeroed) receives each bucket's start in the whole order.
+/// `bucket(i)` in `lo..lo + starts.len()`) into `sorted`, which begins at position `first`
+/// of the whole order; `starts` (zeroed) receives each bucket's start in the whole order.
 /// Histogram, inclusive prefix sum (each start is then its bucket's end), and a stable
 /// scatter in reverse that moves each start down to its bucket's start: no third pass.
+#[inline(always)]
 fn counting_sort(
-    key: &[u32],
+    bucket: impl Fn(u32) -> u32,
     members: impl DoubleEndedIterator<Item = u32> + Clone,
     lo: u32,
     first: usize,
@@ -65,7 +77,7 @@ fn counting_sort(
     sorted: &mut [u32],
 ) {
     for i in members.clone() {
-        starts[(key[i as usize] - lo) as usize] += 1;
+        starts[(bucket(i) - lo) as usize] += 1;
     }
     let mut sum = first as u32;
     for c in starts.iter_mut() {
@@ -73,7 +85,7 @@ fn counting_sort(
         *c = sum;
     }
     for i in members.rev() {
-        let slot = &mut starts[(key[i as usize] - lo) as usize];
+        let slot = &mut starts[(bucket(i) - lo) as usize];
         *slot -= 1;
         sorted[*slot as usize - first] = i;
     }
@@ -91,13 +103,12 @@ pub struct SpatialHash {
     cell: Vec<(i32, i32)>,
     /// Particle indices ordered by bucket (stable: ascending index within a bucket).
     sorted: Vec<u32>,
-    /// Bucket of each particle, by particle index ([`build`](Self::build)'s scratch: not
+    /// Bucket of each particle, by particle index ([`build`](Self::build)'s scratch; not
     /// renumbered).
     key: Vec<u32>,
-    /// Particle indices ordered by coarse bin ([`build`](Self::build)'s scratch), and the
-    /// cells in their new order ([`renumber_to_sorted`](Self::renumber_to_sorted)'s).
+    /// Particle indices ordered by coarse bin (the two-level [`build`](Self::build)'s
+    /// scratch).
     by_bin: Vec<u32>,
-    renumbered: Vec<(i32, i32)>,
 }
 
 /// The coarse bins of [`SpatialHash::build`]'s first level are `1 << BIN_BITS` runs of
@@ -135,11 +146,7 @@ impl SpatialHash {
     /// The bucket of cell `(cx, cy)`.
     #[inline]
     pub fn bucket_of_cell(&self, cx: i32, cy: i32) -> u32 {
-        let inner = morton3(cx as u32 & 7, cy as u32 & 7);
-        let tx = (cx >> TILE_SHIFT) as u32;
-        let ty = (cy >> TILE_SHIFT) as u32;
-        let tile = tx.wrapping_mul(73_856_093) ^ ty.wrapping_mul(19_349_663);
-        ((tile << 6) | inner) & self.mask
+        bucket_in(self.mask, cx, cy)
     }
 
     /// Number of particles of the last [`build`](Self::build).
@@ -163,13 +170,21 @@ impl SpatialHash {
     /// A stable counting sort of the particles by bucket, after every particle's cell and
     /// bucket are computed (in parallel). On one thread, or for up to 32k particles
     /// (`exec::HASH_SERIAL_MAX`), one sort over the whole table. Beyond that on more
-    /// threads, two levels: the particles into 64 coarse bins of consecutive buckets (one
-    /// serial pass of a few operations each), then each bin's counting sort over its own
+    /// threads, two levels: the particles into 64 coarse bins of consecutive buckets (two
+    /// serial passes of a few operations each, a histogram and a scatter), then each bin's
+    /// counting sort over its own
     /// buckets, the bins in parallel (measured on 2 threads, ns per particle: 3.6–3.8
     /// against 5.3–5.8 for one level, with the loops' start-up not counted; on one thread
     /// the two levels would cost 0.3–0.6 more than one). A stable sort has one result, so
     /// the hash is bitwise the same either way, for any thread count.
     pub fn build(&mut self, positions: &[Vec2], h: f32) {
+        let two_level = exec::splits(positions.len(), exec::HASH_SERIAL_MAX);
+        self.build_sorted(positions, h, two_level);
+    }
+
+    /// [`build`](Self::build) with the sort's levels chosen by the caller (the result is
+    /// the same).
+    fn build_sorted(&mut self, positions: &[Vec2], h: f32, two_level: bool) {
         let n = positions.len();
         self.inv_cell = 1.0 / (h as f64 * (1.0 + CELL_SLACK));
         let bits = (2 * n.max(1))
@@ -201,23 +216,27 @@ impl SpatialHash {
         }
         self.cell = cell;
         self.key = key;
-
-        self.cell_start.clear();
-        self.cell_start.resize(table + 1, 0);
-        self.cell_start[table] = n as u32;
-        self.sorted.resize(n, 0);
-        if !exec::splits(n, exec::HASH_SERIAL_MAX) {
-            // On one thread, one level: the same sort over the whole table.
-            let (starts, key) = (&mut self.cell_start[..table], &self.key);
-            counting_sort(key, 0..n as u32, 0, 0, starts, &mut self.sorted);
+        let (key, starts, sorted) = (&self.key, &mut self.cell_start, &mut self.sorted);
+        let bucket = |i: u32| key[i as usize];
+        starts.clear();
+        starts.resize(table + 1, 0);
+        starts[table] = n as u32;
+        sorted.resize(n, 0);
+        if !two_level {
+            // One level (on one thread, or up to `exec::HASH_SERIAL_MAX` particles).
+            counting_sort(bucket, 0..n as u32, 0, 0, &mut starts[..table], sorted);
             return;
         }
 
         // First level: the particles in bin order, ascending index within a bin.
         let shift = bits - BIN_BITS;
+        // The bins cover the table exactly (so `bucket >> shift` < BINS for every
+        // particle): tables of up to 2³² buckets, i.e. fewer than 2³¹ particles.
+        debug_assert_eq!(BINS << shift, table);
+        let bin = |i: u32| (bucket(i) >> shift) as usize & (BINS - 1);
         let mut bin_start = [0u32; BINS + 1];
-        for &b in &self.key {
-            bin_start[((b >> shift) as usize & (BINS - 1)) + 1] += 1;
+        for i in 0..n as u32 {
+            bin_start[bin(i) + 1] += 1;
         }
         for k in 0..BINS {
             bin_start[k + 1] += bin_start[k];
@@ -225,10 +244,9 @@ impl SpatialHash {
         let mut next = bin_start;
         self.by_bin.resize(n, 0);
         let by_bin = &mut self.by_bin[..];
-        for (i, &b) in self.key.iter().enumerate() {
-            // `b >> shift` < BINS: the table has `1 << bits` buckets.
-            let slot = &mut next[(b >> shift) as usize & (BINS - 1)];
-            by_bin[*slot as usize] = i as u32;
+        for i in 0..n as u32 {
+            let slot = &mut next[bin(i)];
+            by_bin[*slot as usize] = i;
             *slot += 1;
         }
 
@@ -236,7 +254,7 @@ impl SpatialHash {
         // into its parts of `cell_start` and `sorted`.
         let mut jobs: [BinJob<'_>; BINS] = std::array::from_fn(|_| BinJob::default());
         {
-            let (mut starts, mut out) = (&mut self.cell_start[..table], &mut self.sorted[..]);
+            let (mut starts, mut out) = (&mut starts[..table], &mut sorted[..]);
             for (b, job) in jobs.iter_mut().enumerate() {
                 let (s, rest) = starts.split_at_mut(1 << shift);
                 let len = (bin_start[b + 1] - bin_start[b]) as usize;
@@ -250,12 +268,12 @@ impl SpatialHash {
                 out = rest_out;
             }
         }
-        let (key, by_bin) = (&self.key, &self.by_bin);
+        let by_bin = &*by_bin;
         exec::for_each_item(&mut jobs, |b, job| {
             let first = job.first as usize;
             let members = by_bin[first..first + job.sorted.len()].iter().copied();
             counting_sort(
-                key,
+                bucket,
                 members,
                 (b << shift) as u32,
                 first,
@@ -267,26 +285,21 @@ impl SpatialHash {
 
     /// Updates the hash for particles that were just renumbered into its
     /// [`sorted`](Self::sorted) order (particle `sorted[k]` moved to index `k`), with
-    /// unchanged positions: exactly what [`build`](Self::build) would produce for them (the
-    /// buckets keep their ranges, and within each the new indices ascend, as the stable
-    /// sort gives), at the cost of one gather instead of a rebuild.
-    pub(crate) fn renumber_to_sorted(&mut self) {
-        // cell[k] ← cell[sorted[k]] and sorted[k] ← k, in one parallel loop (each k reads
-        // only its own sorted[k]).
-        self.renumbered.resize(self.cell.len(), (0, 0));
-        let cell = &self.cell;
-        exec::for_each_chunk2(
-            &mut self.renumbered,
-            &mut self.sorted,
-            exec::HASH_SERIAL_MAX,
-            |base, to, sorted| {
-                for (k, (c, s)) in to.iter_mut().zip(sorted.iter_mut()).enumerate() {
-                    *c = cell[*s as usize];
-                    *s = (base + k) as u32;
-                }
-            },
-        );
-        std::mem::swap(&mut self.cell, &mut self.renumbered);
+    /// unchanged positions, `positions` being the renumbered ones: exactly what
+    /// [`build`](Self::build) would produce for them (the buckets keep their ranges, and
+    /// within each the new indices ascend, as the stable sort gives), at the cost of the
+    /// cells computed again instead of a sort.
+    pub(crate) fn renumber_to_sorted(&mut self, positions: &[Vec2]) {
+        debug_assert_eq!(positions.len(), self.cell.len());
+        // The cells from the renumbered positions (the same as cell[sorted[k]], with no
+        // second column of cells to gather into), then sorted[k] = k; both in parallel.
+        let mut cell = std::mem::take(&mut self.cell);
+        {
+            let this = &*self;
+            exec::map_cheap(&mut cell, |k| this.cell_of(positions[k]));
+        }
+        self.cell = cell;
+        exec::map_cheap(&mut self.sorted, |k| k as u32);
     }
 
     /// The range in [`sorted`](Self::sorted) of bucket `b`: empty for a bucket beyond
@@ -388,7 +401,7 @@ impl SpatialHash {
             + self.sorted.capacity()
             + self.key.capacity()
             + self.by_bin.capacity();
-        words * 4 + (self.cell.capacity() + self.renumbered.capacity()) * 8
+        words * 4 + self.cell.capacity() * 8
     }
 }
 
@@ -412,7 +425,7 @@ mod tests {
             let mut grid = SpatialHash::new();
             grid.build(&pos, 0.1);
             let reordered: Vec<Vec2> = grid.sorted().iter().map(|&i| pos[i as usize]).collect();
-            grid.renumber_to_sorted();
+            grid.renumber_to_sorted(&reordered);
             let mut rebuilt = SpatialHash::new();
             rebuilt.build(&reordered, 0.1);
             assert_eq!(grid.sorted, rebuilt.sorted, "n = {n}");
@@ -421,40 +434,32 @@ mod tests {
         }
     }
 
-    /// The two-level parallel sort against a plain stable sort of the particles by bucket:
-    /// small tables (one bucket per bin), clumps (one bucket holding a seventh of the
-    /// particles), far-apart and non-finite positions, on 1 and 3 threads and above the
-    /// size where the loops split.
+    /// Both levels of the sort against a plain stable sort of the particles by bucket, for
+    /// any size: tables of 64 buckets (one bucket per bin), clumps (a seventh of the
+    /// particles in one bucket), every particle at one point (one bin), far-apart and
+    /// non-finite positions; one hash reused as the count grows and shrinks; and `build`
+    /// itself on 1 and 3 threads (two levels on 3 above `exec::HASH_SERIAL_MAX`).
     #[test]
     fn build_is_a_stable_sort_by_bucket() {
         let mut rng = crate::test_rng(0x51ed_270b);
         let mut next = move || (rng() % 100_000) as f32 / 100_000.0;
-        for n in [0, 1, 3, 31, 32, 33, 500, 2049, 9000, 40_000] {
-            let pos: Vec<Vec2> = (0..n)
-                .map(|k| match k % 7 {
-                    0 => Vec2::new(0.25, -0.5),
-                    1 if k % 5 == 0 => Vec2::new(1e9 * next(), -3e8),
-                    2 if k % 11 == 0 => Vec2::new(f32::NAN, 1.0),
-                    _ => Vec2::new(8.0 * next() - 4.0, 6.0 * next()),
-                })
-                .collect();
-            let mut builds = Vec::new();
-            for threads in [1, 3] {
-                let mut grid = SpatialHash::new();
-                #[cfg(feature = "parallel")]
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(threads)
-                    .build()
-                    .unwrap()
-                    .install(|| grid.build(&pos, 0.07));
-                #[cfg(not(feature = "parallel"))]
-                {
-                    let _ = threads;
-                    grid.build(&pos, 0.07);
-                }
-                builds.push(grid);
-            }
-            let grid = &builds[0];
+        let sizes = [0, 1, 3, 31, 32, 33, 500, 2049, 9000, 40_000];
+        let mut scenes: Vec<Vec<Vec2>> = sizes
+            .iter()
+            .map(|&n| {
+                (0..n)
+                    .map(|k| match k % 7 {
+                        0 => Vec2::new(0.25, -0.5),
+                        1 if k % 5 == 0 => Vec2::new(1e9 * next(), -3e8),
+                        2 if k % 11 == 0 => Vec2::new(f32::NAN, 1.0),
+                        _ => Vec2::new(8.0 * next() - 4.0, 6.0 * next()),
+                    })
+                    .collect()
+            })
+            .collect();
+        scenes.push(vec![Vec2::new(-1.5, 2.0); 700]);
+        let check = |grid: &SpatialHash, pos: &[Vec2], what: &str| {
+            let n = pos.len();
             let key: Vec<u32> = pos
                 .iter()
                 .map(|&p| {
@@ -464,7 +469,7 @@ mod tests {
                 .collect();
             let mut order: Vec<u32> = (0..n as u32).collect();
             order.sort_by_key(|&i| key[i as usize]);
-            assert_eq!(grid.sorted, order, "n = {n}");
+            assert_eq!(grid.sorted, order, "n = {n}, {what}");
             let mut below = vec![0u32; grid.table_len() + 1];
             for &k in &key {
                 below[k as usize + 1] += 1;
@@ -472,14 +477,41 @@ mod tests {
             for b in 0..grid.table_len() {
                 below[b + 1] += below[b];
             }
-            assert_eq!(grid.cell_start, below, "n = {n}");
+            assert_eq!(grid.cell_start, below, "n = {n}, {what}");
             for (i, &p) in pos.iter().enumerate() {
-                assert_eq!(grid.particle_cell(i), grid.cell_of(p), "n = {n}");
+                assert_eq!(grid.particle_cell(i), grid.cell_of(p), "n = {n}, {what}");
             }
-            let other = &builds[1];
-            assert_eq!(other.sorted, grid.sorted, "n = {n}");
-            assert_eq!(other.cell_start, grid.cell_start, "n = {n}");
-            assert_eq!(other.cell, grid.cell, "n = {n}");
+        };
+        // One hash for each level, reused over the sizes up and then down.
+        let mut reused = [SpatialHash::new(), SpatialHash::new()];
+        let there_and_back = (0..scenes.len()).chain((0..scenes.len()).rev());
+        for s in there_and_back {
+            let pos = &scenes[s];
+            for (two_level, grid) in [false, true].into_iter().zip(&mut reused) {
+                grid.build_sorted(pos, 0.07, two_level);
+                check(
+                    grid,
+                    pos,
+                    if two_level { "two levels" } else { "one level" },
+                );
+            }
+        }
+        for pos in &scenes {
+            for threads in [1, 3] {
+                let mut grid = SpatialHash::new();
+                #[cfg(feature = "parallel")]
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap()
+                    .install(|| grid.build(pos, 0.07));
+                #[cfg(not(feature = "parallel"))]
+                {
+                    let _ = threads;
+                    grid.build(pos, 0.07);
+                }
+                check(&grid, pos, "build");
+            }
         }
     }
 

@@ -9,22 +9,6 @@ use crate::error::{check_range, check_state_vec, Error};
 use crate::exec;
 use crate::handles::{Handles, ParticleHandle};
 
-/// The buffers of [`Particles::permute`], reused between reorders.
-#[derive(Debug, Clone, Default)]
-pub(crate) struct PermuteScratch {
-    pos: Vec<Vec2>,
-    vel: Vec<Vec2>,
-    carried: Vec<f32>,
-}
-
-impl PermuteScratch {
-    /// Heap bytes held (capacities).
-    pub(crate) fn heap_bytes(&self) -> usize {
-        (self.pos.capacity() + self.vel.capacity()) * std::mem::size_of::<Vec2>()
-            + self.carried.capacity() * 4
-    }
-}
-
 /// Most particles one [`Particles`] holds. Neighbour indices are `u32` and a real-time 2D
 /// liquid of more than 16 million particles is far past any frame budget, so requests
 /// beyond this are refused with [`Error::TooManyParticles`] instead of risking an abort.
@@ -754,23 +738,23 @@ impl Particles {
     }
 
     /// Reorders the arrays that carry state across substeps so that particle `order[k]`
-    /// moves to index `k`. The positions, velocities and carried pressures are gathered in
-    /// one parallel loop into `scratch`, whose arrays are swapped in (after warm-up this
-    /// allocates nothing); the effects' columns, when there are any, into new arrays.
-    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut PermuteScratch) {
+    /// moves to index `k`, at the start of a substep. The positions, velocities and carried
+    /// pressures are gathered in one loop (parallel above `exec::HASH_SERIAL_MAX`
+    /// particles) into `scratch`, the previous positions and the densities, and swapped in:
+    /// the substep writes the previous positions (prediction) and the densities
+    /// (relaxation) again before anything reads them, and no column is added for the
+    /// reorder. After warm-up this allocates nothing; the effects' columns, when there are
+    /// any, go into new arrays.
+    pub(crate) fn permute(&mut self, order: &[u32], scratch: &mut Vec<Vec2>) {
         debug_assert_eq!(order.len(), self.len());
         let n = order.len();
-        scratch.pos.resize(n, Vec2::ZERO);
-        scratch.vel.resize(n, Vec2::ZERO);
-        scratch.carried.resize(n, 0.0);
+        scratch.resize(n, Vec2::ZERO);
+        self.prev.resize(n, Vec2::ZERO);
+        self.density.resize(n, 0.0);
         let (pos, vel, carried) = (&self.pos, &self.vel, &self.carried_pressure);
-        let PermuteScratch {
-            pos: to_pos,
-            vel: to_vel,
-            carried: to_carried,
-        } = scratch;
+        let (to_vel, to_carried) = (&mut self.prev, &mut self.density);
         exec::for_each_chunk3(
-            to_pos,
+            scratch,
             to_vel,
             to_carried,
             exec::HASH_SERIAL_MAX,
@@ -782,9 +766,9 @@ impl Particles {
                 }
             },
         );
-        std::mem::swap(&mut self.pos, &mut scratch.pos);
-        std::mem::swap(&mut self.vel, &mut scratch.vel);
-        std::mem::swap(&mut self.carried_pressure, &mut scratch.carried);
+        std::mem::swap(&mut self.pos, scratch);
+        std::mem::swap(&mut self.vel, &mut self.prev);
+        std::mem::swap(&mut self.carried_pressure, &mut self.density);
         fn permute_opt<T: Copy>(c: &mut Option<Vec<T>>, order: &[u32]) {
             if let Some(v) = c {
                 let permuted: Vec<T> = order.iter().map(|&i| v[i as usize]).collect();

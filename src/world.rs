@@ -23,7 +23,7 @@ use crate::grid::SpatialHash;
 use crate::neighbors::Neighbors;
 use crate::obstacles::{BoundaryView, Obstacles, SubstepView};
 use crate::params::{FluidParams, Relaxation};
-use crate::particles::{Particles, PermuteScratch};
+use crate::particles::Particles;
 use crate::step;
 use crate::step::{Boundary, WallSamples};
 
@@ -169,8 +169,6 @@ pub struct FluidWorld {
     grid: SpatialHash,
     neighbors: Neighbors,
     scratch: Vec<Vec2>,
-    /// The buffers of a reorder.
-    permute_scratch: PermuteScratch,
     pair_scratch: step::PairScratch,
     /// Boundary samples; allocated only when an obstacle hook uses them.
     boundary: Boundary,
@@ -229,7 +227,6 @@ impl FluidWorld {
             grid: SpatialHash::new(),
             neighbors: Neighbors::new(),
             scratch: Vec::new(),
-            permute_scratch: PermuteScratch::default(),
             pair_scratch: step::PairScratch::new(),
             boundary: Boundary::new(),
             emitters: Vec::new(),
@@ -340,7 +337,6 @@ impl FluidWorld {
         (p.pos.capacity() + p.prev.capacity() + p.vel.capacity() + self.scratch.capacity()) * v2
             + self.lists.heap_bytes()
             + (p.density.capacity() + p.near_density.capacity() + p.carried_pressure.capacity()) * 4
-            + self.permute_scratch.heap_bytes()
             + self.pair_scratch.heap_bytes()
             + self.boundary.heap_bytes()
             + self.walls.heap_bytes()
@@ -643,12 +639,12 @@ impl FluidWorld {
         let radius = self.list_radius();
         let interval = self.params.reorder_interval;
         let (grid, particles, lists) = (&mut self.grid, &mut self.particles, &mut self.lists);
-        let scratch = &mut self.permute_scratch;
+        let scratch = &mut self.scratch;
         timed(&mut self.stats, Stage::Hash, || {
             grid.build(&particles.pos, radius);
             if !reuse && lists.reorder_due(interval) {
                 particles.permute(grid.sorted(), scratch);
-                grid.renumber_to_sorted();
+                grid.renumber_to_sorted(&particles.pos);
                 lists.reordered();
             }
         });
