@@ -204,17 +204,19 @@ impl WallSamples {
         reach: f32,
         gravity: Vec2,
     ) {
-        for &i in &self.near {
-            if let Some(f) = self.flag.get_mut(i as usize) {
-                *f = false;
-            }
-        }
-        self.near.clear();
         self.flag.resize(positions.len(), false);
         self.planes.clear();
         if container.planes().is_empty() || !container.boundary_density() {
+            // No walls: clear the last build's flags (with walls, every flag is set below).
+            for &i in &self.near {
+                if let Some(f) = self.flag.get_mut(i as usize) {
+                    *f = false;
+                }
+            }
+            self.near.clear();
             return;
         }
+        self.near.clear();
         self.planes.extend_from_slice(container.planes());
         self.h = h;
         self.friction = container.friction();
